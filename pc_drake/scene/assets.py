@@ -1,0 +1,109 @@
+"""Robot assets: the installed ``example-robot-data`` package, made readable by Drake.
+
+Drake 1.51 reads neither STL (collision) nor COLLADA (visual) meshes. On first use we
+copy the robot description files of example-robot-data into a per-user cache folder,
+converting every STL mesh to OBJ and every DAE mesh to binary glTF (which keeps the
+materials, so meshcat shows the real colours) with trimesh, and rewriting the mesh
+references of the URDF files. That cache folder is registered in Drake's package map
+under the original package name ``example-robot-data``, so model directives use the
+ordinary ``package://example-robot-data/robots/...`` URLs. No mesh is copied into the
+repository.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import re
+import shutil
+from pathlib import Path
+
+from pc_drake.errors import SceneError
+from pc_drake.paths import MODELS_DIR, cache_dir
+
+__all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map"]
+
+_ERD = "example-robot-data"
+# Each URDF of example-robot-data welds its base to a link named "world"; Drake would
+# weld it at the origin by itself. We drop that joint so a scene places the robot with
+# an explicit ``add_weld``.
+_WORLD_JOINT = re.compile(r"\s*<link name=\"world\"\s*/>\s*<joint name=\"world_joint\".*?</joint>", re.S)
+
+
+def example_robot_data_root() -> Path:
+    """The installed example-robot-data share folder (``.../cmeel.prefix/share/example-robot-data``)."""
+    try:
+        dist = importlib.metadata.distribution(_ERD)
+    except importlib.metadata.PackageNotFoundError as exc:  # pragma: no cover - install problem
+        raise SceneError("the 'example-robot-data' package is not installed (pip install example-robot-data)") from exc
+    root = Path(str(dist.locate_file(""))) / "cmeel.prefix" / "share" / _ERD
+    if not (root / "robots").is_dir():  # pragma: no cover - install problem
+        raise SceneError(f"example-robot-data is installed but {root / 'robots'} is missing")
+    return root
+
+
+def _convert_mesh(src: Path, dst: Path) -> None:
+    import trimesh
+
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_suffix(dst.suffix + ".tmp")
+    if src.suffix.lower() == ".stl":
+        mesh = trimesh.load(src, force="mesh")
+        mesh.export(tmp, file_type="obj")
+    else:  # .dae -> .glb keeps materials and colours
+        scene = trimesh.load(src)
+        scene.export(tmp, file_type="glb")
+    tmp.replace(dst)  # atomic: a concurrent reader never sees half a file
+
+
+def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
+    """Return the cache folder that mirrors example-robot-data with Drake-readable meshes.
+
+    Only ``robots/<robot_dir>`` is converted (lazily, once per installed version).
+
+    Args:
+        robot_dir: folder under ``robots/`` of example-robot-data to convert.
+    """
+    src_root = example_robot_data_root()
+    version = importlib.metadata.version(_ERD)
+    dst_root = cache_dir("example-robot-data", version)
+    src = src_root / "robots" / robot_dir
+    dst = dst_root / "robots" / robot_dir
+    if not src.is_dir():
+        raise SceneError(f"example-robot-data has no robot folder {robot_dir!r}")
+    stamp = dst / ".converted"
+    if stamp.exists():
+        return dst_root
+    for path in sorted(src.rglob("*")):
+        if path.is_dir():
+            continue
+        rel = path.relative_to(src)
+        suffix = path.suffix.lower()
+        if suffix == ".stl":
+            _convert_mesh(path, (dst / rel).with_suffix(".obj"))
+        elif suffix == ".dae":
+            _convert_mesh(path, (dst / rel).with_suffix(".glb"))
+        elif suffix == ".urdf":
+            text = path.read_text()
+            text = re.sub(r"(filename=\"[^\"]+)\.stl\"", r'\1.obj"', text, flags=re.I)
+            text = re.sub(r"(filename=\"[^\"]+)\.dae\"", r'\1.glb"', text, flags=re.I)
+            text = _WORLD_JOINT.sub("", text)
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            (dst / rel).write_text(text)
+        elif suffix in (".srdf", ".xml", ".yaml"):
+            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, dst / rel)
+    stamp.write_text(version)
+    return dst_root
+
+
+def configure_package_map(parser) -> None:
+    """Register ``pc_drake`` (this repository's ``models/``) and ``example-robot-data`` with a parser.
+
+    Args:
+        parser: a ``pydrake.multibody.parsing.Parser``.
+    """
+    package_map = parser.package_map()
+    if not package_map.Contains("pc_drake"):
+        package_map.Add("pc_drake", str(MODELS_DIR))
+    if not package_map.Contains(_ERD):
+        package_map.Add(_ERD, str(converted_example_robot_data()))

@@ -1,0 +1,184 @@
+"""The scene file: Drake model directives plus the planning settings of one robotic system.
+
+A scene file (``systems/<name>.yaml``) is YAML with these top-level keys::
+
+    description: one line shown by ``pc-drake scenes``
+    robot:
+      model_instance: ur5          # the directives' model instance that is the robot
+      srdf: package://...          # optional: its <disable_collisions> pairs are filtered
+      end_effector: tool0          # optional: body drawn as a path in the viewer
+    planning:
+      q_min: [...]                 # optional: the planning box (default: joint limits)
+      q_max: [...]
+      d_min: 0.01                  # m, speed-model clip and collision margin
+      d_max: 0.1                   # m, speed-model saturation distance
+      path_resolution: 0.005       # rad, spacing of the exact path check
+    training: {...}                # optional overrides of pc_drake's training defaults
+    directives: [...]              # Drake model directives (pydrake.multibody.parsing)
+
+Unknown keys are errors, so a typo never goes unnoticed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pc_drake.errors import SceneError
+
+__all__ = ["RobotConfig", "PlanningConfig", "SceneConfig", "load_scene_config", "dump_directives"]
+
+
+class _Tagged(dict):
+    """A mapping that carries a YAML tag such as Drake's ``!Rpy`` through load and dump."""
+
+    tag = ""
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+def _construct_tagged(loader, tag_suffix, node):
+    value = _Tagged(loader.construct_mapping(node, deep=True)) if isinstance(node, yaml.MappingNode) else _Tagged()
+    value.tag = "!" + tag_suffix
+    return value
+
+
+_Loader.add_multi_constructor("!", _construct_tagged)
+_Dumper.add_representer(_Tagged, lambda dumper, data: dumper.represent_mapping(data.tag, dict(data)))
+
+
+def dump_directives(directives: list) -> str:
+    """The directives as the YAML document Drake's ``LoadModelDirectivesFromString`` reads."""
+    return yaml.dump({"directives": directives}, Dumper=_Dumper)
+
+
+@dataclass
+class RobotConfig:
+    """Which part of the directives is the robot."""
+
+    model_instance: str
+    """Name of the robot's model instance (``add_model: {name: ...}``)."""
+    srdf: str | None = None
+    """Optional SRDF (package URL or path) whose ``disable_collisions`` pairs are filtered."""
+    end_effector: str | None = None
+    """Optional body name traced as the end-effector path in the viewer."""
+
+
+@dataclass
+class PlanningConfig:
+    """Planning box and speed model."""
+
+    q_min: list[float] | None = None
+    """Lower corner of the planning box (rad); default: the joint lower limits."""
+    q_max: list[float] | None = None
+    """Upper corner of the planning box (rad); default: the joint upper limits."""
+    d_min: float = 0.01
+    """Speed-model lower clip (m); also the robot-environment collision margin."""
+    d_max: float = 0.1
+    """Speed-model saturation distance (m): S* = clip(d, d_min, d_max) / d_max."""
+    path_resolution: float = 0.005
+    """Spacing (rad, max-norm over joints) at which paths are checked exactly."""
+
+
+@dataclass
+class SceneConfig:
+    """A parsed scene file."""
+
+    name: str
+    path: Path
+    description: str
+    robot: RobotConfig
+    planning: PlanningConfig
+    directives: list[dict[str, Any]]
+    training: dict[str, Any] = field(default_factory=dict)
+    text: str = ""
+    """The file's raw text (hashed to identify the scene)."""
+
+
+def _typed(cls, data: Any, where: str):
+    if not isinstance(data, dict):
+        raise SceneError(f"{where}: expected a mapping, got {type(data).__name__}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise SceneError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(names)}")
+    try:
+        return cls(**data)
+    except TypeError as exc:
+        raise SceneError(f"{where}: {exc}") from None
+
+
+def _check_vector(value, where: str) -> None:
+    if value is None:
+        return
+    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in value):
+        raise SceneError(f"{where}: expected a list of finite numbers")
+
+
+def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
+    """Parse and validate a scene file.
+
+    Args:
+        path: the YAML file.
+        name: the scene's name (default: the file stem).
+
+    Raises:
+        SceneError: the file is missing, not YAML, or malformed.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(f"scene file not found: {path}")
+    text = path.read_text()
+    try:
+        data = yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        first = str(exc).splitlines()[0] if str(exc) else "parse error"
+        raise SceneError(f"{path}: not valid YAML ({first})") from None
+    if not isinstance(data, dict):
+        raise SceneError(f"{path}: expected a mapping at the top level")
+    allowed = {"description", "robot", "planning", "training", "directives"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise SceneError(f"{path}: unknown top-level key(s) {unknown}; allowed: {sorted(allowed)}")
+    for key in ("robot", "directives"):
+        if key not in data:
+            raise SceneError(f"{path}: missing required key '{key}'")
+    robot = _typed(RobotConfig, data["robot"], f"{path}: robot")
+    if not isinstance(robot.model_instance, str) or not robot.model_instance:
+        raise SceneError(f"{path}: robot.model_instance must be a non-empty string")
+    planning = _typed(PlanningConfig, data.get("planning") or {}, f"{path}: planning")
+    _check_vector(planning.q_min, f"{path}: planning.q_min")
+    _check_vector(planning.q_max, f"{path}: planning.q_max")
+    for key in ("d_min", "d_max", "path_resolution"):
+        value = getattr(planning, key)
+        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise SceneError(f"{path}: planning.{key} must be a positive number, got {value!r}")
+    if planning.d_min >= planning.d_max:
+        raise SceneError(f"{path}: planning.d_min ({planning.d_min}) must be below d_max ({planning.d_max})")
+    directives = data["directives"]
+    if not isinstance(directives, list) or not directives or not all(isinstance(d, dict) for d in directives):
+        raise SceneError(f"{path}: 'directives' must be a non-empty list of Drake model directives")
+    training = data.get("training") or {}
+    if not isinstance(training, dict):
+        raise SceneError(f"{path}: 'training' must be a mapping")
+    return SceneConfig(
+        name=name or path.stem,
+        path=path.resolve(),
+        description=str(data.get("description", "")).strip(),
+        robot=robot,
+        planning=planning,
+        directives=directives,
+        training=training,
+        text=text,
+    )

@@ -1,0 +1,444 @@
+"""The scene: one robot in one environment, with Drake as the single source of truth.
+
+``Scene.load(name_or_path)`` builds a MultibodyPlant + SceneGraph from the scene file's
+model directives and wraps Drake's ``SceneGraphCollisionChecker`` for batched collision
+checks, exact clearances, sampling and path validation.
+
+Conventions:
+    * ``q``: joint positions in radians, shape ``(dof,)`` or ``(B, dof)``.
+    * ``x``: the same configuration normalized into the network's box [-0.5, 0.5]^dof,
+      ``q = center + x * (q_max - q_min)``.
+    * "free": no self-contact and at least ``d_min`` from the environment (the checker
+      pads robot-environment pairs by ``d_min``), the notion used by every planner here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pc_drake.errors import ConfigurationError, SceneError
+from pc_drake.paths import SYSTEMS_DIR
+from pc_drake.scene.assets import configure_package_map
+from pc_drake.scene.config import SceneConfig, dump_directives, load_scene_config
+
+__all__ = ["Scene", "Clearance", "PathCheck", "list_scenes"]
+
+# Clearances further than this are reported as this value (m): "far from everything".
+DEFAULT_INFLUENCE = 0.5
+
+
+@dataclass
+class Clearance:
+    """Exact signed distances (m) for a batch of configurations, each of shape ``(B,)``.
+
+    ``environment``: robot to obstacles; ``self``: robot to itself over the pairs that are
+    not filtered (adjacent links and SRDF pairs are). Values above the query's influence
+    distance are reported as the influence distance.
+    """
+
+    environment: np.ndarray
+    self: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        return np.minimum(self.environment, self.self)
+
+
+@dataclass
+class PathCheck:
+    """Result of an exact path check."""
+
+    free: bool
+    first_collision: int | None
+    """Index of the first densified sample in collision (None if free)."""
+    segment: int | None
+    """Index ``i`` of the path segment ``path[i] -> path[i+1]`` that holds it."""
+    num_checked: int
+
+
+def list_scenes() -> list[str]:
+    """Names of the built-in scenes (files in ``systems/``)."""
+    return sorted(p.stem for p in SYSTEMS_DIR.glob("*.yaml"))
+
+
+def _resolve_scene_path(name_or_path: str | Path) -> tuple[Path, str]:
+    text = str(name_or_path)
+    candidate = Path(text)
+    if text.endswith((".yaml", ".yml")) or candidate.is_file():
+        return candidate, candidate.stem
+    builtin = SYSTEMS_DIR / f"{text}.yaml"
+    if builtin.is_file():
+        return builtin, text
+    raise SceneError(f"unknown scene {text!r}; built-in scenes: {', '.join(list_scenes())} (or pass a .yaml path)")
+
+
+def _file_urls(directives: list[dict]) -> list[str]:
+    urls = []
+    for item in directives:
+        add_model = item.get("add_model") if isinstance(item, dict) else None
+        if isinstance(add_model, dict) and "file" in add_model:
+            urls.append(str(add_model["file"]))
+    return urls
+
+
+class Scene:
+    """A robot in an environment, built from a scene file.
+
+    Use ``Scene.load("ur5_single_cabinet")`` or ``Scene.load("my_scene.yaml")``.
+    """
+
+    def __init__(self, config: SceneConfig):
+        from pydrake.planning import SceneGraphCollisionChecker
+
+        self.config = config
+        self.name = config.name
+        builder, self._parser = _start_builder(config)
+        plant = builder.plant()
+        if not plant.HasModelInstanceNamed(config.robot.model_instance):
+            raise SceneError(f"{config.path}: robot.model_instance {config.robot.model_instance!r} is not in the directives")
+        self.robot_instance = plant.GetModelInstanceByName(config.robot.model_instance)
+        plant.Finalize()
+        if plant.num_positions() != plant.num_positions(self.robot_instance):
+            raise SceneError(
+                f"{config.path}: the plant has {plant.num_positions()} positions but the robot only "
+                f"{plant.num_positions(self.robot_instance)}; weld every other model to the world"
+            )
+        if plant.num_positions() == 0:
+            raise SceneError(f"{config.path}: the robot has no joints to plan for")
+        self.diagram = builder.Build()
+        self.plant = plant
+        self.dof = plant.num_positions()
+        self.joint_names = self._joint_names()
+        self._set_box()
+        self.d_min = float(config.planning.d_min)
+        self.d_max = float(config.planning.d_max)
+        self.path_resolution = float(config.planning.path_resolution)
+        # edge_step_size is mandatory: without it the checker aborts the process.
+        self.checker = SceneGraphCollisionChecker(
+            model=self.diagram,
+            robot_model_instances=[self.robot_instance],
+            edge_step_size=self.path_resolution,
+            env_collision_padding=self.d_min,
+            self_collision_padding=0.0,
+        )
+        self.disabled_pairs = self._apply_srdf()
+        self.end_effector = config.robot.end_effector
+        self._hash: str | None = None
+
+    # ----------------------------------------------------------------- loading
+    @classmethod
+    def load(cls, name_or_path: str | Path) -> "Scene":
+        """Load a built-in scene by name or a scene file by path."""
+        path, name = _resolve_scene_path(name_or_path)
+        return cls(load_scene_config(path, name))
+
+    def _joint_names(self) -> list[str]:
+        names = [""] * self.dof
+        for index in self.plant.GetJointIndices(self.robot_instance):
+            joint = self.plant.get_joint(index)
+            for k in range(joint.num_positions()):
+                names[joint.position_start() + k] = joint.name() if joint.num_positions() == 1 else f"{joint.name()}[{k}]"
+        return names
+
+    def _set_box(self) -> None:
+        lower = np.asarray(self.plant.GetPositionLowerLimits(), dtype=float)
+        upper = np.asarray(self.plant.GetPositionUpperLimits(), dtype=float)
+        planning = self.config.planning
+        q_min = np.asarray(planning.q_min, dtype=float) if planning.q_min is not None else lower
+        q_max = np.asarray(planning.q_max, dtype=float) if planning.q_max is not None else upper
+        where = self.config.path
+        if q_min.shape != (self.dof,) or q_max.shape != (self.dof,):
+            raise SceneError(f"{where}: planning.q_min/q_max must have {self.dof} entries (the robot's DoF)")
+        if not (np.all(np.isfinite(q_min)) and np.all(np.isfinite(q_max))):
+            raise SceneError(f"{where}: the planning box must be finite (set planning.q_min/q_max)")
+        if np.any(q_min >= q_max):
+            raise SceneError(f"{where}: planning.q_min must be below q_max in every joint")
+        if np.any(q_min < lower - 1e-9) or np.any(q_max > upper + 1e-9):
+            raise SceneError(f"{where}: the planning box must lie inside the joint limits")
+        self.q_min, self.q_max = q_min, q_max
+        self.q_center = 0.5 * (q_min + q_max)
+        self.q_span = q_max - q_min
+
+    def _apply_srdf(self) -> list[tuple[str, str]]:
+        url = self.config.robot.srdf
+        if not url:
+            return []
+        try:
+            path = Path(self._parser.package_map().ResolveUrl(url)) if url.startswith("package://") else Path(url)
+            root = ET.parse(path).getroot()
+        except Exception as exc:
+            raise SceneError(f"{self.config.path}: cannot read robot.srdf {url!r}: {_first_line(exc)}") from None
+        pairs = []
+        for item in root.iter("disable_collisions"):
+            names = (item.get("link1"), item.get("link2"))
+            bodies = []
+            for link in names:
+                if not link or not self.plant.HasBodyNamed(link, self.robot_instance):
+                    raise SceneError(f"{path}: disable_collisions names unknown link {link!r}")
+                bodies.append(self.plant.GetBodyByName(link, self.robot_instance).index())
+            # Bodies welded to a named link (e.g. UR5's ee_link on wrist_3_link) move with
+            # it, so the pair's filter applies to the whole welded groups.
+            # Only the robot's own bodies: a base welded to the world must not drag the
+            # environment into the filter.
+            group_a = [b for b in self.plant.GetBodiesWeldedTo(self.plant.get_body(bodies[0]))
+                       if b.model_instance() == self.robot_instance]
+            group_b = [b for b in self.plant.GetBodiesWeldedTo(self.plant.get_body(bodies[1]))
+                       if b.model_instance() == self.robot_instance]
+            for body_a in group_a:
+                for body_b in group_b:
+                    if body_a.index() != body_b.index():
+                        self.checker.SetCollisionFilteredBetween(body_a.index(), body_b.index(), True)
+            pairs.append(names)  # type: ignore[arg-type]
+        return pairs
+
+    @property
+    def hash(self) -> str:
+        """SHA-256 of the scene file and every model file its directives load (16 hex digits)."""
+        if self._hash is None:
+            digest = hashlib.sha256(self.config.text.encode())
+            for url in _file_urls(self.config.directives):
+                try:
+                    path = Path(self._parser.package_map().ResolveUrl(url)) if "://" in url else Path(url)
+                    digest.update(path.read_bytes())
+                except Exception:
+                    digest.update(url.encode())
+            self._hash = digest.hexdigest()[:16]
+        return self._hash
+
+    # ------------------------------------------------------------- validation
+    def validate_q(self, q, *, name: str = "configuration", check_limits: bool = True) -> np.ndarray:
+        """Return ``q`` as a float array ``(dof,)`` or ``(B, dof)`` or raise ``ConfigurationError``."""
+        try:
+            arr = np.asarray(q, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigurationError(f"{name} must be numbers, got {q!r}") from None
+        if arr.ndim not in (1, 2) or arr.shape[-1] != self.dof:
+            raise ConfigurationError(f"{name} must have {self.dof} values for scene {self.name!r}, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ConfigurationError(f"{name} contains NaN or infinity")
+        if check_limits:
+            tol = 1e-9
+            bad = (arr < self.q_min - tol) | (arr > self.q_max + tol)
+            if np.any(bad):
+                row = np.argwhere(bad)[0]
+                j = int(row[-1])
+                value = arr[tuple(row)]
+                raise ConfigurationError(
+                    f"{name}: joint {j} ({self.joint_names[j]}) = {value:.4g} is outside the planning box "
+                    f"[{self.q_min[j]:.4g}, {self.q_max[j]:.4g}]"
+                )
+        return arr
+
+    # ---------------------------------------------------------- normalization
+    def to_normalized(self, q) -> np.ndarray:
+        """Joint positions (rad) -> network box [-0.5, 0.5]^dof."""
+        return (np.asarray(q, dtype=float) - self.q_center) / self.q_span
+
+    def from_normalized(self, x) -> np.ndarray:
+        """Network box [-0.5, 0.5]^dof -> joint positions (rad)."""
+        return self.q_center + np.asarray(x, dtype=float) * self.q_span
+
+    # ------------------------------------------------------------- collisions
+    def is_free(self, q, *, parallel: bool = True) -> np.ndarray | bool:
+        """Boolean collision check (self-contact or closer than ``d_min`` to obstacles = not free).
+
+        Args:
+            q: ``(dof,)`` or ``(B, dof)``; not limit-checked.
+        Returns:
+            a bool for one configuration, else a bool array ``(B,)``.
+        """
+        arr = self.validate_q(q, check_limits=False)
+        if arr.ndim == 1:
+            return bool(self.checker.CheckConfigCollisionFree(arr))
+        result = self.checker.CheckConfigsCollisionFree(list(arr), parallelize=parallel)
+        return np.asarray(result, dtype=bool)
+
+    def clearance(self, q, *, influence: float = DEFAULT_INFLUENCE, workers: int | None = None) -> Clearance:
+        """Exact signed distances from Drake's geometry queries (see ``Clearance``).
+
+        Args:
+            q: ``(dof,)`` or ``(B, dof)`` configurations.
+            influence: distances above this (m) are not computed and reported as ``influence``.
+            workers: worker processes for large batches (default: all cores for B >= 2000).
+        """
+        from pc_drake.scene.clearance import batched_clearance
+
+        arr = np.atleast_2d(self.validate_q(q, check_limits=False))
+        env, slf = batched_clearance(self, arr, influence=influence, workers=workers)
+        return Clearance(environment=env, self=slf)
+
+    def _clearance_serial(self, q: np.ndarray, influence: float) -> tuple[np.ndarray, np.ndarray]:
+        from pydrake.planning import RobotCollisionType
+
+        n = len(q)
+        env = np.full(n, influence)
+        slf = np.full(n, influence)
+        d_pad = self.d_min  # the checker reports distances minus padding; add it back
+        for i in range(n):
+            result = self.checker.CalcRobotClearance(q[i], influence)
+            if result.size() == 0:
+                continue
+            dist = np.asarray(result.distances())
+            types = np.asarray([t == RobotCollisionType.kEnvironmentCollision for t in result.collision_types()])
+            if types.any():
+                env[i] = min(influence, float(dist[types].min()) + d_pad)
+            if (~types).any():
+                slf[i] = min(influence, float(dist[~types].min()))
+        return env, slf
+
+    def speed(self, q, *, workers: int | None = None) -> np.ndarray:
+        """Ground-truth speed S*(q) = clip(d_env, d_min, d_max) / d_max, shape ``(B,)``."""
+        clear = self.clearance(q, influence=self.d_max * 1.5, workers=workers)
+        # Self-contact makes a configuration as slow as touching an obstacle.
+        distance = np.where(clear.self < 0.0, self.d_min, clear.environment)
+        return speed_from_distance(distance, self.d_min, self.d_max)
+
+    # --------------------------------------------------------------- sampling
+    def sample_uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` configurations uniform in the planning box, shape ``(n, dof)``."""
+        return self.q_min + rng.random((n, self.dof)) * self.q_span
+
+    def sample_free(self, n: int, rng: np.random.Generator, *, max_tries: int = 200) -> np.ndarray:
+        """``n`` free configurations, uniform over the free part of the planning box."""
+        out: list[np.ndarray] = []
+        have = 0
+        for _ in range(max_tries):
+            batch = self.sample_uniform(max(64, 2 * (n - have)), rng)
+            free = batch[self.is_free(batch)]
+            out.append(free)
+            have += len(free)
+            if have >= n:
+                return np.concatenate(out)[:n]
+        raise SceneError(f"scene {self.name!r}: could not sample {n} free configurations (the box is almost all obstacle)")
+
+    def sample_pairs(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` random (start, goal) pairs of free configurations, each ``(n, dof)``."""
+        both = self.sample_free(2 * n, rng)
+        return both[:n], both[n:]
+
+    # ------------------------------------------------------------------ paths
+    def densify(self, path, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Linearly densify waypoints so consecutive samples are at most ``resolution`` apart (L2, rad).
+
+        Returns:
+            (samples ``(M, dof)``, segment index of each sample ``(M,)``).
+        """
+        path = np.atleast_2d(np.asarray(path, dtype=float))
+        res = self.path_resolution if resolution is None else float(resolution)
+        if res <= 0:
+            raise ConfigurationError("path resolution must be positive")
+        pieces, segs = [path[:1]], [np.zeros(1, dtype=int)]
+        for i in range(len(path) - 1):
+            a, b = path[i], path[i + 1]
+            steps = max(1, int(np.ceil(np.linalg.norm(b - a) / res)))
+            t = np.arange(1, steps + 1)[:, None] / steps
+            pieces.append(a + t * (b - a))
+            segs.append(np.full(steps, i))
+        return np.concatenate(pieces), np.concatenate(segs)
+
+    def check_path(self, path, resolution: float | None = None) -> PathCheck:
+        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``)."""
+        path = self.validate_q(np.atleast_2d(path), name="path", check_limits=False)
+        samples, segs = self.densify(path, resolution)
+        free = self.is_free(samples)
+        if np.all(free):
+            return PathCheck(True, None, None, len(samples))
+        first = int(np.argmin(free))
+        return PathCheck(False, first, int(segs[first]), len(samples))
+
+    def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:
+        """For ``(B, dof)`` endpoint arrays, whether each straight segment leaves free space, ``(B,)``."""
+        res = self.path_resolution if resolution is None else float(resolution)
+        q_a, q_b = np.atleast_2d(q_a), np.atleast_2d(q_b)
+        steps = np.maximum(1, np.ceil(np.linalg.norm(q_b - q_a, axis=1) / res).astype(int))
+        samples, owner = [], []
+        for i, k in enumerate(steps):
+            t = np.linspace(0.0, 1.0, k + 1)[:, None]
+            samples.append(q_a[i] + t * (q_b[i] - q_a[i]))
+            owner.append(np.full(k + 1, i))
+        free = self.is_free(np.concatenate(samples))
+        owner_arr = np.concatenate(owner)
+        collides = np.zeros(len(q_a), dtype=bool)
+        np.logical_or.at(collides, owner_arr, ~free)
+        return collides
+
+    @staticmethod
+    def path_length(path) -> float:
+        """Sum of L2 distances between consecutive waypoints (same units as ``path``)."""
+        path = np.atleast_2d(np.asarray(path, dtype=float))
+        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+
+    def path_length_normalized(self, path) -> float:
+        """Path length in the network's normalized units."""
+        return self.path_length(self.to_normalized(path))
+
+    # ------------------------------------------------------------- kinematics
+    def torch_kinematics(self, *, device="cpu", dtype=None):
+        """A ``TorchKinematics`` built from this plant (see ``pc_drake.scene.kinematics``)."""
+        from pc_drake.scene.kinematics import TorchKinematics
+
+        return TorchKinematics.from_scene(self, device=device, dtype=dtype)
+
+    def body_poses(self, q) -> dict[str, np.ndarray]:
+        """Drake's world poses of the robot bodies at one configuration: name -> 4x4 matrix."""
+        q = self.validate_q(q, check_limits=False)
+        context = self.plant.CreateDefaultContext()
+        self.plant.SetPositions(context, q)
+        poses = {}
+        for index in self.plant.GetBodyIndices(self.robot_instance):
+            body = self.plant.get_body(index)
+            poses[body.name()] = self.plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4()
+        return poses
+
+    def make_builder(self, time_step: float = 0.0):
+        """A fresh ``RobotDiagramBuilder`` holding this scene's models (for viewers and simulation)."""
+        return _start_builder(self.config, time_step)
+
+    def summary(self) -> dict:
+        """Name, robot, DoF and description, for listings."""
+        return {
+            "name": self.name,
+            "robot": self.config.robot.model_instance,
+            "dof": self.dof,
+            "description": self.config.description,
+        }
+
+
+def _start_builder(config: SceneConfig, time_step: float = 0.0):
+    """A ``RobotDiagramBuilder`` with the scene's directives loaded (plant not finalized)."""
+    from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
+    from pydrake.planning import RobotDiagramBuilder
+
+    builder = RobotDiagramBuilder(time_step=time_step)
+    parser = builder.parser()
+    configure_package_map(parser)
+    try:
+        directives = LoadModelDirectivesFromString(dump_directives(config.directives))
+        ProcessModelDirectives(directives, builder.plant(), parser)
+    except Exception as exc:  # Drake raises RuntimeError with a long message
+        raise SceneError(f"{config.path}: Drake could not load the directives: {_first_line(exc)}") from None
+    return builder, parser
+
+
+def speed_from_distance(distance, d_min: float, d_max: float):
+    """The speed model S* = clip(d, d_min, d_max) / d_max (numpy or torch)."""
+    try:
+        import torch
+
+        if isinstance(distance, torch.Tensor):
+            return distance.clamp(d_min, d_max) / d_max
+    except ImportError:  # pragma: no cover
+        pass
+    return np.clip(distance, d_min, d_max) / d_max
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    text = re.sub(r"\s+", " ", text.splitlines()[0] if text else type(exc).__name__)
+    return text[:300]

@@ -1,0 +1,79 @@
+"""Meshcat views of a scene: the robot at a configuration, optional paths, saved as HTML.
+
+Meshcat always binds to localhost on a free port (never all interfaces).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["make_meshcat", "SceneViewer"]
+
+
+def make_meshcat():
+    """A Drake ``Meshcat`` bound to localhost on a free port."""
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    params = MeshcatParams()
+    params.host = "localhost"
+    params.port = 0
+    return Meshcat(params)
+
+
+class SceneViewer:
+    """A scene drawn in meshcat: robot, environment, end-effector paths.
+
+    Args:
+        scene: a ``Scene``.
+        meshcat: an existing ``Meshcat`` (default: a new one on localhost).
+    """
+
+    def __init__(self, scene, *, meshcat=None):
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+
+        self.scene = scene
+        self.meshcat = meshcat or make_meshcat()
+        builder, _ = scene.make_builder()
+        builder.plant().Finalize()
+        params = MeshcatVisualizerParams()
+        params.role = Role.kIllustration
+        MeshcatVisualizer.AddToBuilder(builder.builder(), builder.scene_graph(), self.meshcat, params)
+        self.diagram = builder.Build()
+        self.plant = self.diagram.plant()
+        self.context = self.diagram.CreateDefaultContext()
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+
+    def show(self, q) -> None:
+        """Draw the robot at configuration ``q`` (rad)."""
+        q = self.scene.validate_q(q, check_limits=False)
+        self.plant.SetPositions(self.plant_context, q)
+        self.diagram.ForcedPublish(self.context)
+
+    def end_effector_points(self, path, body: str | None = None) -> np.ndarray:
+        """World positions ``(3, N)`` of the end-effector body along a path ``(N, dof)``."""
+        name = body or self.scene.end_effector
+        if name is None:
+            raise ValueError("the scene names no robot.end_effector")
+        frame = self.plant.GetFrameByName(name, self.scene.robot_instance) if self.plant.HasFrameNamed(
+            name, self.scene.robot_instance) else self.plant.GetBodyByName(name, self.scene.robot_instance).body_frame()
+        ctx = self.plant.CreateDefaultContext()
+        points = []
+        for q in np.atleast_2d(path):
+            self.plant.SetPositions(ctx, q)
+            points.append(frame.CalcPoseInWorld(ctx).translation())
+        return np.asarray(points).T
+
+    def draw_path(self, path, *, name: str = "path", rgba=(0.1, 0.8, 0.2, 1.0), line_width: float = 4.0) -> None:
+        """Draw the end-effector trace of a joint-space path as a line."""
+        from pydrake.geometry import Rgba
+
+        self.meshcat.SetLine(f"/pc_drake/{name}", self.end_effector_points(path), line_width, Rgba(*rgba))
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write the current view as a self-contained HTML page (``Meshcat.StaticHtml``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self.meshcat.StaticHtml())
+        return path

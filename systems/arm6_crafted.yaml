@@ -1,0 +1,21 @@
+description: custom 6-DoF capsule arm on a table between pillars, facing a wall with a window
+robot:
+  model_instance: arm6
+  end_effector: link6
+planning:
+  d_min: 0.01
+  d_max: 0.1
+  path_resolution: 0.01
+directives:
+  - add_model:
+      name: arm6
+      file: package://pc_drake/robots/arm6.sdf
+  - add_weld:
+      parent: world
+      child: arm6::base
+  - add_model:
+      name: crafted
+      file: package://pc_drake/environments/crafted.sdf
+  - add_weld:
+      parent: world
+      child: crafted::base
