@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import re
 import sys
 from typing import Callable
 
@@ -103,6 +104,49 @@ def _cmd_view(args) -> int:
     return 0
 
 
+@command("train")
+def _cmd_train(args) -> int:
+    from pc_drake.training.run import train
+
+    scene = _scene(args)
+    overrides = {}
+    if args.batch_size:
+        overrides["batch_size"] = args.batch_size
+    if args.pairs:
+        overrides["data"] = {"num_pairs": args.pairs}
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
+                           out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device)
+    ev = manifest["evaluation"]
+    print(f"wrote {path}: {manifest['training']['steps']} steps in {manifest['training']['wall_time_s'] / 60:.1f} min; "
+          f"on {ev['pairs']} test pairs SR {ev['adaptive']['sr']:.1%} CSR {ev['adaptive']['csr']:.1%} "
+          f"(without adaptive replanning SR {ev['no_adaptive']['sr']:.1%} CSR {ev['no_adaptive']['csr']:.1%})")
+    return 0
+
+
+@command("plan")
+def _cmd_plan(args) -> int:
+    from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
+
+    scene = _scene(args)
+    q_start = scene.validate_q(parse_vector(args.start, "--start"), name="--start")
+    q_goal = scene.validate_q(parse_vector(args.goal, "--goal"), name="--goal")
+    planner = TimeFieldPlanner.load(scene, args.method, path=args.model,
+                                    config=PlannerConfig(adaptive=not args.no_adaptive))
+    result = planner.plan(q_start, q_goal)
+    if result.reason in ("start is in collision", "goal is in collision"):
+        raise ConfigurationError(result.reason)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        state = "success" if result.success else f"FAILED ({result.reason})"
+        print(f"{scene.name}: {state}; {len(result.path)} waypoints, length {result.length:.3f} rad, "
+              f"{result.time_s * 1e3:.1f} ms, {result.iterations} iterations, adaptive replanning "
+              f"{'used' if result.replanned else 'not needed'}")
+    return 0 if result.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pc-drake", description="PC-Planner neural motion planning on Drake")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -120,6 +164,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--q", nargs="+", help="joint positions (rad); default: zero clipped to the box")
     p.add_argument("--html", required=True, help="output HTML file")
 
+    p = sub.add_parser("train", help="train a time field (pc, ntfields or pntfields)")
+    p.add_argument("scene")
+    p.add_argument("--method", default="pc", choices=["pc", "ntfields", "pntfields"])
+    p.add_argument("--minutes", type=float, help="wall-clock budget")
+    p.add_argument("--steps", type=int, help="optimizer steps (upper bound with --minutes)")
+    p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint")
+    p.add_argument("--batch-size", type=int)
+    p.add_argument("--pairs", type=int, help="number of training pairs")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--out", help="model file (default models/<scene>/<method>.pt)")
+    p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>)")
+    p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
+
+    p = sub.add_parser("plan", help="plan one query with a trained time field")
+    p.add_argument("scene")
+    p.add_argument("--start", nargs="+", required=True)
+    p.add_argument("--goal", nargs="+", required=True)
+    p.add_argument("--method", default="pc")
+    p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
+    p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
+    p.add_argument("--json", action="store_true")
+
     for register in _EXTRA_PARSERS:
         register(sub)
     return parser
@@ -132,6 +198,9 @@ _EXTRA_PARSERS: list[Callable] = []
 def main(argv: list[str] | None = None) -> int:
     _quiet_drake()
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # "-0.1,0.2" would read as an option: a leading space keeps it a value (parse_vector strips it)
+    argv = [" " + a if re.match(r"^-\.?\d", a) else a for a in argv]
     args = parser.parse_args(argv)
     try:
         return COMMANDS[args.command](args)

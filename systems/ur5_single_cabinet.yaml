@@ -16,8 +16,10 @@ directives:
   - add_weld:
       parent: world
       child: ur5::base_link
+      # mounted 12 cm above the floor: on the floor itself the shoulder and the upper arm's
+      # root stay a constant 4-5 cm from it, which would cap every clearance below d_max
       X_PC:
-        translation: [0.0, 0.0, 0.02]
+        translation: [0.0, 0.0, 0.12]
   - add_model:
       name: floor
       file: package://pc_drake/environments/floor.sdf

@@ -2,7 +2,7 @@
 
 Drake 1.51 reads neither STL (collision) nor COLLADA (visual) meshes. On first use we
 copy the robot description files of example-robot-data into a per-user cache folder,
-converting every STL mesh to OBJ and every DAE mesh to binary glTF (which keeps the
+converting every STL mesh to OBJ and every DAE mesh to embedded glTF (which keeps the
 materials, so meshcat shows the real colours) with trimesh, and rewriting the mesh
 references of the URDF files. That cache folder is registered in Drake's package map
 under the original package name ``example-robot-data``, so model directives use the
@@ -23,6 +23,7 @@ from pc_drake.paths import MODELS_DIR, cache_dir
 __all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map"]
 
 _ERD = "example-robot-data"
+_CONVERSION = "v2"  # bump when the conversion changes, so old caches are rebuilt
 # Each URDF of example-robot-data welds its base to a link named "world"; Drake would
 # weld it at the origin by itself. We drop that joint so a scene places the robot with
 # an explicit ``add_weld``.
@@ -49,9 +50,9 @@ def _convert_mesh(src: Path, dst: Path) -> None:
     if src.suffix.lower() == ".stl":
         mesh = trimesh.load(src, force="mesh")
         mesh.export(tmp, file_type="obj")
-    else:  # .dae -> .glb keeps materials and colours
+    else:  # .dae -> self-contained .gltf keeps materials and colours (Meshcat draws .gltf, not .glb)
         scene = trimesh.load(src)
-        scene.export(tmp, file_type="glb")
+        tmp.write_text(trimesh.exchange.gltf.export_gltf(scene, embed_buffers=True)["model.gltf"].decode())
     tmp.replace(dst)  # atomic: a concurrent reader never sees half a file
 
 
@@ -65,7 +66,7 @@ def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
     """
     src_root = example_robot_data_root()
     version = importlib.metadata.version(_ERD)
-    dst_root = cache_dir("example-robot-data", version)
+    dst_root = cache_dir("example-robot-data", f"{version}-{_CONVERSION}")
     src = src_root / "robots" / robot_dir
     dst = dst_root / "robots" / robot_dir
     if not src.is_dir():
@@ -81,11 +82,11 @@ def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
         if suffix == ".stl":
             _convert_mesh(path, (dst / rel).with_suffix(".obj"))
         elif suffix == ".dae":
-            _convert_mesh(path, (dst / rel).with_suffix(".glb"))
+            _convert_mesh(path, (dst / rel).with_suffix(".gltf"))
         elif suffix == ".urdf":
             text = path.read_text()
             text = re.sub(r"(filename=\"[^\"]+)\.stl\"", r'\1.obj"', text, flags=re.I)
-            text = re.sub(r"(filename=\"[^\"]+)\.dae\"", r'\1.glb"', text, flags=re.I)
+            text = re.sub(r"(filename=\"[^\"]+)\.dae\"", r'\1.gltf"', text, flags=re.I)
             text = _WORLD_JOINT.sub("", text)
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
             (dst / rel).write_text(text)

@@ -1,26 +1,30 @@
 """Batched exact clearance on both cores.
 
 Drake's ``CalcRobotClearance`` holds the GIL, so threads do not help; large batches are
-split over worker processes, each of which loads the same scene file once (spawned, not
-forked: Drake's OpenMP pool does not survive a fork). Small batches run in-process.
+split over worker processes. The workers are plain ``python -m pc_drake.scene.clearance``
+subprocesses that load the same scene file once and then answer requests over their
+stdin/stdout pipes: unlike multiprocessing's spawn they never re-import the caller's
+``__main__`` (so scripts and notebooks need no ``if __name__ == "__main__"`` guard), and
+unlike fork they do not inherit Drake's thread pools. Small batches run in-process.
 """
 
 from __future__ import annotations
 
 import atexit
 import os
-from concurrent.futures import ProcessPoolExecutor
-import multiprocessing as mp
+import pickle
+import struct
+import subprocess
+import sys
 
 import numpy as np
 
-__all__ = ["batched_clearance", "default_workers"]
+__all__ = ["batched_clearance", "default_workers", "PARALLEL_THRESHOLD"]
 
-# Below this many configurations the pool's start-up (a few seconds) is not worth it.
+# Below this many configurations the workers' start-up (a few seconds, once) is not worth it.
 PARALLEL_THRESHOLD = 2000
 
-_POOLS: dict[tuple[str, int], ProcessPoolExecutor] = {}
-_WORKER_SCENE = None
+_WORKERS: dict[tuple[str, str], list[subprocess.Popen]] = {}
 
 
 def default_workers() -> int:
@@ -31,35 +35,45 @@ def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def _init_worker(path: str, name: str) -> None:
-    global _WORKER_SCENE
-    from pc_drake.scene.config import load_scene_config
-    from pc_drake.scene.scene import Scene
-
-    _WORKER_SCENE = Scene(load_scene_config(path, name))
-
-
-def _work(args):
-    q, influence = args
-    return _WORKER_SCENE._clearance_serial(q, influence)
+def _send(stream, obj) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(struct.pack("<Q", len(data)))
+    stream.write(data)
+    stream.flush()
 
 
-def _pool(scene, workers: int) -> ProcessPoolExecutor:
-    key = (str(scene.config.path), workers)
-    if key not in _POOLS:
-        ctx = mp.get_context("spawn")
-        _POOLS[key] = ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, initializer=_init_worker,
-            initargs=(str(scene.config.path), scene.name),
-        )
-    return _POOLS[key]
+def _recv(stream):
+    header = stream.read(8)
+    if len(header) < 8:
+        raise EOFError("clearance worker closed its pipe")
+    (size,) = struct.unpack("<Q", header)
+    return pickle.loads(stream.read(size))
+
+
+def _workers(scene, count: int) -> list[subprocess.Popen]:
+    key = (str(scene.config.path), scene.name)
+    procs = [p for p in _WORKERS.get(key, []) if p.poll() is None]
+    while len(procs) < count:
+        env = dict(os.environ, PC_DRAKE_WORKERS="1", OMP_NUM_THREADS="1")
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "pc_drake.scene.clearance", str(scene.config.path), scene.name],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
+        ))
+    _WORKERS[key] = procs
+    return procs[:count]
 
 
 @atexit.register
-def _shutdown() -> None:  # pragma: no cover - process exit
-    for pool in _POOLS.values():
-        pool.shutdown(wait=False, cancel_futures=True)
-    _POOLS.clear()
+def shutdown_workers() -> None:
+    """Stop every clearance worker (also run at interpreter exit)."""
+    for procs in _WORKERS.values():
+        for proc in procs:
+            try:
+                proc.stdin.close()
+                proc.wait(timeout=5)
+            except Exception:  # pragma: no cover - best effort at exit
+                proc.kill()
+    _WORKERS.clear()
 
 
 def batched_clearance(scene, q: np.ndarray, *, influence: float, workers: int | None = None):
@@ -67,6 +81,38 @@ def batched_clearance(scene, q: np.ndarray, *, influence: float, workers: int | 
     workers = default_workers() if workers is None else max(1, int(workers))
     if workers == 1 or len(q) < PARALLEL_THRESHOLD:
         return scene._clearance_serial(q, influence)
-    chunks = np.array_split(q, workers * 4)
-    results = list(_pool(scene, workers).map(_work, [(c, influence) for c in chunks]))
+    procs = _workers(scene, workers)
+    chunks = np.array_split(q, workers)
+    for proc, chunk in zip(procs, chunks):
+        _send(proc.stdin, (chunk, influence))
+    results = []
+    for proc in procs:
+        reply = _recv(proc.stdout)
+        if isinstance(reply, str):
+            raise RuntimeError(f"clearance worker failed: {reply}")
+        results.append(reply)
     return np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results])
+
+
+def _serve(path: str, name: str) -> None:
+    from pc_drake.scene.config import load_scene_config
+    from pc_drake.scene.scene import Scene
+
+    scene = Scene(load_scene_config(path, name))
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    while True:
+        try:
+            q, influence = _recv(stdin)
+        except EOFError:
+            return
+        try:
+            _send(stdout, scene._clearance_serial(q, influence))
+        except Exception as exc:  # report, keep serving
+            _send(stdout, f"{type(exc).__name__}: {exc}")
+
+
+if __name__ == "__main__":
+    import logging
+
+    logging.getLogger("drake").setLevel(logging.WARNING)
+    _serve(sys.argv[1], sys.argv[2])

@@ -7,6 +7,7 @@ A scene file (``systems/<name>.yaml``) is YAML with these top-level keys::
       model_instance: ur5          # the directives' model instance that is the robot
       srdf: package://...          # optional: its <disable_collisions> pairs are filtered
       end_effector: tool0          # optional: body drawn as a path in the viewer
+      filtered_pairs: [[a, b]]     # optional: extra collision filters (see RobotConfig)
     planning:
       q_min: [...]                 # optional: the planning box (default: joint limits)
       q_max: [...]
@@ -73,6 +74,10 @@ class RobotConfig:
     """Optional SRDF (package URL or path) whose ``disable_collisions`` pairs are filtered."""
     end_effector: str | None = None
     """Optional body name traced as the end-effector path in the viewer."""
+    filtered_pairs: list | None = None
+    """Extra collision filters ``[[body, body], ...]`` (robot link names or ``model::body``),
+    for pairs whose distance is constant by construction (e.g. a link turning on the base
+    at a fixed height above the floor), which would otherwise cap every clearance."""
 
 
 @dataclass
@@ -88,7 +93,7 @@ class PlanningConfig:
     d_max: float = 0.1
     """Speed-model saturation distance (m): S* = clip(d, d_min, d_max) / d_max."""
     path_resolution: float = 0.005
-    """Spacing (rad, max-norm over joints) at which paths are checked exactly."""
+    """Spacing (rad, L2 over joints) at which paths are checked exactly."""
 
 
 @dataclass
@@ -119,10 +124,22 @@ def _typed(cls, data: Any, where: str):
         raise SceneError(f"{where}: {exc}") from None
 
 
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _resolve_files(directives: list, base: Path) -> None:
+    """``file:`` entries without a URL scheme are paths relative to the scene file."""
+    for item in directives:
+        add_model = item.get("add_model") if isinstance(item, dict) else None
+        if isinstance(add_model, dict) and isinstance(add_model.get("file"), str) and "://" not in add_model["file"]:
+            add_model["file"] = "file://" + str((base / add_model["file"]).resolve())
+
+
 def _check_vector(value, where: str) -> None:
     if value is None:
         return
-    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in value):
+    if not isinstance(value, list) or not all(_is_number(v) and math.isfinite(v) for v in value):
         raise SceneError(f"{where}: expected a list of finite numbers")
 
 
@@ -139,7 +156,10 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
     path = Path(path)
     if not path.is_file():
         raise SceneError(f"scene file not found: {path}")
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(f"{path}: cannot read the scene file ({type(exc).__name__})") from None
     try:
         data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
@@ -162,13 +182,16 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
     _check_vector(planning.q_max, f"{path}: planning.q_max")
     for key in ("d_min", "d_max", "path_resolution"):
         value = getattr(planning, key)
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        if not _is_number(value) or not math.isfinite(value) or value <= 0:
             raise SceneError(f"{path}: planning.{key} must be a positive number, got {value!r}")
     if planning.d_min >= planning.d_max:
         raise SceneError(f"{path}: planning.d_min ({planning.d_min}) must be below d_max ({planning.d_max})")
     directives = data["directives"]
     if not isinstance(directives, list) or not directives or not all(isinstance(d, dict) for d in directives):
         raise SceneError(f"{path}: 'directives' must be a non-empty list of Drake model directives")
+    _resolve_files(directives, path.resolve().parent)
+    if robot.srdf and "://" not in robot.srdf:
+        robot.srdf = str((path.resolve().parent / robot.srdf).resolve())
     training = data.get("training") or {}
     if not isinstance(training, dict):
         raise SceneError(f"{path}: 'training' must be a mapping")

@@ -127,7 +127,7 @@ class Scene:
             env_collision_padding=self.d_min,
             self_collision_padding=0.0,
         )
-        self.disabled_pairs = self._apply_srdf()
+        self.disabled_pairs = self._apply_srdf() + self._apply_filtered_pairs()
         self.end_effector = config.robot.end_effector
         self._hash: str | None = None
 
@@ -165,12 +165,39 @@ class Scene:
         self.q_center = 0.5 * (q_min + q_max)
         self.q_span = q_max - q_min
 
+    def _resolve_body(self, name: str):
+        if "::" in name:
+            model, body = name.split("::", 1)
+            if self.plant.HasModelInstanceNamed(model):
+                instance = self.plant.GetModelInstanceByName(model)
+                if self.plant.HasBodyNamed(body, instance):
+                    return self.plant.GetBodyByName(body, instance)
+        elif self.plant.HasBodyNamed(name, self.robot_instance):
+            return self.plant.GetBodyByName(name, self.robot_instance)
+        raise SceneError(f"{self.config.path}: robot.filtered_pairs names unknown body {name!r}")
+
+    def _apply_filtered_pairs(self) -> list[tuple[str, str]]:
+        pairs = []
+        for pair in self.config.robot.filtered_pairs or []:
+            if not isinstance(pair, list) or len(pair) != 2 or not all(isinstance(n, str) for n in pair):
+                raise SceneError(f"{self.config.path}: robot.filtered_pairs entries must be [body, body]")
+            a, b = (self._resolve_body(n) for n in pair)
+            self.checker.SetCollisionFilteredBetween(a.index(), b.index(), True)
+            pairs.append((pair[0], pair[1]))
+        return pairs
+
+    def _srdf_path(self) -> Path:
+        url = self.config.robot.srdf
+        if url.startswith("package://"):
+            return Path(self._parser.package_map().ResolveUrl(url))
+        return Path(url[len("file://"):] if url.startswith("file://") else url)
+
     def _apply_srdf(self) -> list[tuple[str, str]]:
         url = self.config.robot.srdf
         if not url:
             return []
         try:
-            path = Path(self._parser.package_map().ResolveUrl(url)) if url.startswith("package://") else Path(url)
+            path = self._srdf_path()
             root = ET.parse(path).getroot()
         except Exception as exc:
             raise SceneError(f"{self.config.path}: cannot read robot.srdf {url!r}: {_first_line(exc)}") from None
@@ -202,9 +229,12 @@ class Scene:
         """SHA-256 of the scene file and every model file its directives load (16 hex digits)."""
         if self._hash is None:
             digest = hashlib.sha256(self.config.text.encode())
-            for url in _file_urls(self.config.directives):
+            urls = _file_urls(self.config.directives) + ([self.config.robot.srdf] if self.config.robot.srdf else [])
+            for url in urls:
                 try:
                     path = Path(self._parser.package_map().ResolveUrl(url)) if "://" in url else Path(url)
+                    if url == self.config.robot.srdf:
+                        path = self._srdf_path()
                     digest.update(path.read_bytes())
                 except Exception:
                     digest.update(url.encode())
@@ -421,7 +451,7 @@ def _start_builder(config: SceneConfig, time_step: float = 0.0):
     try:
         directives = LoadModelDirectivesFromString(dump_directives(config.directives))
         ProcessModelDirectives(directives, builder.plant(), parser)
-    except Exception as exc:  # Drake raises RuntimeError with a long message
+    except (Exception, SystemExit) as exc:  # RuntimeError, or SystemExit for a missing key
         raise SceneError(f"{config.path}: Drake could not load the directives: {_first_line(exc)}") from None
     return builder, parser
 

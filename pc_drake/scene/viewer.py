@@ -73,7 +73,12 @@ class SceneViewer:
 
     def save_html(self, path: str | Path) -> Path:
         """Write the current view as a self-contained HTML page (``Meshcat.StaticHtml``)."""
+        from pc_drake.errors import PcDrakeError
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.meshcat.StaticHtml())
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(self.meshcat.StaticHtml())
+        except OSError as exc:
+            raise PcDrakeError(f"cannot write {path}: {exc.strerror or exc}") from None
         return path

@@ -1,0 +1,119 @@
+"""Training pairs (start, goal) with ground-truth speed at both ends.
+
+Sampling follows the published recipe: starts near obstacles (``d_min <= d <= d_max``,
+here a configurable share of them; the rest uniform), goal = start + a random unit
+direction times U(0, 1) times the box diagonal, kept only inside the box. Speeds come
+from a pluggable source (default: the scene's exact Drake clearance over worker
+processes). Results are cached on disk, keyed by the scene hash and the settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from typing import Callable
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from pc_drake.paths import cache_dir
+
+__all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source"]
+
+_CHUNK = 20_000
+
+
+@dataclass
+class PairDataConfig:
+    """How training pairs are sampled."""
+
+    num_pairs: int = 200_000
+    """Number of (start, goal) pairs."""
+    near_fraction: float = 0.75
+    """Share of starts drawn from the band d_min <= d <= d_max (the rest: uniform)."""
+    seed: int = 0
+    """Sampling seed."""
+    source: str = "exact"
+    """Name of the speed source (part of the cache key)."""
+
+    def key(self, scene_hash: str) -> str:
+        text = json.dumps({"scene": scene_hash, **asdict(self)}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class PairData:
+    """Normalized starts/goals ``(N, dof)`` float32 and speeds ``(N,)`` float32."""
+
+    xs: np.ndarray
+    xg: np.ndarray
+    speed_s: np.ndarray
+    speed_g: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.xs)
+
+
+def exact_speed_source(scene) -> Callable[[np.ndarray], np.ndarray]:
+    """S*(q) from Drake's exact clearance (``Scene.speed``) for ``(B, dof)`` joint positions."""
+    return lambda q: scene.speed(q)
+
+
+def _speeds(source, scene, x: np.ndarray, bar) -> np.ndarray:
+    out = []
+    for chunk in np.array_split(x, max(1, int(np.ceil(len(x) / _CHUNK)))):
+        out.append(source(scene.from_normalized(chunk)))
+        bar.update(len(chunk))
+    return np.concatenate(out)
+
+
+def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cache: bool = True,
+                   progress: bool = True) -> PairData:
+    """Sample pairs and their speeds (cached under ``~/.cache/pc_drake/pairs``)."""
+    path = cache_dir("pairs") / f"{scene.name}-{config.key(scene.hash)}.npz"
+    if use_cache and path.exists():
+        with np.load(path) as data:
+            return PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"])
+    source = speed_source or exact_speed_source(scene)
+    rng = np.random.default_rng(config.seed)
+    n, dof = config.num_pairs, scene.dof
+    s_low, s_high = scene.d_min / scene.d_max, 1.0
+    n_near = int(round(config.near_fraction * n))
+    bar = tqdm(total=None, desc=f"speeds {scene.name}", unit="cfg", disable=not progress, smoothing=0.1)
+    near_x, near_s = [], []
+    have = 0
+    while have < n_near:
+        cand = rng.random((max(_CHUNK, 2 * (n_near - have)), dof)) - 0.5
+        sp = _speeds(source, scene, cand, bar)
+        keep = (sp > s_low + 1e-6) & (sp < s_high - 1e-6)
+        near_x.append(cand[keep])
+        near_s.append(sp[keep])
+        have += int(keep.sum())
+    xs_near = np.concatenate(near_x)[:n_near]
+    ss_near = np.concatenate(near_s)[:n_near]
+    xs_uni = rng.random((n - n_near, dof)) - 0.5
+    ss_uni = _speeds(source, scene, xs_uni, bar) if len(xs_uni) else np.zeros(0)
+    xs = np.concatenate([xs_near, xs_uni])
+    ss = np.concatenate([ss_near, ss_uni])
+    order = rng.permutation(n)
+    xs, ss = xs[order], ss[order]
+    # goals: s + unit direction * U(0,1) * diagonal, resampled until inside the box
+    xg = np.empty_like(xs)
+    todo = np.arange(n)
+    diag = np.sqrt(dof)
+    while len(todo):
+        d = rng.normal(size=(len(todo), dof))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        cand = xs[todo] + d * rng.random((len(todo), 1)) * diag
+        ok = np.all(np.abs(cand) <= 0.5, axis=1)
+        xg[todo[ok]] = cand[ok]
+        todo = todo[~ok]
+    sg = _speeds(source, scene, xg, bar)
+    bar.close()
+    data = PairData(xs.astype(np.float32), xg.astype(np.float32), ss.astype(np.float32), sg.astype(np.float32))
+    if use_cache:
+        tmp = path.with_suffix(".tmp.npz")
+        np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g)
+        tmp.replace(path)
+    return data

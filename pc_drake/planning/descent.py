@@ -1,0 +1,83 @@
+"""Bidirectional gradient descent on a time field (pure batched tensor functions).
+
+Each iteration moves the start branch and the goal branch towards each other along
+v = -grad T / |grad T|^2 (= S^2 (-grad T): steps of length alpha * S, slow near obstacles),
+normalized per row, clamped to the box [-0.5, 0.5]^dof; a query stops when its two
+branches are within ``tol``. The path is the start branch, then the reversed goal branch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+__all__ = ["descent_velocities", "bidirectional_descent", "DescentResult"]
+
+_EPS = 1e-12
+
+
+def descent_velocities(field, xs: torch.Tensor, xg: torch.Tensor):
+    """T(s, g) ``(B,)`` and the per-row descent velocities for the start and the goal ``(B, dof)``.
+
+    The velocity's norm is the predicted speed S = 1 / |grad T|, capped at 1.
+    """
+    with torch.enable_grad():
+        xs = xs.detach().requires_grad_(True)
+        xg = xg.detach().requires_grad_(True)
+        T = field.travel_time(xs, xg)
+        gs, gg = torch.autograd.grad(T.sum(), (xs, xg))
+
+    def velocity(grad):
+        norm2 = (grad * grad).sum(-1, keepdim=True).clamp_min(_EPS)
+        v = -grad / norm2
+        # |v| = 1/|grad T| = S; cap at 1 (v_max) where the field is nearly flat
+        return v / v.norm(dim=-1, keepdim=True).clamp_min(1.0)
+
+    return T.detach(), velocity(gs), velocity(gg)
+
+
+@dataclass
+class DescentResult:
+    """Branches of a batch of descents.
+
+    ``start_branch``/``goal_branch``: ``(K + 1, B, dof)`` positions per iteration (rows
+    frozen after they converge); ``iterations (B,)``: iterations used by each query;
+    ``converged (B,)``.
+    """
+
+    start_branch: torch.Tensor
+    goal_branch: torch.Tensor
+    iterations: torch.Tensor
+    converged: torch.Tensor
+
+    def path(self, b: int) -> torch.Tensor:
+        """Waypoints ``(N, dof)`` of query ``b``: start branch + reversed goal branch."""
+        k = int(self.iterations[b])
+        return torch.cat([self.start_branch[: k + 1, b], self.goal_branch[: k + 1, b].flip(0)], 0)
+
+
+@torch.no_grad()
+def bidirectional_descent(field, xs: torch.Tensor, xg: torch.Tensor, *, alpha: float = 0.02,
+                          tol: float = 0.04, max_iters: int = 300) -> DescentResult:
+    """Plan a batch of queries ``(B, dof)`` (normalized) by bidirectional descent on ``field``."""
+    s, g = xs.clone(), xg.clone()
+    batch = s.shape[0]
+    iterations = torch.zeros(batch, dtype=torch.long, device=s.device)
+    converged = (g - s).norm(dim=-1) < tol
+    starts, goals = [s.clone()], [g.clone()]
+    active = ~converged
+    for it in range(1, max_iters + 1):
+        if not bool(active.any()):
+            break
+        idx = active.nonzero().squeeze(-1)
+        _, vs, vg = descent_velocities(field, s[idx], g[idx])
+        s[idx] = (s[idx] + alpha * vs).clamp(-0.5, 0.5)
+        g[idx] = (g[idx] + alpha * vg).clamp(-0.5, 0.5)
+        iterations[idx] = it
+        done = (g[idx] - s[idx]).norm(dim=-1) < tol
+        converged[idx[done]] = True
+        active[idx[done]] = False
+        starts.append(s.clone())
+        goals.append(g.clone())
+    return DescentResult(torch.stack(starts), torch.stack(goals), iterations, converged)

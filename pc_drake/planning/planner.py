@@ -1,0 +1,265 @@
+"""PC-Planner's planner: bidirectional descent on the learned time field + adaptive replanning.
+
+``TimeFieldPlanner.load(scene)`` loads the shipped model of a scene; ``plan`` and
+``plan_many`` return ``PlanResult`` records. Every reported success has passed the
+scene's exact Drake path check at the scene's ``path_resolution``; the collision oracle
+used *inside* adaptive replanning is pluggable (exact Drake by default).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from pc_drake.errors import ConfigurationError
+from pc_drake.model.io import default_model_path, load_time_field
+from pc_drake.planning.descent import bidirectional_descent
+
+__all__ = ["PlannerConfig", "PlanResult", "TimeFieldPlanner", "CollisionOracle", "ExactOracle"]
+
+
+@dataclass
+class PlannerConfig:
+    """Test-time planning settings (normalized units)."""
+
+    alpha: float = 0.02
+    """Descent step (each branch moves alpha * S per iteration)."""
+    tol: float = 0.04
+    """The branches meet when closer than this."""
+    max_iters: int = 300
+    """Iteration cap of one descent."""
+    adaptive: bool = True
+    """Adaptive replanning when the descent's path collides."""
+    rounds: list = field(default_factory=lambda: [[5, 0.05], [10, 0.075], [15, 0.1], [20, 0.15], [30, 0.25]])
+    """Adaptive rounds: [number of candidates, hypersphere radius]; the radius grows when no
+    candidate gives a valid path (the paper's 5/10/15 at 0.05/0.075/0.1, then two larger)."""
+    seed: int = 0
+    """Seed of the candidate sampling."""
+
+
+@dataclass
+class PlanResult:
+    """One planning query's outcome."""
+
+    success: bool
+    path: np.ndarray
+    """Waypoints ``(N, dof)`` in radians (empty if the query was rejected)."""
+    length: float
+    """Path length in configuration space (rad, L2)."""
+    length_normalized: float
+    time_s: float
+    """Planning time, including the exact path check (amortized in ``plan_many``)."""
+    iterations: int
+    replanned: bool
+    """Whether adaptive replanning was used."""
+    reason: str = ""
+    """Why it failed ('' on success)."""
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["path"] = np.asarray(self.path).tolist()
+        return out
+
+
+class CollisionOracle(Protocol):
+    """What adaptive replanning asks: are these configurations / paths free?"""
+
+    def configs_free(self, x: np.ndarray) -> np.ndarray:
+        """``(B, dof)`` normalized -> ``(B,)`` bool."""
+
+    def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
+        """Normalized waypoint arrays -> ``(len(paths),)`` bool."""
+
+
+class ExactOracle:
+    """The scene's exact Drake checker (paths densified at ``scene.path_resolution``)."""
+
+    def __init__(self, scene):
+        self.scene = scene
+
+    def configs_free(self, x: np.ndarray) -> np.ndarray:
+        return np.asarray(self.scene.is_free(self.scene.from_normalized(np.atleast_2d(x))), dtype=bool)
+
+    def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
+        return _first_collisions(self.scene, [self.scene.from_normalized(p) for p in paths])[0]
+
+
+def _first_collisions(scene, paths_q: list[np.ndarray]):
+    """Exact check of many paths in one batched call: (free (P,), first colliding segment, last one)."""
+    samples, owner, segs = [], [], []
+    for i, path in enumerate(paths_q):
+        pts, seg = scene.densify(path)
+        samples.append(pts)
+        segs.append(seg)
+        owner.append(np.full(len(pts), i))
+    free = scene.is_free(np.concatenate(samples))
+    owner_arr, seg_arr = np.concatenate(owner), np.concatenate(segs)
+    n = len(paths_q)
+    ok = np.ones(n, dtype=bool)
+    np.logical_and.at(ok, owner_arr, free)
+    first = np.full(n, -1)
+    last = np.full(n, -1)
+    bad = np.nonzero(~free)[0]
+    for j in bad[::-1]:
+        first[owner_arr[j]] = seg_arr[j]
+    for j in bad:
+        last[owner_arr[j]] = seg_arr[j]
+    return ok, first, last
+
+
+class TimeFieldPlanner:
+    """Plans with a trained time field on a scene.
+
+    Args:
+        scene: the ``Scene``.
+        model: a trained ``TimeField``.
+        config: ``PlannerConfig``.
+        oracle: collision oracle used inside adaptive replanning (default ``ExactOracle``).
+        manifest: the model's manifest (for reports).
+    """
+
+    def __init__(self, scene, model, config: PlannerConfig | None = None, *, oracle: CollisionOracle | None = None,
+                 manifest: dict | None = None, device="cpu"):
+        self.scene = scene
+        self.model = model.to(device).eval()
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+        self.config = config or PlannerConfig()
+        self.oracle = oracle or ExactOracle(scene)
+        self.manifest = manifest or {}
+        self.device = torch.device(device)
+        self.rng = np.random.default_rng(self.config.seed)
+
+    @classmethod
+    def load(cls, scene, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
+             device="cpu", oracle: CollisionOracle | None = None) -> "TimeFieldPlanner":
+        """Load the shipped model ``models/<scene>/<method>.pt`` (or ``path``) for ``scene`` (name or Scene)."""
+        from pc_drake.scene import Scene
+
+        if not hasattr(scene, "plant"):
+            scene = Scene.load(scene)
+        model, manifest = load_time_field(path or default_model_path(scene.name, method), scene=scene, device=device)
+        return cls(scene, model, config, oracle=oracle, manifest=manifest, device=device)
+
+    # ------------------------------------------------------------ helpers
+    def _tensor(self, x: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.asarray(x, dtype=np.float32), device=self.device)
+
+    def travel_time(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray:
+        """T(s, g) for normalized ``(B, dof)`` arrays."""
+        with torch.no_grad():
+            return self.model.travel_time(self._tensor(xs), self._tensor(xg)).cpu().numpy()
+
+    def _descend(self, xs: np.ndarray, xg: np.ndarray):
+        c = self.config
+        res = bidirectional_descent(self.model, self._tensor(xs), self._tensor(xg), alpha=c.alpha, tol=c.tol,
+                                    max_iters=c.max_iters)
+        paths = []
+        for b in range(len(xs)):
+            p = res.path(b).cpu().numpy().astype(float)
+            p[0], p[-1] = xs[b], xg[b]  # exact endpoints (float32 round-off)
+            paths.append(p)
+        return paths, res.iterations.cpu().numpy(), res.converged.cpu().numpy()
+
+    # --------------------------------------------------------------- API
+    def plan(self, q_start, q_goal) -> PlanResult:
+        """Plan one query (radians). Wrong length, NaN or outside the box raise ``ConfigurationError``."""
+        qs = self.scene.validate_q(q_start, name="start")
+        qg = self.scene.validate_q(q_goal, name="goal")
+        if qs.ndim != 1 or qg.ndim != 1:
+            raise ConfigurationError("plan() takes one start and one goal; use plan_many for batches")
+        return self.plan_many(qs[None], qg[None])[0]
+
+    def plan_many(self, q_starts, q_goals) -> list[PlanResult]:
+        """Plan a batch of queries ``(B, dof)`` in one batched descent; times are amortized."""
+        t0 = time.perf_counter()
+        qs = np.atleast_2d(self.scene.validate_q(q_starts, name="start"))
+        qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
+        if qs.shape != qg.shape:
+            raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
+        n = len(qs)
+        results: list[PlanResult | None] = [None] * n
+        start_free = np.asarray(self.scene.is_free(qs), dtype=bool)
+        goal_free = np.asarray(self.scene.is_free(qg), dtype=bool)
+        valid = np.nonzero(start_free & goal_free)[0]
+        for i in np.nonzero(~(start_free & goal_free))[0]:
+            why = "start is in collision" if not start_free[i] else "goal is in collision"
+            results[i] = PlanResult(False, np.zeros((0, self.scene.dof)), 0.0, 0.0, 0.0, 0, False, why)
+        xs, xg = self.scene.to_normalized(qs[valid]), self.scene.to_normalized(qg[valid])
+        if len(valid):
+            paths, iters, conv = self._descend(xs, xg)
+            paths_q = [self.scene.from_normalized(p) for p in paths]
+            ok, _, _ = _first_collisions(self.scene, paths_q)
+            for k, i in enumerate(valid):
+                replanned = False
+                path, success, reason = paths[k], bool(ok[k] and conv[k]), ""
+                if not conv[k]:
+                    reason = "descent did not converge"
+                elif not ok[k]:
+                    reason = "path collides"
+                if not success and self.config.adaptive:
+                    replanned = True
+                    new_path = self._adaptive(xs[k], xg[k], path)
+                    if new_path is not None:
+                        path, success, reason = new_path, True, ""
+                    else:
+                        reason += "; adaptive replanning found no valid detour"
+                if success:
+                    # the final verdict is always the exact Drake check
+                    success = bool(self.scene.check_path(self.scene.from_normalized(path)).free) if (
+                        replanned and not isinstance(self.oracle, ExactOracle)) else success
+                    if not success:
+                        reason = "exact check rejected the replanned path"
+                q_path = self.scene.from_normalized(path)
+                results[i] = PlanResult(success, q_path, self.scene.path_length(q_path), self.scene.path_length(path),
+                                        0.0, int(iters[k]), replanned, reason)
+        elapsed = time.perf_counter() - t0
+        for r in results:
+            r.time_s = elapsed / n
+        return results  # type: ignore[return-value]
+
+    # ---------------------------------------------------------- adaptive
+    def _adaptive(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray) -> np.ndarray | None:
+        """The paper's adaptive replanning for one colliding path (normalized units).
+
+        A collision-free waypoint next to the collision bounds the free prefix (start side)
+        and the free suffix (goal side); around a random waypoint of those, candidates are
+        drawn in a hypersphere (uniform random directions); s -> c and c -> g are planned
+        in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
+        radius grows round by round until a valid detour is found.
+        """
+        ok, first, last = _first_collisions(self.scene, [self.scene.from_normalized(path)])
+        if ok[0]:
+            first[0] = last[0] = len(path) - 2  # did not converge but is free: detour near the gap
+        prefix = path[: max(1, first[0] + 1)]
+        suffix = path[min(len(path) - 1, last[0] + 1):]
+        dof = len(xs)
+        for count, radius in self.config.rounds:
+            centres = []
+            for _ in range(int(count)):
+                side = prefix if (self.rng.random() < 0.5 or len(suffix) == 0) else suffix
+                centres.append(side[self.rng.integers(len(side))])
+            centres = np.asarray(centres)
+            d = self.rng.normal(size=(len(centres), dof))
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            cand = np.clip(centres + d * self.rng.random((len(centres), 1)) * radius, -0.5, 0.5)
+            cand = cand[self.oracle.configs_free(cand)]
+            if len(cand) == 0:
+                continue
+            m = len(cand)
+            starts = np.concatenate([np.repeat(xs[None], m, 0), cand])
+            goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
+            legs, _, conv = self._descend(starts, goals)
+            joined = [np.concatenate([legs[j], legs[m + j][1:]]) for j in range(m)]
+            good = conv[:m] & conv[m:] & self.oracle.paths_free(joined)
+            if not good.any():
+                continue
+            cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
+            cost[~good] = np.inf
+            return joined[int(np.argmin(cost))]
+        return None

@@ -1,0 +1,113 @@
+"""Training settings: one dataclass, defaults in one place, overridable per scene file."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import asdict, dataclass, field
+
+from pc_drake.data.pairs import PairDataConfig
+from pc_drake.errors import PcDrakeError
+from pc_drake.model.time_field import TimeFieldConfig
+
+__all__ = ["TrainConfig", "METHODS", "train_config_for"]
+
+METHODS = ("pc", "ntfields", "pntfields")
+
+
+@dataclass
+class TrainConfig:
+    """How a time field is trained (all three methods share one code path)."""
+
+    method: str = "pc"
+    """'pc' (speed loss + monotonic/optimal constraints), 'ntfields' (speed loss only) or
+    'pntfields' (speed loss with viscosity term, progressive speed, loss scaling)."""
+    steps: int = 20_000
+    """Optimizer steps (an upper bound when ``minutes`` is set)."""
+    minutes: float | None = None
+    """Wall-clock budget: ``steps`` is re-fixed from the measured step time after warm-up."""
+    batch_size: int = 2000
+    """Pairs per step (probes: more, smaller steps win at equal wall time)."""
+    lr: float = 2e-3
+    """Peak learning rate (AdamW)."""
+    lr_min: float = 5e-5
+    """Final learning rate (cosine decay)."""
+    weight_decay: float = 0.1
+    """AdamW weight decay (paper: 0.1)."""
+    warmup_steps: int = 100
+    """Linear learning-rate warm-up."""
+    lambda_m: float = 0.08
+    """Weight of the monotonic constraint (paper: 0.08)."""
+    lambda_o: float = 0.001
+    """Weight of the optimal constraint (paper: 0.001)."""
+    constraint_start: float = 0.25
+    """Fraction of training after which the physics constraints switch on."""
+    constraint_batch: int = 500
+    """Pairs per step used for the constraints (their waypoints are planned by the network)."""
+    waypoint_alpha: float = 0.03
+    """Planner step used to produce constraint waypoints (normalized units)."""
+    waypoint_max_steps: int = 4
+    """Waypoints are 1..this many planner steps from an end."""
+    min_pair_distance: float = 0.12
+    """Pairs closer than this (normalized) are skipped by the constraints (s = g is singular)."""
+    viscosity_gamma: float = 0.001
+    """P-NTFields' viscosity weight gamma."""
+    progressive_start: float = 0.5
+    """P-NTFields' progressive speed: S_train = a S* + 1 - a, a rising from this to 1."""
+    rollback_ratio: float = 1.2
+    """Loss-spike rollback: a block whose mean loss exceeds this times the previous block's
+    is undone (reload a snapshot from two blocks back)."""
+    block_steps: int = 100
+    """Steps per block ("epoch") for the rollback test and the progress bar's loss."""
+    checkpoint_minutes: float = 2.0
+    """Write a checkpoint at least this often."""
+    threads: int = 2
+    """CPU threads for torch (set explicitly)."""
+    seed: int = 0
+    """Seed of data order, waypoints and initialization."""
+    eval_pairs: int = 200
+    """Random free pairs evaluated at the end of training (SR/CSR in the manifest)."""
+    data: PairDataConfig = field(default_factory=PairDataConfig)
+    """Training pairs."""
+    model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
+    """Network."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _apply(obj, overrides: dict, where: str):
+    names = {f.name: f for f in dataclasses.fields(obj)}
+    for key, value in overrides.items():
+        if key not in names:
+            raise PcDrakeError(f"{where}: unknown training setting {key!r}; allowed: {sorted(names)}")
+        current = getattr(obj, key)
+        if dataclasses.is_dataclass(current):
+            if not isinstance(value, dict):
+                raise PcDrakeError(f"{where}: training setting {key!r} must be a mapping")
+            _apply(current, value, f"{where}.{key}")
+        else:
+            setattr(obj, key, value)
+    return obj
+
+
+def train_config_for(scene, method: str = "pc", overrides: dict | None = None) -> TrainConfig:
+    """Defaults, then the scene file's ``training:`` section, then ``overrides``.
+
+    The scene file may hold method-specific sections under ``training.methods.<method>``.
+    """
+    if method not in METHODS:
+        raise PcDrakeError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    config = TrainConfig(method=method)
+    config.model.dof = scene.dof
+    scene_settings = dict(scene.config.training)
+    per_method = scene_settings.pop("methods", {}) or {}
+    _apply(config, scene_settings, f"{scene.config.path}: training")
+    _apply(config, per_method.get(method, {}) or {}, f"{scene.config.path}: training.methods.{method}")
+    _apply(config, overrides or {}, "overrides")
+    config.method = method
+    config.model.dof = scene.dof
+    if method == "pntfields":
+        config.model.smooth_symmetric = True
+    if config.batch_size <= 0 or config.steps <= 0:
+        raise PcDrakeError("training steps and batch_size must be positive")
+    return config

@@ -1,0 +1,81 @@
+"""Loss terms of the time field, as pure batched tensor functions.
+
+Notation: ``tau (B,)``, ``grad_s``/``grad_g (B, dof)`` its gradients, ``D = g - s``.
+The predicted speed at the start and goal (1 / |grad T| written through tau):
+
+    S(s) = tau^2 / sqrt(tau^2 + 2 tau <grad_s tau, D> + |D|^2 |grad_s tau|^2)
+    S(g) = tau^2 / sqrt(tau^2 - 2 tau <grad_g tau, D> + |D|^2 |grad_g tau|^2)
+"""
+
+from __future__ import annotations
+
+import torch
+
+__all__ = [
+    "tau_and_gradients", "eikonal_speeds", "speed_loss", "monotonic_loss", "optimal_loss",
+    "laplacian", "viscous_speed",
+]
+
+_EPS = 1e-8
+
+
+def tau_and_gradients(field, xs: torch.Tensor, xg: torch.Tensor, *, create_graph: bool = True):
+    """tau(s, g) and its gradients w.r.t. s and g (differentiable when ``create_graph``)."""
+    if not xs.requires_grad:
+        xs = xs.clone().requires_grad_(True)
+    if not xg.requires_grad:
+        xg = xg.clone().requires_grad_(True)
+    tau = field.tau(xs, xg)
+    grad_s, grad_g = torch.autograd.grad(tau.sum(), (xs, xg), create_graph=create_graph)
+    return tau, grad_s, grad_g, xs, xg
+
+
+def eikonal_speeds(tau, grad_s, grad_g, D):
+    """Predicted speeds (S(s), S(g)), each ``(B,)``, from tau and its gradients."""
+    tau2 = tau * tau
+    d2 = (D * D).sum(-1)
+    ds = (grad_s * D).sum(-1)
+    dg = (grad_g * D).sum(-1)
+    den_s = tau2 + 2 * tau * ds + d2 * (grad_s * grad_s).sum(-1)
+    den_g = tau2 - 2 * tau * dg + d2 * (grad_g * grad_g).sum(-1)
+    return tau2 / torch.sqrt(den_s.clamp_min(_EPS)), tau2 / torch.sqrt(den_g.clamp_min(_EPS))
+
+
+def speed_loss(S_pred_s, S_pred_g, S_true_s, S_true_g, weights=None):
+    """Isotropic speed loss: sum over {s, g} of |1 - sqrt(S*/S)| + |1 - sqrt(S/S*)|, batch mean."""
+    def term(pred, true):
+        ratio = true / pred.clamp_min(_EPS)
+        return (1 - torch.sqrt(ratio)).abs() + (1 - torch.sqrt(1 / ratio.clamp_min(_EPS))).abs()
+
+    per_pair = term(S_pred_s, S_true_s) + term(S_pred_g, S_true_g)
+    if weights is None:
+        return per_pair.mean()
+    return (per_pair * weights).sum() / weights.sum().clamp_min(_EPS)
+
+
+def monotonic_loss(T_sg, T_sw, T_wg):
+    """Mean of relu(T(s,w) - T(s,g)) + relu(T(w,g) - T(s,g)) (paper, monotonic constraint)."""
+    if T_sg.numel() == 0:
+        return T_sg.sum()
+    return (torch.relu(T_sw - T_sg) + torch.relu(T_wg - T_sg)).mean()
+
+
+def optimal_loss(T_sg, T_sw, T_wg):
+    """Mean of relu(T(s,g) - T(s,w) - T(w,g)) (paper, optimal constraint)."""
+    if T_sg.numel() == 0:
+        return T_sg.sum()
+    return torch.relu(T_sg - T_sw - T_wg).mean()
+
+
+def laplacian(grad: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """Laplacian of a scalar field given its (graph-connected) gradient ``grad (B, dof)`` w.r.t. ``x``."""
+    total = torch.zeros(grad.shape[0], dtype=grad.dtype, device=grad.device)
+    for i in range(grad.shape[1]):
+        second = torch.autograd.grad(grad[:, i].sum(), x, create_graph=True)[0]
+        total = total + second[:, i]
+    return total
+
+
+def viscous_speed(S, lap_tau, gamma: float):
+    """P-NTFields' viscosity-regularized speed 1 / (1/S + gamma * Laplacian(tau))."""
+    return 1.0 / (1.0 / S.clamp_min(_EPS) + gamma * lap_tau).clamp_min(_EPS)

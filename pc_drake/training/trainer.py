@@ -1,0 +1,322 @@
+"""The trainer: one code path for PC-Planner and the two baselines.
+
+* ``ntfields``: the isotropic speed loss.
+* ``pntfields``: speed loss with P-NTFields' viscosity term (Laplacian of tau), the
+  progressive speed target and the loss scaled by the previous block's loss.
+* ``pc``: speed loss plus the monotonic and optimal constraints on waypoints planned by
+  the network itself (collision-free waypoints only), switched on after a warm-up.
+
+Runs resume from checkpoints written every few minutes (``run_dir/checkpoint.pt``).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import platform
+import subprocess
+import time
+from collections import deque
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from pc_drake.data.pairs import PairData, generate_pairs
+from pc_drake.errors import CheckpointError
+from pc_drake.model.time_field import TimeField
+from pc_drake.planning.descent import descent_velocities
+from pc_drake.training.config import TrainConfig
+from pc_drake.training.losses import (
+    eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss, tau_and_gradients, viscous_speed,
+)
+
+__all__ = ["Trainer", "machine_info", "git_commit"]
+
+
+def machine_info() -> dict:
+    import pydrake
+
+    return {
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "torch": torch.__version__,
+        "drake": getattr(pydrake, "__version__", "unknown"),
+        "python": platform.python_version(),
+    }
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parent, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else "unknown"
+    except Exception:  # pragma: no cover
+        return "unknown"
+
+
+class Trainer:
+    """Trains a ``TimeField`` for a scene.
+
+    Args:
+        scene: the ``Scene``.
+        config: ``TrainConfig`` (see ``train_config_for``).
+        run_dir: folder for checkpoints and the log.
+        device: torch device ('cpu', 'cuda'); default CUDA when present.
+        collision_oracle: ``(B, dof) normalized -> (B,) bool free`` for constraint waypoints
+            (default: the scene's exact Drake checker).
+        data: pre-computed ``PairData`` (default: generated/cached from ``config.data``).
+    """
+
+    def __init__(self, scene, config: TrainConfig, run_dir: str | Path, *, device=None,
+                 collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True):
+        self.scene = scene
+        self.config = config
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        self.progress = progress
+        torch.set_num_threads(config.threads)
+        self.oracle = collision_oracle or (lambda x: scene.is_free(scene.from_normalized(x)))
+        t0 = time.perf_counter()
+        self.data = data if data is not None else generate_pairs(scene, config.data, progress=progress)
+        self.data_seconds = time.perf_counter() - t0
+        torch.manual_seed(config.seed)
+        self.model = TimeField(config.model).to(self.device)
+        self.optimizer = torch.optim.AdamW(self.model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        dev = self.device
+        self.xs = torch.as_tensor(self.data.xs, device=dev)
+        self.xg = torch.as_tensor(self.data.xg, device=dev)
+        self.ss = torch.as_tensor(self.data.speed_s, device=dev)
+        self.sg = torch.as_tensor(self.data.speed_g, device=dev)
+        length = math.sqrt(scene.dof)
+        dist = (self.xg - self.xs).norm(dim=-1)
+        self.weights = ((length - dist) / length).clamp(0.2, 0.95)
+        s_low = scene.d_min / scene.d_max + 1e-4
+        self.both_free = (self.ss > s_low) & (self.sg > s_low) & (dist > config.min_pair_distance)
+        self.generator = torch.Generator(device="cpu").manual_seed(config.seed)
+        self.step = 0
+        self.total_steps = config.steps if config.minutes is None else None
+        self.elapsed = 0.0
+        self.history: list[dict] = []
+        self.rollbacks = 0
+        self.prev_block_loss: float | None = None
+        self.snapshots: deque = deque(maxlen=3)
+        self.constraint_stats = {"waypoints": 0, "kept": 0}
+
+    # ------------------------------------------------------------ schedule
+    def lr_at(self, step: int) -> float:
+        c = self.config
+        total = self.total_steps or c.steps
+        if step < c.warmup_steps:
+            return c.lr * (step + 1) / c.warmup_steps
+        p = min(1.0, (step - c.warmup_steps) / max(1, total - c.warmup_steps))
+        if c.minutes is not None:  # a slower machine still finishes the schedule in time
+            p = max(p, min(1.0, self.elapsed / (60.0 * c.minutes)))
+        return c.lr_min + 0.5 * (c.lr - c.lr_min) * (1 + math.cos(math.pi * p))
+
+    def progress_fraction(self) -> float:
+        """Training progress in [0, 1]: by steps, or by wall time when that runs out first."""
+        by_steps = self.step / max(1, self.total_steps or self.config.steps)
+        if self.config.minutes is None:
+            return by_steps  # deterministic for a given seed
+        return max(by_steps, self.elapsed / (60.0 * self.config.minutes))
+
+    def constraints_on(self) -> bool:
+        return self.config.method == "pc" and self.progress_fraction() >= self.config.constraint_start
+
+    # ---------------------------------------------------------------- step
+    def _batch(self, size: int, mask: torch.Tensor | None = None):
+        weights = self.weights if mask is None else self.weights * mask
+        idx = torch.multinomial(weights.cpu(), size, replacement=True, generator=self.generator).to(self.device)
+        return idx
+
+    def speed_term(self, idx) -> torch.Tensor:
+        c = self.config
+        xs, xg = self.xs[idx], self.xg[idx]
+        tau, gs, gg, xs_, xg_ = tau_and_gradients(self.model, xs, xg, create_graph=True)
+        S_s, S_g = eikonal_speeds(tau, gs, gg, xg_ - xs_)
+        true_s, true_g = self.ss[idx], self.sg[idx]
+        if c.method == "pntfields":
+            S_s = viscous_speed(S_s, laplacian(gs, xs_), c.viscosity_gamma)
+            S_g = viscous_speed(S_g, laplacian(gg, xg_), c.viscosity_gamma)
+            a = c.progressive_start + (1 - c.progressive_start) * min(1.0, self.progress_fraction() / 0.8)
+            true_s, true_g = a * true_s + 1 - a, a * true_g + 1 - a
+        return speed_loss(S_s, S_g, true_s, true_g)
+
+    def constraint_terms(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Monotonic and optimal losses on waypoints planned by the current network."""
+        c = self.config
+        idx = self._batch(c.constraint_batch, self.both_free.float())
+        s, g = self.xs[idx], self.xg[idx]
+        k = int(torch.randint(1, c.waypoint_max_steps + 1, (1,), generator=self.generator))
+        ws, wg = s.clone(), g.clone()
+        for _ in range(k):
+            _, vs, vg = descent_velocities(self.model, ws, wg)
+            ws = (ws + c.waypoint_alpha * vs).clamp(-0.5, 0.5)
+            wg = (wg + c.waypoint_alpha * vg).clamp(-0.5, 0.5)
+        coin = torch.rand(len(idx), generator=self.generator).to(self.device) < 0.5
+        w = torch.where(coin[:, None], ws, wg).detach()
+        free = torch.as_tensor(np.asarray(self.oracle(w.cpu().numpy()), dtype=bool), device=self.device)
+        self.constraint_stats["waypoints"] += len(w)
+        self.constraint_stats["kept"] += int(free.sum())
+        s, g, w = s[free], g[free], w[free]
+        T_sg = self.model.travel_time(s, g)
+        T_sw = self.model.travel_time(s, w)
+        T_wg = self.model.travel_time(w, g)
+        return monotonic_loss(T_sg, T_sw, T_wg), optimal_loss(T_sg, T_sw, T_wg)
+
+    def train_step(self) -> dict:
+        c = self.config
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.lr_at(self.step)
+        idx = self._batch(c.batch_size)
+        loss_speed = self.speed_term(idx)
+        loss = loss_speed
+        l_m = l_o = torch.zeros((), device=self.device)
+        if self.constraints_on():
+            l_m, l_o = self.constraint_terms()
+            loss = loss + c.lambda_m * l_m + c.lambda_o * l_o
+        backward = loss
+        if c.method == "pntfields" and self.prev_block_loss:
+            backward = loss / self.prev_block_loss
+        self.optimizer.zero_grad(set_to_none=True)
+        backward.backward()
+        self.optimizer.step()
+        self.step += 1
+        return {"loss": loss.item(), "speed": loss_speed.item(), "monotonic": l_m.item(), "optimal": l_o.item()}
+
+    # ----------------------------------------------------------- checkpoint
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.run_dir / "checkpoint.pt"
+
+    def state(self) -> dict:
+        return {
+            "format": "pc_drake.checkpoint/1",
+            "scene": self.scene.name, "scene_hash": self.scene.hash,
+            "config": self.config.to_dict(),
+            "model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+            "step": self.step, "total_steps": self.total_steps, "elapsed": self.elapsed,
+            "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
+            "history": self.history, "rollbacks": self.rollbacks, "prev_block_loss": self.prev_block_loss,
+            "constraint_stats": self.constraint_stats, "data_seconds": self.data_seconds,
+        }
+
+    def save_checkpoint(self) -> None:
+        tmp = self.checkpoint_path.with_suffix(".tmp")
+        torch.save(self.state(), tmp)
+        tmp.replace(self.checkpoint_path)
+
+    def load_checkpoint(self) -> bool:
+        """Resume from ``run_dir/checkpoint.pt``; False if there is none."""
+        path = self.checkpoint_path
+        if not path.exists():
+            return False
+        try:
+            state = torch.load(path, map_location=self.device, weights_only=False)
+        except Exception as exc:
+            raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from None
+        if state.get("scene_hash") != self.scene.hash:
+            raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
+                                  f"!= {self.scene.hash})")
+        if state["config"]["method"] != self.config.method:
+            raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
+                                  f"not {self.config.method!r}")
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.step, self.total_steps, self.elapsed = state["step"], state["total_steps"], state["elapsed"]
+        self.generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        self.history, self.rollbacks = state["history"], state["rollbacks"]
+        self.prev_block_loss = state["prev_block_loss"]
+        self.constraint_stats = state["constraint_stats"]
+        return True
+
+    # ------------------------------------------------------------------ run
+    def _fix_total_steps(self, seconds_per_step: float) -> None:
+        c = self.config
+        if self.total_steps is not None:
+            return
+        # constraint steps cost more: time one and weight the two phases
+        t0 = time.perf_counter()
+        self.constraint_terms()[0].item()
+        extra = time.perf_counter() - t0
+        frac = c.constraint_start if c.method == "pc" else 1.0
+        per_step = seconds_per_step * frac + (seconds_per_step + extra) * (1 - frac)
+        budget = c.minutes * 60.0 - self.elapsed
+        self.total_steps = int(max(self.step + 1, min(c.steps, self.step + budget / per_step)))
+
+    def fit(self, *, stop_at: int | None = None) -> dict:
+        """Train until ``total_steps`` (or the wall-clock budget); returns the run summary.
+
+        Args:
+            stop_at: stop (and checkpoint) at this step, as an interruption would.
+        """
+        c = self.config
+        last_ckpt = time.perf_counter()
+        block: list[float] = []
+        bar = tqdm(total=self.total_steps or c.steps, initial=self.step, desc=f"{c.method} {self.scene.name}",
+                   disable=not self.progress, dynamic_ncols=True)
+        session_start = time.perf_counter()
+        elapsed_at_start = self.elapsed
+        probe_t0, probe_step = None, None
+        while self.step < (self.total_steps or c.steps):
+            if self.total_steps is None and self.step >= 5 and probe_t0 is None:
+                probe_t0, probe_step = time.perf_counter(), self.step
+            if self.total_steps is None and probe_t0 is not None and self.step - probe_step >= 20:
+                self._fix_total_steps((time.perf_counter() - probe_t0) / (self.step - probe_step))
+                bar.total = self.total_steps
+            if self.step % c.block_steps == 0:
+                self.snapshots.append((self.step, copy.deepcopy(self.model.state_dict()),
+                                       copy.deepcopy(self.optimizer.state_dict())))
+            stats = self.train_step()
+            if not math.isfinite(stats["loss"]):
+                self._rollback("non-finite loss")
+                block = []
+                continue
+            block.append(stats["loss"])
+            bar.update(1)
+            if len(block) >= c.block_steps:
+                mean = float(np.mean(block))
+                spike = self.prev_block_loss is not None and mean > c.rollback_ratio * self.prev_block_loss
+                if spike and len(self.snapshots) >= 2:
+                    self._rollback(f"loss {mean:.3f} > {c.rollback_ratio} x {self.prev_block_loss:.3f}")
+                else:
+                    self.prev_block_loss = mean
+                    self.history.append({"step": self.step, "loss": mean, "lr": self.lr_at(self.step),
+                                         "time_s": self.elapsed + time.perf_counter() - session_start})
+                bar.set_postfix(loss=f"{mean:.4f}", lr=f"{self.lr_at(self.step):.1e}",
+                                pc="on" if self.constraints_on() else "off")
+                block = []
+            self.elapsed = elapsed_at_start + time.perf_counter() - session_start
+            if c.minutes is not None and self.elapsed > c.minutes * 60.0:
+                break
+            if stop_at is not None and self.step >= stop_at:
+                break
+            if time.perf_counter() - last_ckpt > c.checkpoint_minutes * 60.0:
+                self.save_checkpoint()
+                last_ckpt = time.perf_counter()
+        bar.close()
+        self.elapsed = elapsed_at_start + time.perf_counter() - session_start
+        self.save_checkpoint()
+        return {"steps": self.step, "wall_time_s": self.elapsed, "rollbacks": self.rollbacks,
+                "final_loss": self.history[-1]["loss"] if self.history else None,
+                "data_seconds": self.data_seconds, "constraint_stats": self.constraint_stats}
+
+    def _rollback(self, reason: str) -> None:
+        step, model_state, opt_state = self.snapshots[0] if len(self.snapshots) < 2 else self.snapshots[-2]
+        self.model.load_state_dict(model_state)
+        self.optimizer.load_state_dict(opt_state)
+        self.rollbacks += 1
+        self.history.append({"step": self.step, "rollback_to": step, "reason": reason})
+
+    def write_log(self, summary: dict) -> None:
+        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str))

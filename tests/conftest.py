@@ -1,0 +1,53 @@
+"""Shared fixtures: every built-in scene is loaded once per test session.
+
+Loading a scene builds a Drake plant, a scene graph and a collision checker; tests
+share those objects and must not change them (no new collision filters, no new
+models). A test that needs a modified scene builds its own.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from pc_drake.scene import Scene, list_scenes
+
+BUILTIN_SCENES = ["arm4_crafted", "arm6_crafted", "ur5_dual_cabinet", "ur5_single_cabinet"]
+UR5_SCENES = [name for name in BUILTIN_SCENES if name.startswith("ur5_")]
+
+_CACHE: dict[str, Scene] = {}
+
+
+def load_cached(name: str) -> Scene:
+    """The built-in scene ``name``, loaded on first use and then shared."""
+    if name not in _CACHE:
+        _CACHE[name] = Scene.load(name)
+    return _CACHE[name]
+
+
+@pytest.fixture(scope="session")
+def scene_by_name():
+    """A function ``name -> Scene`` that loads each built-in scene once per session."""
+    assert sorted(list_scenes()) == sorted(BUILTIN_SCENES), "systems/ changed: update BUILTIN_SCENES"
+    return load_cached
+
+
+@pytest.fixture(scope="session", params=BUILTIN_SCENES)
+def scene(request, scene_by_name) -> Scene:
+    """Each built-in scene in turn (tests using it are parametrized over all four)."""
+    return scene_by_name(request.param)
+
+
+@pytest.fixture(scope="session", params=UR5_SCENES)
+def ur5_scene(request, scene_by_name) -> Scene:
+    """Each UR5 scene in turn (the scenes with an SRDF)."""
+    return scene_by_name(request.param)
+
+
+@pytest.fixture(scope="session")
+def arm4(scene_by_name) -> Scene:
+    return scene_by_name("arm4_crafted")
+
+
+@pytest.fixture(scope="session")
+def ur5_single(scene_by_name) -> Scene:
+    return scene_by_name("ur5_single_cabinet")

@@ -1,0 +1,233 @@
+"""The ``pc-drake`` command line, run in-process (and once as a real process).
+
+Every bad input must end in exit status 2 and exactly one line on stderr, never a
+traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from pc_drake.cli import main
+from pc_drake.paths import SYSTEMS_DIR
+
+from conftest import BUILTIN_SCENES
+
+
+def run_cli(capsys, *argv: str):
+    """``(exit status, stdout, stderr)`` of ``pc-drake ARGV``."""
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_clean_error(code: int, out: str, err: str, command: str, *needles: str) -> None:
+    assert code == 2, (code, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"pc-drake {command}: error: "), err
+    assert "Traceback" not in err
+    assert out == ""
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+
+
+# ---------------------------------------------------------------------- good
+def test_scenes_lists_all_builtin_scenes(capsys):
+    code, out, _ = run_cli(capsys, "scenes")
+    assert code == 0
+    rows = out.strip().splitlines()[1:]
+    assert sorted(r.split()[0] for r in rows) == sorted(BUILTIN_SCENES)
+
+    code, out, _ = run_cli(capsys, "scenes", "--json")
+    assert code == 0
+    table = {row["name"]: row for row in json.loads(out)}
+    assert sorted(table) == sorted(BUILTIN_SCENES)
+    assert table["arm4_crafted"]["dof"] == 4 and table["arm6_crafted"]["dof"] == 6
+    assert table["ur5_single_cabinet"]["robot"] == "ur5" and table["ur5_single_cabinet"]["dof"] == 6
+
+
+@pytest.mark.parametrize("name", BUILTIN_SCENES)
+def test_check_json(capsys, scene_by_name, name):
+    scene = scene_by_name(name)
+    q = scene.from_normalized([0.1 * (-1) ** k for k in range(scene.dof)])
+    code, out, err = run_cli(capsys, "check", name, "--q", *[repr(float(v)) for v in q], "--json")
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["scene"] == name
+    assert result["q"] == pytest.approx(list(q), abs=1e-12)
+    clear = scene.clearance(q)
+    assert result["free"] == scene.is_free(q)
+    assert result["environment_clearance_m"] == pytest.approx(float(clear.environment[0]), abs=1e-9)
+    assert result["self_clearance_m"] == pytest.approx(float(clear.self[0]), abs=1e-9)
+    assert result["in_contact"] == bool(clear.environment[0] < 0 or clear.self[0] < 0)
+    assert result["d_min_m"] == scene.d_min
+    assert result["speed"] == pytest.approx(float(scene.speed(q)[0]), abs=1e-9)
+
+
+@pytest.mark.parametrize("q", [["-0.1", "0.2", "0.3", "-0.4"], ["0.2,-0.1", "0.3", "-0.4"], ["=-0.1,0.2,0.3,-0.4"]])
+def test_check_accepts_commas_and_negative_numbers(capsys, q):
+    args = ["--q" + q[0], *q[1:]] if q[0].startswith("=") else ["--q", *q]
+    code, out, err = run_cli(capsys, "check", "arm4_crafted", *args, "--json")
+    assert code == 0, err
+    assert sorted(json.loads(out)["q"]) == sorted([-0.1, 0.2, 0.3, -0.4])
+
+
+def test_check_accepts_a_comma_list_starting_negative(capsys):
+    code, out, err = run_cli(capsys, "check", "arm4_crafted", "--q", "-0.1,0.2,0.3,-0.4", "--json")
+    assert code == 0, err
+    assert json.loads(out)["q"] == [-0.1, 0.2, 0.3, -0.4]
+
+
+def test_check_prints_a_summary_line(capsys):
+    code, out, err = run_cli(capsys, "check", "arm4_crafted", "--q", "0", "0.5", "0", "0")
+    assert code == 0, err
+    assert out.startswith("arm4_crafted: ") and "speed S* = " in out
+
+
+def test_check_accepts_a_scene_file_path(capsys):
+    code, out, err = run_cli(capsys, "check", str(SYSTEMS_DIR / "arm4_crafted.yaml"), "--q", "0", "0", "0", "0", "--json")
+    assert code == 0, err
+    assert json.loads(out)["scene"] == "arm4_crafted"
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
+def test_view_writes_meshcat_html(capsys, tmp_path, name):
+    html = tmp_path / "sub" / "view.html"
+    code, out, err = run_cli(capsys, "view", name, "--html", str(html))
+    assert code == 0, err
+    assert str(html) in out
+    text = html.read_text()
+    assert "meshcat" in text.lower()
+    assert html.stat().st_size > 100_000
+
+
+# ----------------------------------------------------------------------- bad
+@pytest.mark.parametrize(
+    "argv, needles",
+    [
+        (["check", "nope", "--q", "0"], ["unknown scene 'nope'", "arm4_crafted"]),
+        (["check", "arm4_crafted", "--q", "0", "0", "0"], ["4 values"]),
+        (["check", "arm4_crafted", "--q", "0", "0", "0", "0", "0"], ["4 values"]),
+        (["check", "arm4_crafted", "--q", "0", "0", "nan", "0"], ["NaN"]),
+        (["check", "arm4_crafted", "--q", "0", "inf", "0", "0"], ["NaN or infinity"]),
+        (["check", "arm4_crafted", "--q", "0", "0", "9", "0"], ["joint 2", "outside the planning box"]),
+        (["check", "arm4_crafted", "--q", "0", "0", "x", "0"], ["expected numbers"]),
+        (["check", "arm4_crafted", "--q", "0,0,0,0x"], ["expected numbers"]),
+        (["check", "missing_file.yaml", "--q", "0"], ["not found"]),
+        (["view", "nope", "--html", "unused.html"], ["unknown scene"]),
+        (["view", "arm4_crafted", "--q", "0", "--html", "unused.html"], ["4 values"]),
+    ],
+)
+def test_bad_inputs_exit_2_with_one_line(capsys, tmp_path, monkeypatch, argv, needles):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli(capsys, *argv)
+    assert_clean_error(code, out, err, argv[0], *needles)
+    assert not (tmp_path / "unused.html").exists()
+
+
+def _arm4_text() -> str:
+    return (SYSTEMS_DIR / "arm4_crafted.yaml").read_text()
+
+
+def _replace(old: str, new: str):
+    def make() -> str:
+        text = _arm4_text()
+        assert old in text, old
+        return text.replace(old, new)
+
+    return make
+
+
+MALFORMED = {
+    "bad_yaml": (lambda: "robot: [\n  model_instance: arm4\n", ["not valid YAML"]),
+    "unknown_top_key": (lambda: _arm4_text() + "colour: red\n", ["unknown top-level key", "colour"]),
+    "unknown_planning_key": (_replace("  d_max: 0.1\n", "  d_max: 0.1\n  dmax: 0.2\n"), ["planning", "dmax"]),
+    "missing_model_file": (_replace("environments/crafted.sdf", "environments/no_such_file.sdf"),
+                           ["could not load the directives", "no_such_file.sdf"]),
+    "unknown_model_instance": (_replace("model_instance: arm4", "model_instance: arm9"), ["'arm9'", "not in the directives"]),
+    "d_min_not_below_d_max": (_replace("d_min: 0.01", "d_min: 0.1"), ["d_min", "d_max"]),
+    "negative_resolution": (_replace("path_resolution: 0.01", "path_resolution: -0.01"), ["path_resolution"]),
+    "no_directives": (lambda: "robot: {model_instance: arm4}\n", ["directives"]),
+    "not_a_mapping": (lambda: "- 1\n- 2\n", ["mapping"]),
+    "box_wrong_length": (_replace("  d_min: 0.01\n", "  q_min: [0, 0]\n  q_max: [1, 1]\n  d_min: 0.01\n"), ["4 entries"]),
+    "box_outside_limits": (_replace("  d_min: 0.01\n", "  q_min: [-9, -1, -1, -1]\n  q_max: [1, 1, 1, 1]\n  d_min: 0.01\n"),
+                           ["joint limits"]),
+    "unknown_directive": (lambda: "robot: {model_instance: arm4}\ndirectives: [{bogus: {name: f}}]\n",
+                          ["could not load the directives"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED))
+def test_malformed_scene_file_exits_2_with_one_line(capsys, tmp_path, case):
+    make, needles = MALFORMED[case]
+    path = tmp_path / f"{case}.yaml"
+    path.write_text(make())
+    code, out, err = run_cli(capsys, "check", str(path), "--q", "0", "0", "0", "0")
+    assert_clean_error(code, out, err, "check", *needles)
+
+
+@pytest.mark.parametrize(
+    "case, content",
+    [
+        # Drake's directive validation fails with a DRAKE_DEMAND, which pydrake raises as SystemExit.
+        pytest.param("directive_without_file", "robot: {model_instance: a}\ndirectives: [{add_model: {name: a}}]\n",
+                     id="directive_without_file"),
+        pytest.param("not_utf8", b"\xff\xfe\x00robot", id="not_utf8"),
+    ],
+)
+def test_malformed_scene_file_drake_and_encoding(capsys, tmp_path, case, content):
+    path = tmp_path / f"{case}.yaml"
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    code, out, err = run_cli(capsys, "check", str(path), "--q", "0")
+    assert_clean_error(code, out, err, "check")
+
+
+def test_view_to_an_unwritable_path_exits_2(capsys, tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    code, out, err = run_cli(capsys, "view", "arm4_crafted", "--html", str(blocker / "view.html"))
+    assert_clean_error(code, out, err, "view")
+
+
+def test_module_entry_point_exits_2_without_traceback():
+    proc = subprocess.run(
+        [sys.executable, "-m", "pc_drake.cli", "check", "nope", "--q", "0"],
+        capture_output=True, text=True, timeout=120, cwd=Path(__file__).resolve().parents[1],
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "unknown scene 'nope'" in proc.stderr
+    assert proc.stdout == ""
+
+
+def test_console_script_exits_2_without_traceback():
+    script = Path(sys.executable).with_name("pc-drake")
+    if not script.exists():
+        pytest.skip("the pc-drake console script is not installed beside this interpreter")
+    proc = subprocess.run([str(script), "check", "arm4_crafted", "--q", "0", "nan", "0", "0"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and "NaN" in proc.stderr
+
+
+def test_parse_vector():
+    from pc_drake.cli import parse_vector
+    from pc_drake.errors import ConfigurationError
+
+    assert parse_vector(["0.1,0.2", "0.3"]).tolist() == [0.1, 0.2, 0.3]
+    assert parse_vector(["0.1 -2e-1"]).tolist() == [0.1, -0.2]
+    assert math.isnan(parse_vector(["nan"])[0])  # rejected later, by validate_q
+    with pytest.raises(ConfigurationError):
+        parse_vector(["one"])
+    with pytest.raises(ConfigurationError):
+        parse_vector(None)

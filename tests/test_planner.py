@@ -1,0 +1,106 @@
+"""Planner: descent on analytic fields, adaptive replanning, bad input, model files."""
+
+import numpy as np
+import pytest
+import torch
+
+from pc_drake.errors import CheckpointError, ConfigurationError
+from pc_drake.model import TimeField, TimeFieldConfig
+from pc_drake.model.io import load_time_field, save_time_field
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, bidirectional_descent, make_test_pairs
+
+
+class StraightField(torch.nn.Module):
+    """T = |s - g|: free space with unit speed, whose descent path is the straight segment."""
+
+    def tau(self, xs, xg):
+        return torch.ones(xs.shape[0], dtype=xs.dtype) + 0.0 * (xs.sum(-1) + xg.sum(-1))
+
+    def travel_time(self, xs, xg):
+        return torch.linalg.norm(xg - xs, dim=-1) / self.tau(xs, xg)
+
+
+def test_descent_on_straight_field_is_a_straight_line():
+    xs = torch.tensor([[-0.4, -0.4, 0.0], [0.1, 0.2, 0.3]])
+    xg = torch.tensor([[0.4, 0.3, -0.1], [0.1, 0.25, 0.3]])
+    res = bidirectional_descent(StraightField(), xs, xg, alpha=0.02, tol=0.03, max_iters=200)
+    assert bool(res.converged.all())
+    path = res.path(0)
+    direction = (xg[0] - xs[0]) / (xg[0] - xs[0]).norm()
+    offsets = path - xs[0]
+    perpendicular = offsets - (offsets @ direction)[:, None] * direction
+    assert float(perpendicular.norm(dim=-1).max()) < 1e-5
+    # both branches move alpha per iteration: about |s - g| / (2 alpha) iterations
+    expected = float((xg[0] - xs[0]).norm() - 0.03) / 0.04
+    assert abs(int(res.iterations[0]) - expected) <= 2
+    assert int(res.iterations[1]) <= 1  # already within tol after one step
+
+
+def test_batched_descent_equals_loop():
+    torch.manual_seed(0)
+    net = TimeField(TimeFieldConfig(dof=3, width=16, encoder_blocks=1, generator_blocks=1, fourier_features=4))
+    xs, xg = torch.rand(6, 3) - 0.5, torch.rand(6, 3) - 0.5
+    batch = bidirectional_descent(net, xs, xg, max_iters=40)
+    for b in range(6):
+        single = bidirectional_descent(net, xs[b:b + 1], xg[b:b + 1], max_iters=40)
+        assert int(single.iterations[0]) == int(batch.iterations[b])
+        assert torch.allclose(single.path(0), batch.path(b), atol=1e-5)
+
+
+def test_adaptive_replanning_escapes_where_plain_descent_collides(arm4):
+    pairs = make_test_pairs(arm4, 60, seed=3)
+    idx = np.nonzero(pairs.challenging)[0][:12]
+    plain = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(adaptive=False))
+    adaptive = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(adaptive=True, seed=0))
+    plain_results = plain.plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+    assert not any(r.success for r in plain_results)  # straight segments all collide
+    adaptive_results = adaptive.plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+    rescued = [r for r in adaptive_results if r.success]
+    assert rescued, "adaptive replanning found no detour on any challenging pair"
+    for r in adaptive_results:
+        assert r.replanned
+        if r.success:  # every success passes the exact check, endpoints are the query's
+            assert arm4.check_path(r.path).free
+    for r, i in zip(adaptive_results, idx):
+        if r.success:
+            assert np.allclose(r.path[0], pairs.q_start[i]) and np.allclose(r.path[-1], pairs.q_goal[i])
+
+
+def test_bad_queries(arm4):
+    planner = TimeFieldPlanner(arm4, StraightField())
+    good = np.zeros(arm4.dof)
+    with pytest.raises(ConfigurationError, match="4 values"):
+        planner.plan(np.zeros(3), good)
+    with pytest.raises(ConfigurationError, match="NaN"):
+        planner.plan(np.array([0, 0, np.nan, 0]), good)
+    with pytest.raises(ConfigurationError, match="outside the planning box"):
+        planner.plan(np.array([0, 0, 0, 10.0]), good)
+    rng = np.random.default_rng(0)
+    while True:
+        q = arm4.sample_uniform(1, rng)[0]
+        if not arm4.is_free(q):
+            break
+    free = arm4.sample_free(1, rng)[0]
+    result = planner.plan(q, free)
+    assert not result.success and result.reason == "start is in collision"
+    result = planner.plan(free, q)
+    assert not result.success and result.reason == "goal is in collision"
+
+
+def test_model_files(tmp_path, arm4, ur5_single):
+    net = TimeField(TimeFieldConfig(dof=4, width=16, encoder_blocks=1, generator_blocks=1))
+    path = save_time_field(tmp_path / "m.pt", net, scene=arm4, method="pc", manifest={"note": "test"})
+    loaded, manifest = load_time_field(path, scene=arm4)
+    x = torch.rand(3, 4) - 0.5
+    assert torch.allclose(loaded.travel_time(x, -x), net.travel_time(x, -x))
+    assert manifest["note"] == "test" and manifest["scene_hash"] == arm4.hash
+    with pytest.raises(CheckpointError, match="hash"):
+        load_time_field(path, scene=ur5_single)
+    with pytest.raises(CheckpointError, match="not found"):
+        load_time_field(tmp_path / "missing.pt")
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a torch file")
+    with pytest.raises(CheckpointError, match="corrupt.pt"):
+        load_time_field(corrupt)
+    with pytest.raises(CheckpointError, match="hash"):
+        TimeFieldPlanner.load(ur5_single, path=path)

@@ -1,0 +1,113 @@
+"""A scene file written by a user, outside systems/, with its own obstacle model.
+
+Drake loads the directives from a string, so a model's ``file:`` must be a URL:
+``package://...`` or ``file:///absolute/path.sdf``; a bare path is rejected.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pc_drake.errors import SceneError
+from pc_drake.paths import SYSTEMS_DIR
+from pc_drake.scene import Scene
+
+BOX_SDF = """<?xml version="1.0"?>
+<sdf version="1.9">
+  <model name="obstacle">
+    <link name="base">
+      <collision name="box"><pose>{x} 0 {z} 0 0 0</pose><geometry><box><size>{s} {s} {s}</size></box></geometry></collision>
+      <visual name="box_visual"><pose>{x} 0 {z} 0 0 0</pose><geometry><box><size>{s} {s} {s}</size></box></geometry></visual>
+    </link>
+  </model>
+</sdf>
+"""
+
+
+def write_user_scene(folder: Path, file_entry: str, name: str = "my_scene") -> Path:
+    """arm4_crafted plus one more model, ``file_entry``, welded to the world."""
+    text = (SYSTEMS_DIR / "arm4_crafted.yaml").read_text().rstrip("\n") + f"""
+  - add_model:
+      name: obstacle
+      file: {file_entry}
+  - add_weld:
+      parent: world
+      child: obstacle::base
+"""
+    path = folder / f"{name}.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.fixture(scope="module")
+def user_files(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("user_scene")
+    sdf = folder / "box.sdf"
+    # Behind the arm (the crafted wall is at +x), at shoulder height, within reach.
+    sdf.write_text(BOX_SDF.format(x=-0.25, z=0.3, s=0.2))
+    return folder, sdf
+
+
+@pytest.fixture(scope="module")
+def user_scene(user_files):
+    folder, sdf = user_files
+    return Scene.load(write_user_scene(folder, sdf.as_uri()))
+
+
+def test_user_scene_loads_from_a_path(user_scene, user_files):
+    folder, _ = user_files
+    assert user_scene.name == "my_scene"
+    assert user_scene.config.path == (folder / "my_scene.yaml").resolve()
+    assert user_scene.plant.HasModelInstanceNamed("obstacle")
+    assert user_scene.dof == 4
+
+
+def test_user_scene_hash_differs_from_builtin(user_scene, scene_by_name):
+    builtin = scene_by_name("arm4_crafted")
+    assert user_scene.hash != builtin.hash
+    assert len(user_scene.hash) == 16
+
+
+def test_hash_covers_the_model_files(user_files, tmp_path):
+    """Same scene text, different obstacle file contents: the hash must change."""
+    _, sdf = user_files
+    other = tmp_path / "box.sdf"
+    other.write_text(sdf.read_text())
+    path = write_user_scene(tmp_path, other.as_uri())
+    first = Scene.load(path).hash
+    assert Scene.load(path).hash == first
+    other.write_text(BOX_SDF.format(x=-0.25, z=0.3, s=0.25))
+    assert Scene.load(path).hash != first
+
+
+def test_extra_obstacle_only_removes_free_space(user_scene, scene_by_name):
+    builtin = scene_by_name("arm4_crafted")
+    q = builtin.sample_uniform(400, np.random.default_rng(5))
+    free_builtin = builtin.is_free(q)
+    free_user = user_scene.is_free(q)
+    assert not np.any(free_user & ~free_builtin), "adding an obstacle made a configuration free"
+    blocked = free_builtin & ~free_user
+    assert blocked.any(), "the extra box blocks nothing; move it into the arm's reach"
+    # The box is what blocks them: the user scene's environment clearance drops below d_min there.
+    clear_user = user_scene.clearance(q[blocked], workers=1)
+    clear_builtin = builtin.clearance(q[blocked], workers=1)
+    assert np.all(clear_user.environment < user_scene.d_min)
+    assert np.all(clear_builtin.environment >= builtin.d_min)
+    np.testing.assert_allclose(clear_user.self, clear_builtin.self, atol=1e-9)
+
+
+def test_bare_absolute_path_is_a_clean_scene_error(user_files, tmp_path):
+    """Drake rejects ``file: /abs/path.sdf`` in directives read from a string; it must be a SceneError."""
+    _, sdf = user_files
+    path = write_user_scene(tmp_path, str(sdf), name="bare")
+    try:
+        scene = Scene.load(path)
+    except SceneError as exc:
+        message = str(exc)
+        assert "\n" not in message
+        assert str(sdf) in message and "directives" in message
+    else:  # if pc_drake ever accepts bare paths, the obstacle must really be there
+        assert scene.plant.HasModelInstanceNamed("obstacle")
