@@ -59,12 +59,18 @@ class DescentResult:
 
 @torch.no_grad()
 def bidirectional_descent(field, xs: torch.Tensor, xg: torch.Tensor, *, alpha: float = 0.02,
-                          tol: float = 0.04, max_iters: int = 300) -> DescentResult:
-    """Plan a batch of queries ``(B, dof)`` (normalized) by bidirectional descent on ``field``."""
+                          tol: float = 0.04, max_iters: int = 300, patience: int = 40) -> DescentResult:
+    """Plan a batch of queries ``(B, dof)`` (normalized) by bidirectional descent on ``field``.
+
+    A query whose gap |g - s| has not shrunk by ``alpha / 4`` for ``patience`` iterations is
+    stuck in a local minimum and stops early (not converged).
+    """
     s, g = xs.clone(), xg.clone()
     batch = s.shape[0]
     iterations = torch.zeros(batch, dtype=torch.long, device=s.device)
-    converged = (g - s).norm(dim=-1) < tol
+    gap = (g - s).norm(dim=-1)
+    converged = gap < tol
+    best_gap, best_it = gap.clone(), torch.zeros(batch, dtype=torch.long, device=s.device)
     starts, goals = [s.clone()], [g.clone()]
     active = ~converged
     for it in range(1, max_iters + 1):
@@ -75,9 +81,14 @@ def bidirectional_descent(field, xs: torch.Tensor, xg: torch.Tensor, *, alpha: f
         s[idx] = (s[idx] + alpha * vs).clamp(-0.5, 0.5)
         g[idx] = (g[idx] + alpha * vg).clamp(-0.5, 0.5)
         iterations[idx] = it
-        done = (g[idx] - s[idx]).norm(dim=-1) < tol
+        gap_now = (g[idx] - s[idx]).norm(dim=-1)
+        done = gap_now < tol
         converged[idx[done]] = True
-        active[idx[done]] = False
+        improved = gap_now < best_gap[idx] - 0.25 * alpha
+        best_gap[idx[improved]] = gap_now[improved]
+        best_it[idx[improved]] = it
+        stuck = (it - best_it[idx]) > patience
+        active[idx[done | stuck]] = False
         starts.append(s.clone())
         goals.append(g.clone())
     return DescentResult(torch.stack(starts), torch.stack(goals), iterations, converged)

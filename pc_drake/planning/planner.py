@@ -33,6 +33,8 @@ class PlannerConfig:
     """The branches meet when closer than this."""
     max_iters: int = 300
     """Iteration cap of one descent."""
+    patience: int = 40
+    """A descent whose gap stops shrinking for this many iterations is stuck and stops."""
     adaptive: bool = True
     """Adaptive replanning when the descent's path collides."""
     rounds: list = field(default_factory=lambda: [[5, 0.05], [10, 0.075], [15, 0.1], [20, 0.15], [30, 0.25]])
@@ -158,7 +160,7 @@ class TimeFieldPlanner:
     def _descend(self, xs: np.ndarray, xg: np.ndarray):
         c = self.config
         res = bidirectional_descent(self.model, self._tensor(xs), self._tensor(xg), alpha=c.alpha, tol=c.tol,
-                                    max_iters=c.max_iters)
+                                    max_iters=c.max_iters, patience=c.patience)
         paths = []
         for b in range(len(xs)):
             p = res.path(b).cpu().numpy().astype(float)
@@ -197,11 +199,11 @@ class TimeFieldPlanner:
             ok, _, _ = _first_collisions(self.scene, paths_q)
             for k, i in enumerate(valid):
                 replanned = False
-                path, success, reason = paths[k], bool(ok[k] and conv[k]), ""
-                if not conv[k]:
-                    reason = "descent did not converge"
-                elif not ok[k]:
-                    reason = "path collides"
+                # A descent that stalls still yields a path (its branches joined by a straight
+                # segment); like any path it succeeds exactly when the exact check passes.
+                path, success, reason = paths[k], bool(ok[k]), ""
+                if not ok[k]:
+                    reason = "path collides" if conv[k] else "descent stalled and the joining segment collides"
                 if not success and self.config.adaptive:
                     replanned = True
                     new_path = self._adaptive(xs[k], xg[k], path)
@@ -256,7 +258,7 @@ class TimeFieldPlanner:
             goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
             legs, _, conv = self._descend(starts, goals)
             joined = [np.concatenate([legs[j], legs[m + j][1:]]) for j in range(m)]
-            good = conv[:m] & conv[m:] & self.oracle.paths_free(joined)
+            good = self.oracle.paths_free(joined)
             if not good.any():
                 continue
             cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))

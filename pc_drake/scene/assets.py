@@ -13,6 +13,7 @@ repository.
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import re
 import shutil
 from pathlib import Path
@@ -46,7 +47,7 @@ def _convert_mesh(src: Path, dst: Path) -> None:
     import trimesh
 
     dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_suffix(dst.suffix + ".tmp")
+    tmp = dst.with_suffix(f"{dst.suffix}.{os.getpid()}.tmp")  # processes may convert concurrently
     if src.suffix.lower() == ".stl":
         mesh = trimesh.load(src, force="mesh")
         mesh.export(tmp, file_type="obj")
@@ -89,22 +90,27 @@ def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
             text = re.sub(r"(filename=\"[^\"]+)\.dae\"", r'\1.gltf"', text, flags=re.I)
             text = _WORLD_JOINT.sub("", text)
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            (dst / rel).write_text(text)
+            tmp = (dst / rel).with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(text)
+            tmp.replace(dst / rel)
         elif suffix in (".srdf", ".xml", ".yaml"):
             (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(path, dst / rel)
+            tmp = (dst / rel).with_suffix(f".{os.getpid()}.tmp")
+            shutil.copyfile(path, tmp)
+            tmp.replace(dst / rel)
     stamp.write_text(version)
     return dst_root
 
 
-def configure_package_map(parser) -> None:
+def configure_package_map(parser, *, example_robot_data: bool = True) -> None:
     """Register ``pc_drake`` (this repository's ``models/``) and ``example-robot-data`` with a parser.
 
     Args:
         parser: a ``pydrake.multibody.parsing.Parser``.
+        example_robot_data: also register (and on first use convert) example-robot-data.
     """
     package_map = parser.package_map()
     if not package_map.Contains("pc_drake"):
         package_map.Add("pc_drake", str(MODELS_DIR))
-    if not package_map.Contains(_ERD):
+    if example_robot_data and not package_map.Contains(_ERD):
         package_map.Add(_ERD, str(converted_example_robot_data()))

@@ -83,11 +83,15 @@ def batched_clearance(scene, q: np.ndarray, *, influence: float, workers: int | 
         return scene._clearance_serial(q, influence)
     procs = _workers(scene, workers)
     chunks = np.array_split(q, workers)
-    for proc, chunk in zip(procs, chunks):
-        _send(proc.stdin, (chunk, influence))
+    try:
+        for proc, chunk in zip(procs, chunks):
+            _send(proc.stdin, (chunk, influence))
+        replies = [_recv(proc.stdout) for proc in procs]
+    except (BrokenPipeError, EOFError) as exc:
+        shutdown_workers()
+        raise RuntimeError(f"a clearance worker process died ({exc}); see its stderr above") from None
     results = []
-    for proc in procs:
-        reply = _recv(proc.stdout)
+    for reply in replies:
         if isinstance(reply, str):
             raise RuntimeError(f"clearance worker failed: {reply}")
         results.append(reply)

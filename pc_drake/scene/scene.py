@@ -447,7 +447,8 @@ def _start_builder(config: SceneConfig, time_step: float = 0.0):
 
     builder = RobotDiagramBuilder(time_step=time_step)
     parser = builder.parser()
-    configure_package_map(parser)
+    uses_erd = "package://example-robot-data" in config.text  # convert its meshes only when needed
+    configure_package_map(parser, example_robot_data=uses_erd)
     try:
         directives = LoadModelDirectivesFromString(dump_directives(config.directives))
         ProcessModelDirectives(directives, builder.plant(), parser)

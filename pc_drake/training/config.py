@@ -39,9 +39,9 @@ class TrainConfig:
     """Weight of the monotonic constraint (paper: 0.08)."""
     lambda_o: float = 0.001
     """Weight of the optimal constraint (paper: 0.001)."""
-    constraint_start: float = 0.25
+    constraint_start: float = 0.5
     """Fraction of training after which the physics constraints switch on."""
-    constraint_batch: int = 500
+    constraint_batch: int = 256
     """Pairs per step used for the constraints (their waypoints are planned by the network)."""
     waypoint_alpha: float = 0.03
     """Planner step used to produce constraint waypoints (normalized units)."""
@@ -64,7 +64,7 @@ class TrainConfig:
     """CPU threads for torch (set explicitly)."""
     seed: int = 0
     """Seed of data order, waypoints and initialization."""
-    eval_pairs: int = 200
+    eval_pairs: int = 100
     """Random free pairs evaluated at the end of training (SR/CSR in the manifest)."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""

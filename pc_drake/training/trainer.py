@@ -308,7 +308,7 @@ class Trainer:
         self.elapsed = elapsed_at_start + time.perf_counter() - session_start
         self.save_checkpoint()
         return {"steps": self.step, "wall_time_s": self.elapsed, "rollbacks": self.rollbacks,
-                "final_loss": self.history[-1]["loss"] if self.history else None,
+                "final_loss": next((h["loss"] for h in reversed(self.history) if "loss" in h), None),
                 "data_seconds": self.data_seconds, "constraint_stats": self.constraint_stats}
 
     def _rollback(self, reason: str) -> None:

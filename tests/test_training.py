@@ -1,0 +1,114 @@
+"""Trainer: the three methods run, resume continues exactly, data caching, a tiny trained planner."""
+
+import numpy as np
+import pytest
+import torch
+
+from pc_drake.data import PairDataConfig, generate_pairs
+from pc_drake.errors import CheckpointError, PcDrakeError
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.training import Trainer, train_config_for
+
+TINY = {"batch_size": 256, "constraint_batch": 128, "warmup_steps": 5, "block_steps": 10, "threads": 2,
+        "model": {"width": 32, "encoder_blocks": 1, "generator_blocks": 1, "fourier_features": 8},
+        "data": {"num_pairs": 3000, "seed": 7}}
+
+
+@pytest.fixture(scope="module")
+def tiny_data(arm4, tmp_path_factory, monkeypatch_module):
+    return generate_pairs(arm4, PairDataConfig(num_pairs=3000, seed=7), progress=False)
+
+
+@pytest.fixture(scope="module")
+def monkeypatch_module(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setenv("PC_DRAKE_CACHE", str(tmp_path_factory.mktemp("cache")))
+    yield mp
+    mp.undo()
+
+
+def test_pair_data(arm4, tiny_data):
+    d = tiny_data
+    assert d.xs.shape == (3000, 4) and d.xg.shape == (3000, 4)
+    assert np.all(np.abs(d.xs) <= 0.5) and np.all(np.abs(d.xg) <= 0.5)
+    lo = arm4.d_min / arm4.d_max
+    assert d.speed_s.min() >= lo - 1e-6 and d.speed_g.max() <= 1 + 1e-6
+    # 75 % of the starts lie in the band near obstacles
+    near = (d.speed_s > lo + 1e-6) & (d.speed_s < 1 - 1e-6)
+    assert near.mean() >= 0.74
+    # the speeds are the scene's exact speeds
+    assert np.allclose(d.speed_g[:50], arm4.speed(arm4.from_normalized(d.xg[:50])), atol=1e-6)
+    # cached: a second call returns the same arrays without recomputation
+    again = generate_pairs(arm4, PairDataConfig(num_pairs=3000, seed=7), progress=False,
+                           speed_source=lambda q: (_ for _ in ()).throw(AssertionError("recomputed")))
+    assert np.array_equal(again.xs, d.xs)
+
+
+@pytest.mark.parametrize("method", ["ntfields", "pntfields", "pc"])
+def test_methods_reduce_the_loss(arm4, tiny_data, tmp_path, method):
+    config = train_config_for(arm4, method, {**TINY, "steps": 60, "constraint_start": 0.5})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    first = trainer.train_step()["loss"]
+    summary = trainer.fit()
+    assert summary["steps"] == 60
+    assert summary["final_loss"] < first
+    if method == "pc":
+        assert trainer.constraint_stats["waypoints"] > 0
+        assert 0 < trainer.constraint_stats["kept"] <= trainer.constraint_stats["waypoints"]
+    else:
+        assert trainer.constraint_stats["waypoints"] == 0
+
+
+def test_resume_continues_exactly(arm4, tiny_data, tmp_path):
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 40, "constraint_start": 0.25})
+    straight = Trainer(arm4, config, tmp_path / "a", data=tiny_data, progress=False)
+    straight.fit()
+    interrupted = Trainer(arm4, config, tmp_path / "b", data=tiny_data, progress=False)
+    interrupted.fit(stop_at=23)
+    assert interrupted.checkpoint_path.exists() and interrupted.step == 23
+    resumed = Trainer(arm4, config, tmp_path / "b", data=tiny_data, progress=False)
+    assert resumed.load_checkpoint() and resumed.step == 23
+    resumed.fit()
+    assert resumed.step == 40
+    for a, b in zip(straight.model.state_dict().values(), resumed.model.state_dict().values()):
+        assert torch.allclose(a, b, atol=1e-6)
+
+
+def test_resume_rejects_other_method_and_corrupt_file(arm4, tiny_data, tmp_path):
+    config = train_config_for(arm4, "ntfields", {**TINY, "steps": 5})
+    Trainer(arm4, config, tmp_path, data=tiny_data, progress=False).fit()
+    other = Trainer(arm4, train_config_for(arm4, "pc", {**TINY, "steps": 5}), tmp_path, data=tiny_data,
+                    progress=False)
+    with pytest.raises(CheckpointError, match="method"):
+        other.load_checkpoint()
+    (tmp_path / "checkpoint.pt").write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="checkpoint.pt"):
+        other.load_checkpoint()
+
+
+def test_bad_training_settings(arm4):
+    with pytest.raises(PcDrakeError, match="unknown method"):
+        train_config_for(arm4, "rrt")
+    with pytest.raises(PcDrakeError, match="unknown training setting"):
+        train_config_for(arm4, "pc", {"learning_rate": 1})
+
+
+def test_planner_on_a_tiny_trained_field(arm4, tiny_data, tmp_path):
+    config = train_config_for(arm4, "ntfields", {**TINY, "steps": 150})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    trainer.fit()
+    planner = TimeFieldPlanner(arm4, trainer.model, PlannerConfig(max_iters=150))
+    pairs = make_test_pairs(arm4, 12, seed=5)
+    results = planner.plan_many(pairs.q_start, pairs.q_goal)
+    assert len(results) == 12
+    for r, qs, qg in zip(results, pairs.q_start, pairs.q_goal):
+        assert r.time_s > 0 and r.iterations >= 0
+        assert np.allclose(r.path[0], qs) and np.allclose(r.path[-1], qg)
+        assert r.length >= np.linalg.norm(qg - qs) - 1e-9  # never shorter than the straight line
+        if r.success:
+            assert arm4.check_path(r.path).free
+        else:
+            assert r.reason
+    # easy pairs (straight segment free) are solved when the descent converges along it
+    easy = [r for r, c in zip(results, pairs.challenging) if not c]
+    assert easy
