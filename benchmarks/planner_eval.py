@@ -44,16 +44,19 @@ def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: 
         ok = np.array([r.success for r in results])
         lengths = np.array([r.length for r in results])
         stats["amortized_ms_per_query"] = wall / pairs_n * 1e3
+        stats["amortized_descent_ms_per_query"] = float(np.mean([r.descent_time_s for r in results]) * 1e3)
         stats["length_over_straight_mean"] = float(np.mean(lengths[ok] / np.maximum(straight[ok], 1e-9))) if ok.any() else None
         # every reported success re-verified by the exact checker, independently of the planner
         stats["successes_failing_exact_check"] = int(sum(not scene.check_path(r.path).free for r in results if r.success))
         out["adaptive" if adaptive else "no_adaptive"] = stats
         # single-query latency, one query at a time
-        times, replanned_times = [], []
+        times, replanned_times, descent_times = [], [], []
         for i in range(min(latency_queries, pairs_n)):
             t0 = time.perf_counter()
             r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
             (replanned_times if r.replanned else times).append(time.perf_counter() - t0)
+            descent_times.append(r.descent_time_s)
+        stats["single_query_descent_ms_median"] = float(np.median(descent_times) * 1e3)
         all_times = np.array(times + replanned_times) * 1e3
         stats["single_query_ms_median"] = float(np.median(all_times))
         stats["single_query_ms_p95"] = float(np.percentile(all_times, 95))
@@ -64,7 +67,8 @@ def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: 
 
 def markdown(rows: list[dict]) -> str:
     lines = ["| scene | adaptive | SR | CSR | replanned (rescued) | length / straight | amortized ms/query | "
-             "single-query ms median (p95) | successes failing exact check |", "|---|---|---|---|---|---|---|---|---|"]
+             "single-query ms median (p95) | of which descent, median | successes failing exact check |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         for key in ("no_adaptive", "adaptive"):
             s = r[key]
@@ -72,7 +76,7 @@ def markdown(rows: list[dict]) -> str:
                 f"| {r['scene']} | {'yes' if key == 'adaptive' else 'no'} | {s['sr']:.1%} | {s['csr']:.1%} | "
                 f"{s['replanned']} ({s['replanned_success']}) | {s['length_over_straight_mean'] or float('nan'):.3f} | "
                 f"{s['amortized_ms_per_query']:.1f} | {s['single_query_ms_median']:.1f} ({s['single_query_ms_p95']:.1f}) | "
-                f"{s['successes_failing_exact_check']} |")
+                f"{s['single_query_descent_ms_median']:.1f} | {s['successes_failing_exact_check']} |")
     return "\n".join(lines)
 
 

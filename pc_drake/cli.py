@@ -110,10 +110,12 @@ def _cmd_train(args) -> int:
 
     scene = _scene(args)
     overrides = {}
-    if args.batch_size:
+    if args.batch_size is not None:
         overrides["batch_size"] = args.batch_size
-    if args.pairs:
+    if args.pairs is not None:
         overrides["data"] = {"num_pairs": args.pairs}
+    if args.out is not None and not str(args.out).endswith(".pt"):
+        raise PcDrakeError(f"--out must name a .pt file (its manifest goes beside it as .json), got {args.out!r}")
     if args.seed is not None:
         overrides["seed"] = args.seed
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
@@ -137,6 +139,18 @@ def _cmd_plan(args) -> int:
     result = planner.plan(q_start, q_goal)
     if result.reason in ("start is in collision", "goal is in collision"):
         raise ConfigurationError(result.reason)
+    if args.plot:
+        from pc_drake.planning.plots import plot_time_field_slice
+
+        plot_time_field_slice(planner, q_start, q_goal, args.plot, plan=result)
+    if args.html:
+        from pc_drake.scene.viewer import SceneViewer
+
+        viewer = SceneViewer(scene)
+        viewer.show(q_goal if result.success else q_start)
+        if len(result.path) > 1 and scene.end_effector:
+            viewer.draw_path(result.path, rgba=(0.1, 0.8, 0.2, 1) if result.success else (0.9, 0.2, 0.1, 1))
+        viewer.save_html(args.html)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
     else:
@@ -184,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="pc")
     p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
     p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
+    p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
+    p.add_argument("--html", help="meshcat HTML page with the end-effector path")
     p.add_argument("--json", action="store_true")
 
     for register in _EXTRA_PARSERS:
@@ -205,6 +221,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except PcDrakeError as exc:
+        print(f"pc-drake {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # unwritable output, missing folder, ...
         print(f"pc-drake {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover

@@ -17,6 +17,7 @@ from typing import Callable
 import numpy as np
 from tqdm.auto import tqdm
 
+from pc_drake.errors import SceneError
 from pc_drake.paths import cache_dir
 
 __all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source"]
@@ -83,14 +84,19 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
     bar = tqdm(total=None, desc=f"speeds {scene.name}", unit="cfg", disable=not progress, smoothing=0.1)
     near_x, near_s = [], []
     have = 0
-    while have < n_near:
+    for _ in range(1000):
+        if have >= n_near:
+            break
         cand = rng.random((max(_CHUNK, 2 * (n_near - have)), dof)) - 0.5
         sp = _speeds(source, scene, cand, bar)
         keep = (sp > s_low + 1e-6) & (sp < s_high - 1e-6)
         near_x.append(cand[keep])
         near_s.append(sp[keep])
         have += int(keep.sum())
-    xs_near = np.concatenate(near_x)[:n_near]
+    if have < n_near:
+        raise SceneError(f"scene {scene.name!r}: too few configurations lie between d_min and d_max from the "
+                         f"obstacles ({have} of {n_near} wanted); lower data.near_fraction")
+    xs_near = np.concatenate(near_x)[:n_near] if near_x else np.zeros((0, dof))
     ss_near = np.concatenate(near_s)[:n_near]
     xs_uni = rng.random((n - n_near, dof)) - 0.5
     ss_uni = _speeds(source, scene, xs_uni, bar) if len(xs_uni) else np.zeros(0)

@@ -50,19 +50,24 @@ def load_time_field(path: str | Path, *, scene=None, device="cpu") -> tuple[Time
         payload = torch.load(path, map_location=device, weights_only=True)
     except Exception as exc:
         raise CheckpointError(f"cannot read model file {path}: {str(exc).splitlines()[0][:200]}") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT or "scene_hash" not in payload:
         raise CheckpointError(f"{path} is not a pc_drake time-field model")
     if scene is not None and payload["scene_hash"] != scene.hash:
         raise CheckpointError(
-            f"{path} was trained for scene {payload['scene']!r} with hash {payload['scene_hash']}, but scene "
+            f"{path} was trained for scene {payload.get('scene')!r} with hash {payload['scene_hash']}, but scene "
             f"{scene.name!r} has hash {scene.hash}: retrain with 'pc-drake train {scene.name}'"
         )
-    model = TimeField(TimeFieldConfig(**payload["model_config"]))
     try:
+        model = TimeField(TimeFieldConfig(**payload["model_config"]))
         model.load_state_dict(payload["state_dict"])
     except Exception as exc:
         raise CheckpointError(f"{path}: weights do not fit the network ({str(exc).splitlines()[0][:200]})") from None
+    if not all(bool(torch.isfinite(t).all()) for t in payload["state_dict"].values()):
+        raise CheckpointError(f"{path}: the weights contain NaN or infinity")
     model.to(device).eval()
     manifest_path = path.with_suffix(".json")
-    manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
+    try:
+        manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
+    except (OSError, ValueError):
+        raise CheckpointError(f"{manifest_path}: the manifest is not valid JSON") from None
     return model, {"method": payload["method"], **manifest}

@@ -42,6 +42,9 @@ class PlannerConfig:
     candidate gives a valid path (the paper's 5/10/15 at 0.05/0.075/0.1, then two larger)."""
     seed: int = 0
     """Seed of the candidate sampling."""
+    accept_stalled: bool = False
+    """Also accept a descent that stalled before its branches met when the joining straight
+    segment happens to be free (off by default: the paper counts only converged descents)."""
 
 
 @dataclass
@@ -61,6 +64,8 @@ class PlanResult:
     """Whether adaptive replanning was used."""
     reason: str = ""
     """Why it failed ('' on success)."""
+    descent_time_s: float = 0.0
+    """Of ``time_s``: the batched gradient descent alone (amortized)."""
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -193,36 +198,40 @@ class TimeFieldPlanner:
             why = "start is in collision" if not start_free[i] else "goal is in collision"
             results[i] = PlanResult(False, np.zeros((0, self.scene.dof)), 0.0, 0.0, 0.0, 0, False, why)
         xs, xg = self.scene.to_normalized(qs[valid]), self.scene.to_normalized(qg[valid])
+        descent_s = 0.0
         if len(valid):
+            t_descent = time.perf_counter()
             paths, iters, conv = self._descend(xs, xg)
+            descent_s = time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
             ok, _, _ = _first_collisions(self.scene, paths_q)
             for k, i in enumerate(valid):
                 replanned = False
                 # A descent that stalls still yields a path (its branches joined by a straight
                 # segment); like any path it succeeds exactly when the exact check passes.
-                path, success, reason = paths[k], bool(ok[k]), ""
-                if not ok[k]:
-                    reason = "path collides" if conv[k] else "descent stalled and the joining segment collides"
+                path, success, reason = paths[k], bool(ok[k] and (conv[k] or self.config.accept_stalled)), ""
+                if not conv[k] and not success:
+                    reason = "descent stalled before the branches met"
+                elif not ok[k]:
+                    reason = "path collides"
                 if not success and self.config.adaptive:
                     replanned = True
-                    new_path = self._adaptive(xs[k], xg[k], path)
-                    if new_path is not None:
-                        path, success, reason = new_path, True, ""
-                    else:
+                    detour = self._adaptive(xs[k], xg[k], path)
+                    if detour is None:
                         reason += "; adaptive replanning found no valid detour"
-                if success:
-                    # the final verdict is always the exact Drake check
-                    success = bool(self.scene.check_path(self.scene.from_normalized(path)).free) if (
-                        replanned and not isinstance(self.oracle, ExactOracle)) else success
-                    if not success:
-                        reason = "exact check rejected the replanned path"
+                    elif isinstance(self.oracle, ExactOracle) or self.scene.check_path(
+                            self.scene.from_normalized(detour)).free:
+                        # the oracle accepted it; the final verdict is always the exact check
+                        path, success, reason = detour, True, ""
+                    else:
+                        reason += "; the exact check rejected the replanned path"
                 q_path = self.scene.from_normalized(path)
                 results[i] = PlanResult(success, q_path, self.scene.path_length(q_path), self.scene.path_length(path),
                                         0.0, int(iters[k]), replanned, reason)
         elapsed = time.perf_counter() - t0
         for r in results:
             r.time_s = elapsed / n
+            r.descent_time_s = descent_s / n
         return results  # type: ignore[return-value]
 
     # ---------------------------------------------------------- adaptive
@@ -238,8 +247,10 @@ class TimeFieldPlanner:
         ok, first, last = _first_collisions(self.scene, [self.scene.from_normalized(path)])
         if ok[0]:
             first[0] = last[0] = len(path) - 2  # did not converge but is free: detour near the gap
+        # waypoints up to the colliding segment are free; after it, the segment's own end
+        # point may be the colliding sample, so the free suffix starts one further
         prefix = path[: max(1, first[0] + 1)]
-        suffix = path[min(len(path) - 1, last[0] + 1):]
+        suffix = path[last[0] + 2:] if last[0] + 2 < len(path) else path[-1:]
         dof = len(xs)
         for count, radius in self.config.rounds:
             centres = []

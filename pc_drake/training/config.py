@@ -86,8 +86,47 @@ def _apply(obj, overrides: dict, where: str):
                 raise PcDrakeError(f"{where}: training setting {key!r} must be a mapping")
             _apply(current, value, f"{where}.{key}")
         else:
-            setattr(obj, key, value)
+            setattr(obj, key, _coerce(current, value, f"{where}.{key}"))
     return obj
+
+
+def _coerce(current, value, where: str):
+    """YAML reads ``1e-3`` as a string: convert values to the type of the default."""
+    if value is None or current is None or isinstance(current, str):
+        return value
+    try:
+        if isinstance(current, bool):
+            if not isinstance(value, bool):
+                raise ValueError
+            return value
+        if isinstance(current, int):
+            if isinstance(value, bool) or float(value) != int(float(value)):
+                raise ValueError
+            return int(float(value))
+        if isinstance(current, float):
+            if isinstance(value, bool):
+                raise ValueError
+            return float(value)
+    except (TypeError, ValueError):
+        raise PcDrakeError(f"{where}: expected a {type(current).__name__}, got {value!r}") from None
+    return value
+
+
+def _validate(c: TrainConfig) -> None:
+    checks = [
+        (c.steps > 0, "steps must be positive"), (c.batch_size > 0, "batch_size must be positive"),
+        (c.minutes is None or c.minutes > 0, "minutes must be positive"), (c.lr > 0, "lr must be positive"),
+        (c.block_steps > 0, "block_steps must be positive"), (c.threads > 0, "threads must be positive"),
+        (c.constraint_batch > 0, "constraint_batch must be positive"),
+        (c.waypoint_max_steps > 0, "waypoint_max_steps must be positive"),
+        (0.0 <= c.constraint_start <= 1.0, "constraint_start must lie in [0, 1]"),
+        (c.eval_pairs > 0, "eval_pairs must be positive"), (c.data.num_pairs > 0, "data.num_pairs must be positive"),
+        (0.0 < c.data.near_fraction <= 1.0, "data.near_fraction must lie in (0, 1]"),
+        (c.model.width > 0, "model.width must be positive"),
+    ]
+    for ok, message in checks:
+        if not ok:
+            raise PcDrakeError(f"training settings: {message}")
 
 
 def train_config_for(scene, method: str = "pc", overrides: dict | None = None) -> TrainConfig:
@@ -108,6 +147,5 @@ def train_config_for(scene, method: str = "pc", overrides: dict | None = None) -
     config.model.dof = scene.dof
     if method == "pntfields":
         config.model.smooth_symmetric = True
-    if config.batch_size <= 0 or config.steps <= 0:
-        raise PcDrakeError("training steps and batch_size must be positive")
+    _validate(config)
     return config

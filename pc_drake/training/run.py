@@ -9,6 +9,7 @@ from pc_drake.model.io import default_model_path, save_time_field
 from pc_drake.paths import REPO_ROOT
 from pc_drake.planning.evaluate import evaluate_planner, make_test_pairs
 from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
+from pc_drake.planning.plots import plot_training_curve
 from pc_drake.training.config import train_config_for
 from pc_drake.training.trainer import Trainer, git_commit, machine_info
 
@@ -52,4 +53,6 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     trainer.write_log({**summary, "evaluation": evaluation})
     path = save_time_field(out or default_model_path(scene.name, method), trainer.model, scene=scene,
                            method=method, manifest=manifest)
+    plot_training_curve(trainer.history, path.with_name(f"{path.stem}_loss.png"),
+                        title=f"{method} on {scene.name}: {summary['steps']} steps, {summary['wall_time_s'] / 60:.1f} min")
     return path, manifest

@@ -27,7 +27,7 @@ import torch
 from tqdm.auto import tqdm
 
 from pc_drake.data.pairs import PairData, generate_pairs
-from pc_drake.errors import CheckpointError
+from pc_drake.errors import CheckpointError, ConfigurationError
 from pc_drake.model.time_field import TimeField
 from pc_drake.planning.descent import descent_velocities
 from pc_drake.training.config import TrainConfig
@@ -81,7 +81,11 @@ class Trainer:
         self.config = config
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+        try:
+            self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+            torch.empty(1, device=self.device)
+        except (RuntimeError, AssertionError) as exc:
+            raise ConfigurationError(f"device {device!r} is not usable here: {str(exc).splitlines()[0][:120]}") from None
         self.progress = progress
         torch.set_num_threads(config.threads)
         self.oracle = collision_oracle or (lambda x: scene.is_free(scene.from_normalized(x)))
@@ -168,9 +172,9 @@ class Trainer:
         self.constraint_stats["waypoints"] += len(w)
         self.constraint_stats["kept"] += int(free.sum())
         s, g, w = s[free], g[free], w[free]
-        T_sg = self.model.travel_time(s, g)
-        T_sw = self.model.travel_time(s, w)
-        T_wg = self.model.travel_time(w, g)
+        n = len(s)  # one batched forward for T(s,g), T(s,w), T(w,g)
+        T = self.model.travel_time(torch.cat([s, s, w]), torch.cat([g, w, g]))
+        T_sg, T_sw, T_wg = T[:n], T[n:2 * n], T[2 * n:]
         return monotonic_loss(T_sg, T_sw, T_wg), optimal_loss(T_sg, T_sw, T_wg)
 
     def train_step(self) -> dict:
@@ -221,9 +225,12 @@ class Trainer:
         if not path.exists():
             return False
         try:
-            state = torch.load(path, map_location=self.device, weights_only=False)
+            # on the CPU: RNG states must stay CPU tensors; load_state_dict moves the weights
+            state = torch.load(path, map_location="cpu", weights_only=False)
         except Exception as exc:
-            raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from None
+            raise CheckpointError(f"cannot read checkpoint {path}: {str(exc).splitlines()[0][:200]}") from None
+        if not isinstance(state, dict) or state.get("format") != "pc_drake.checkpoint/1":
+            raise CheckpointError(f"{path} is not a pc_drake training checkpoint")
         if state.get("scene_hash") != self.scene.hash:
             raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
                                   f"!= {self.scene.hash})")
@@ -232,7 +239,9 @@ class Trainer:
                                   f"not {self.config.method!r}")
         self.model.load_state_dict(state["model"])
         self.optimizer.load_state_dict(state["optimizer"])
-        self.step, self.total_steps, self.elapsed = state["step"], state["total_steps"], state["elapsed"]
+        self.step, self.elapsed = state["step"], state["elapsed"]
+        # in steps mode the (possibly new) --steps wins; a wall-clock run keeps its fixed total
+        self.total_steps = state["total_steps"] if self.config.minutes is not None else self.config.steps
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
         self.history, self.rollbacks = state["history"], state["rollbacks"]
@@ -245,10 +254,11 @@ class Trainer:
         c = self.config
         if self.total_steps is not None:
             return
-        # constraint steps cost more: time one and weight the two phases
-        t0 = time.perf_counter()
-        self.constraint_terms()[0].item()
-        extra = time.perf_counter() - t0
+        extra = 0.0
+        if c.method == "pc":  # constraint steps cost more: time one and weight the two phases
+            t0 = time.perf_counter()
+            self.constraint_terms()[0].item()
+            extra = time.perf_counter() - t0
         frac = c.constraint_start if c.method == "pc" else 1.0
         per_step = seconds_per_step * frac + (seconds_per_step + extra) * (1 - frac)
         budget = c.minutes * 60.0 - self.elapsed
@@ -257,9 +267,18 @@ class Trainer:
     def fit(self, *, stop_at: int | None = None) -> dict:
         """Train until ``total_steps`` (or the wall-clock budget); returns the run summary.
 
+        Ctrl-C writes a checkpoint before it stops the run.
+
         Args:
             stop_at: stop (and checkpoint) at this step, as an interruption would.
         """
+        try:
+            return self._fit(stop_at)
+        except KeyboardInterrupt:
+            self.save_checkpoint()
+            raise
+
+    def _fit(self, stop_at: int | None) -> dict:
         c = self.config
         last_ckpt = time.perf_counter()
         block: list[float] = []
@@ -268,6 +287,9 @@ class Trainer:
         session_start = time.perf_counter()
         elapsed_at_start = self.elapsed
         probe_t0, probe_step = None, None
+        if not self.snapshots:  # a rollback before the first block boundary has somewhere to go
+            self.snapshots.append((self.step, copy.deepcopy(self.model.state_dict()),
+                                   copy.deepcopy(self.optimizer.state_dict())))
         while self.step < (self.total_steps or c.steps):
             if self.total_steps is None and self.step >= 5 and probe_t0 is None:
                 probe_t0, probe_step = time.perf_counter(), self.step
