@@ -26,7 +26,8 @@ from pc_drake.training.trainer import git_commit, machine_info
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: int, model: str | None) -> dict:
+def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: int, model: str | None,
+        adaptive_pairs: int | None = None) -> dict:
     torch.set_num_threads(2)
     scene = Scene.load(scene_name)
     pairs = make_test_pairs(scene, pairs_n, seed=seed)
@@ -37,15 +38,16 @@ def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: 
     for adaptive in (False, True):
         planner = TimeFieldPlanner.load(scene, method, path=model, config=PlannerConfig(adaptive=adaptive))
         out["model_manifest_training"] = planner.manifest.get("training", {})
+        n = min(pairs_n, adaptive_pairs or pairs_n) if adaptive else pairs_n
         t0 = time.perf_counter()
-        results = planner.plan_many(pairs.q_start, pairs.q_goal)
+        results = planner.plan_many(pairs.q_start[:n], pairs.q_goal[:n])
         wall = time.perf_counter() - t0
-        stats = summarize(results, pairs.challenging)
+        stats = summarize(results, pairs.challenging[:n])
         ok = np.array([r.success for r in results])
         lengths = np.array([r.length for r in results])
-        stats["amortized_ms_per_query"] = wall / pairs_n * 1e3
+        stats["amortized_ms_per_query"] = wall / n * 1e3
         stats["amortized_descent_ms_per_query"] = float(np.mean([r.descent_time_s for r in results]) * 1e3)
-        stats["length_over_straight_mean"] = float(np.mean(lengths[ok] / np.maximum(straight[ok], 1e-9))) if ok.any() else None
+        stats["length_over_straight_mean"] = float(np.mean(lengths[ok] / np.maximum(straight[:n][ok], 1e-9))) if ok.any() else None
         # every reported success re-verified by the exact checker, independently of the planner
         stats["successes_failing_exact_check"] = int(sum(not scene.check_path(r.path).free for r in results if r.success))
         out["adaptive" if adaptive else "no_adaptive"] = stats
@@ -66,14 +68,14 @@ def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: 
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = ["| scene | adaptive | SR | CSR | replanned (rescued) | length / straight | amortized ms/query | "
+    lines = ["| scene | adaptive | pairs | SR | CSR | replanned (rescued) | length / straight | amortized ms/query | "
              "single-query ms median (p95) | of which descent, median | successes failing exact check |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         for key in ("no_adaptive", "adaptive"):
             s = r[key]
             lines.append(
-                f"| {r['scene']} | {'yes' if key == 'adaptive' else 'no'} | {s['sr']:.1%} | {s['csr']:.1%} | "
+                f"| {r['scene']} | {'yes' if key == 'adaptive' else 'no'} | {s['pairs']} | {s['sr']:.1%} | {s['csr']:.1%} | "
                 f"{s['replanned']} ({s['replanned_success']}) | {s['length_over_straight_mean'] or float('nan'):.3f} | "
                 f"{s['amortized_ms_per_query']:.1f} | {s['single_query_ms_median']:.1f} ({s['single_query_ms_p95']:.1f}) | "
                 f"{s['single_query_descent_ms_median']:.1f} | {s['successes_failing_exact_check']} |")
@@ -87,10 +89,13 @@ def main() -> None:
     parser.add_argument("--model", default=None, help="model file (default: the shipped one)")
     parser.add_argument("--pairs", type=int, default=1000)
     parser.add_argument("--latency-queries", type=int, default=100)
+    parser.add_argument("--adaptive-pairs", type=int, default=None,
+                        help="run the adaptive variant on only the first N pairs (it is slow on failures)")
     parser.add_argument("--seed", type=int, default=12345)
     parser.add_argument("--name", default="planner_eval", help="output file stem under benchmarks/results")
     args = parser.parse_args()
-    rows = [run(s, args.method, args.pairs, args.latency_queries, args.seed, args.model) for s in args.scenes]
+    rows = [run(s, args.method, args.pairs, args.latency_queries, args.seed, args.model, args.adaptive_pairs)
+            for s in args.scenes]
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / f"{args.name}.json").write_text(json.dumps(rows, indent=2, default=str))
     text = markdown(rows)

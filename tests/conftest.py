@@ -51,3 +51,14 @@ def arm4(scene_by_name) -> Scene:
 @pytest.fixture(scope="session")
 def ur5_single(scene_by_name) -> Scene:
     return scene_by_name("ur5_single_cabinet")
+
+
+def colliding_and_free(scene, seed: int = 0):
+    """One configuration in collision and one free configuration of ``scene`` (seeded)."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    while True:
+        q = scene.sample_uniform(1, rng)[0]
+        if not scene.is_free(q):
+            return q, scene.sample_free(1, rng)[0]

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from conftest import colliding_and_free
 import torch
 
 from pc_drake.errors import CheckpointError, ConfigurationError
@@ -75,12 +76,7 @@ def test_bad_queries(arm4):
         planner.plan(np.array([0, 0, np.nan, 0]), good)
     with pytest.raises(ConfigurationError, match="outside the planning box"):
         planner.plan(np.array([0, 0, 0, 10.0]), good)
-    rng = np.random.default_rng(0)
-    while True:
-        q = arm4.sample_uniform(1, rng)[0]
-        if not arm4.is_free(q):
-            break
-    free = arm4.sample_free(1, rng)[0]
+    q, free = colliding_and_free(arm4)
     result = planner.plan(q, free)
     assert not result.success and result.reason == "start is in collision"
     result = planner.plan(free, q)

@@ -1,0 +1,57 @@
+"""`pc-drake plan` with the shipped arm4 model, and its bad inputs."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import colliding_and_free
+
+from pc_drake.cli import main
+from pc_drake.paths import MODELS_DIR
+
+pytestmark = pytest.mark.skipif(not (MODELS_DIR / "arm4_crafted" / "pc.pt").exists(), reason="no shipped arm4 model")
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _fmt(q):
+    return ",".join(f"{v:.6f}" for v in q)
+
+
+def test_plan_json_plot_and_html(capsys, tmp_path, arm4):
+    rng = np.random.default_rng(4)
+    qs, qg = arm4.sample_pairs(1, rng)
+    png, html = tmp_path / "slice.png", tmp_path / "plan.html"
+    code, out, err = _run(capsys, "plan", "arm4_crafted", "--start", _fmt(qs[0]), "--goal", _fmt(qg[0]),
+                          "--json", "--plot", str(png), "--html", str(html))
+    result = json.loads(out)
+    assert code == (0 if result["success"] else 1)
+    assert set(result) >= {"success", "path", "length", "time_s", "replanned", "reason", "iterations"}
+    path = np.asarray(result["path"])
+    assert np.allclose(path[0], qs[0], atol=1e-5) and np.allclose(path[-1], qg[0], atol=1e-5)
+    if result["success"]:
+        assert arm4.check_path(path).free
+    assert png.stat().st_size > 10_000 and "meshcat" in html.read_text()[:5000].lower()
+
+
+@pytest.mark.parametrize("start, goal, message", [
+    ("0,0,0", "0,0,0,0", "4 values"),
+    ("0,0,0,nan", "0,0,0,0", "NaN"),
+    ("0,0,0,9", "0,0,0,0", "outside the planning box"),
+])
+def test_plan_bad_input(capsys, start, goal, message):
+    code, out, err = _run(capsys, "plan", "arm4_crafted", "--start", start, "--goal", goal)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+def test_plan_start_in_collision_and_missing_model(capsys, arm4, tmp_path):
+    q, free = colliding_and_free(arm4)
+    code, out, err = _run(capsys, "plan", "arm4_crafted", "--start", _fmt(q), "--goal", _fmt(free))
+    assert code == 2 and "start is in collision" in err
+    code, out, err = _run(capsys, "plan", "arm4_crafted", "--start", _fmt(free), "--goal", _fmt(free),
+                          "--model", str(tmp_path / "nope.pt"))
+    assert code == 2 and "nope.pt" in err and "Traceback" not in err
