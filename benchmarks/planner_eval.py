@@ -100,7 +100,8 @@ def main() -> None:
     (RESULTS / f"{args.name}.json").write_text(json.dumps(rows, indent=2, default=str))
     text = markdown(rows)
     (RESULTS / f"{args.name}.md").write_text(
-        f"# {args.name}\n\n`python benchmarks/planner_eval.py {' '.join(args.scenes)} --pairs {args.pairs}` "
+        f"# {args.name}\n\n`python benchmarks/planner_eval.py {' '.join(args.scenes)} --pairs {args.pairs} "
+        f"--adaptive-pairs {args.adaptive_pairs} --latency-queries {args.latency_queries}` "
         f"({rows[0]['date']}, commit {rows[0]['git_commit']}, {rows[0]['machine']['processor']}, "
         f"{rows[0]['machine']['cpu_count']} cores)\n\n{text}\n")
     print(text)
