@@ -44,9 +44,9 @@ def test_speed_loss_is_zero_for_an_exact_solution():
     S_s, S_g = eikonal_speeds(tau, gs, gg, b - a)
     assert torch.allclose(S_s, torch.full_like(S_s, 0.7)) and torch.allclose(S_g, torch.full_like(S_g, 0.7))
     true = torch.full((50,), 0.7)
-    assert float(speed_loss(S_s, S_g, true, true)) < 1e-12
+    assert float(speed_loss(S_s, S_g, true, true).detach()) < 1e-12
     # and positive when the target speed is wrong
-    assert float(speed_loss(S_s, S_g, true * 0.5, true)) > 0.1
+    assert float(speed_loss(S_s, S_g, true * 0.5, true).detach()) > 0.1
 
 
 def test_eikonal_speed_equals_one_over_grad_T_by_autograd():
