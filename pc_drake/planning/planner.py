@@ -204,7 +204,7 @@ class TimeFieldPlanner:
             paths, iters, conv = self._descend(xs, xg)
             descent_s = time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
-            ok, _, _ = _first_collisions(self.scene, paths_q)
+            ok, first, last = _first_collisions(self.scene, paths_q)
             for k, i in enumerate(valid):
                 replanned = False
                 # A descent that stalls still yields a path (its branches joined by a straight
@@ -216,7 +216,7 @@ class TimeFieldPlanner:
                     reason = "path collides"
                 if not success and self.config.adaptive:
                     replanned = True
-                    detour = self._adaptive(xs[k], xg[k], path)
+                    detour = self._adaptive(xs[k], xg[k], path, int(first[k]), int(last[k]))
                     if detour is None:
                         reason += "; adaptive replanning found no valid detour"
                     elif isinstance(self.oracle, ExactOracle) or self.scene.check_path(
@@ -235,8 +235,10 @@ class TimeFieldPlanner:
         return results  # type: ignore[return-value]
 
     # ---------------------------------------------------------- adaptive
-    def _adaptive(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray) -> np.ndarray | None:
+    def _adaptive(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int, last: int) -> np.ndarray | None:
         """The paper's adaptive replanning for one colliding path (normalized units).
+
+        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free).
 
         A collision-free waypoint next to the collision bounds the free prefix (start side)
         and the free suffix (goal side); around a random waypoint of those, candidates are
@@ -244,13 +246,12 @@ class TimeFieldPlanner:
         in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
         radius grows round by round until a valid detour is found.
         """
-        ok, first, last = _first_collisions(self.scene, [self.scene.from_normalized(path)])
-        if ok[0]:
-            first[0] = last[0] = len(path) - 2  # did not converge but is free: detour near the gap
+        if first < 0:  # free but the descent stalled: detour near the joining gap
+            first = last = len(path) - 2
         # waypoints up to the colliding segment are free; after it, the segment's own end
         # point may be the colliding sample, so the free suffix starts one further
-        prefix = path[: max(1, first[0] + 1)]
-        suffix = path[last[0] + 2:] if last[0] + 2 < len(path) else path[-1:]
+        prefix = path[: max(1, first + 1)]
+        suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
         dof = len(xs)
         for count, radius in self.config.rounds:
             centres = []

@@ -18,6 +18,15 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, path: str | Path) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def plot_training_curve(history: list[dict], path: str | Path, *, title: str = "") -> Path:
     """Block-mean loss against step (rollbacks marked) as a PNG."""
     plt = _pyplot()
@@ -33,12 +42,7 @@ def plot_training_curve(history: list[dict], path: str | Path, *, title: str = "
     ax.set_yscale("log")
     ax.set_title(title or "training loss")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=(0, 1), resolution: int = 80,
@@ -79,9 +83,4 @@ def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=
     ax.set_ylabel(f"{scene.joint_names[j]} (rad)")
     ax.set_title(f"{scene.name}: time field slice (grey: in collision)")
     ax.legend(loc="upper right", fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)

@@ -105,6 +105,9 @@ class Trainer:
         self.weights = ((length - dist) / length).clamp(0.2, 0.95)
         s_low = scene.d_min / scene.d_max + 1e-4
         self.both_free = (self.ss > s_low) & (self.sg > s_low) & (dist > config.min_pair_distance)
+        # sampling weights live on the CPU (the generator does), computed once, not every step
+        self.speed_weights = self.weights.cpu()
+        self.constraint_weights = (self.weights * self.both_free.float()).cpu()
         self.generator = torch.Generator(device="cpu").manual_seed(config.seed)
         self.step = 0
         self.total_steps = config.steps if config.minutes is None else None
@@ -137,10 +140,9 @@ class Trainer:
         return self.config.method == "pc" and self.progress_fraction() >= self.config.constraint_start
 
     # ---------------------------------------------------------------- step
-    def _batch(self, size: int, mask: torch.Tensor | None = None):
-        weights = self.weights if mask is None else self.weights * mask
-        idx = torch.multinomial(weights.cpu(), size, replacement=True, generator=self.generator).to(self.device)
-        return idx
+    def _batch(self, size: int, weights: torch.Tensor):
+        """Indices of ``size`` pairs drawn with ``weights`` (a CPU tensor, see ``__init__``)."""
+        return torch.multinomial(weights, size, replacement=True, generator=self.generator).to(self.device)
 
     def speed_term(self, idx) -> torch.Tensor:
         c = self.config
@@ -158,7 +160,7 @@ class Trainer:
     def constraint_terms(self) -> tuple[torch.Tensor, torch.Tensor]:
         """Monotonic and optimal losses on waypoints planned by the current network."""
         c = self.config
-        idx = self._batch(c.constraint_batch, self.both_free.float())
+        idx = self._batch(c.constraint_batch, self.constraint_weights)
         s, g = self.xs[idx], self.xg[idx]
         k = int(torch.randint(1, c.waypoint_max_steps + 1, (1,), generator=self.generator))
         ws, wg = s.clone(), g.clone()
@@ -181,7 +183,7 @@ class Trainer:
         c = self.config
         for group in self.optimizer.param_groups:
             group["lr"] = self.lr_at(self.step)
-        idx = self._batch(c.batch_size)
+        idx = self._batch(c.batch_size, self.speed_weights)
         loss_speed = self.speed_term(idx)
         loss = loss_speed
         l_m = l_o = torch.zeros((), device=self.device)
