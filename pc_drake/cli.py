@@ -118,6 +118,8 @@ def _cmd_train(args) -> int:
         raise PcDrakeError(f"--out must name a .pt file (its manifest goes beside it as .json), got {args.out!r}")
     if args.seed is not None:
         overrides["seed"] = args.seed
+    if args.threads is not None:
+        overrides["threads"] = args.threads
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
                            out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device)
     ev = manifest["evaluation"]
@@ -161,6 +163,46 @@ def _cmd_plan(args) -> int:
     return 0 if result.success else 1
 
 
+@command("demo")
+def _cmd_demo(args) -> int:
+    from pc_drake.execution.demo import run_demo
+    from pc_drake.scene import Scene
+
+    scene = Scene.load(args.scene)
+    goals = None
+    if args.goal:
+        goals = [scene.validate_q(parse_vector(g, "--goal"), name="--goal") for g in args.goal]
+    q_start = scene.validate_q(parse_vector(args.start, "--start"), name="--start") if args.start else None
+    if q_start is not None and not scene.is_free(q_start):
+        raise ConfigurationError("--start is in collision")
+    for k, g in enumerate(goals or []):
+        if not scene.is_free(g):
+            raise ConfigurationError(f"--goal {k + 1} is in collision")
+    meshcat = None
+    if args.live:
+        from pc_drake.scene.viewer import make_meshcat
+
+        meshcat = make_meshcat()
+        print(f"meshcat: {meshcat.web_url()}", flush=True)
+    result = run_demo(scene, goals=goals, q_start=q_start, html=args.html, meshcat=meshcat, method=args.method,
+                      model=args.model)
+    if args.json:
+        print(json.dumps({**result.report.to_dict(), "html": str(result.html) if result.html else None,
+                          "total_time_s": result.total_time_s}, indent=2))
+    else:
+        print(f"{scene.name}: {result.summary()}")
+    if args.live:
+        import time
+
+        print("serving meshcat (the recording plays there); Ctrl-C to stop", flush=True)
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return 0 if result.report.success else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pc-drake", description="PC-Planner neural motion planning on Drake")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -190,6 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="model file (default models/<scene>/<method>.pt)")
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
+    p.add_argument("--threads", type=int, help="CPU threads for torch (default 2)")
 
     p = sub.add_parser("plan", help="plan one query with a trained time field")
     p.add_argument("scene")
@@ -200,6 +243,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
     p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
     p.add_argument("--html", help="meshcat HTML page with the end-effector path")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("demo", help="plan, time, simulate and record a tour of goals (shipped model)")
+    p.add_argument("scene", nargs="?", default="ur5_single_cabinet")
+    p.add_argument("--goal", nargs="+", action="append",
+                   help="a goal (rad); repeat for a sequence; default the scene's tour (systems/tours)")
+    p.add_argument("--start", nargs="+", help="initial configuration (rad); default the tour's start")
+    p.add_argument("--html", help="write the recorded animation as a self-contained HTML file")
+    p.add_argument("--live", action="store_true", help="also serve meshcat live until Ctrl-C")
+    p.add_argument("--method", default="pc")
+    p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
     p.add_argument("--json", action="store_true")
 
     for register in _EXTRA_PARSERS:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["make_meshcat", "SceneViewer"]
+__all__ = ["make_meshcat", "SceneViewer", "end_effector_points", "save_html"]
 
 
 def make_meshcat():
@@ -53,17 +53,7 @@ class SceneViewer:
 
     def end_effector_points(self, path, body: str | None = None) -> np.ndarray:
         """World positions ``(3, N)`` of the end-effector body along a path ``(N, dof)``."""
-        name = body or self.scene.end_effector
-        if name is None:
-            raise ValueError("the scene names no robot.end_effector")
-        frame = self.plant.GetFrameByName(name, self.scene.robot_instance) if self.plant.HasFrameNamed(
-            name, self.scene.robot_instance) else self.plant.GetBodyByName(name, self.scene.robot_instance).body_frame()
-        ctx = self.plant.CreateDefaultContext()
-        points = []
-        for q in np.atleast_2d(path):
-            self.plant.SetPositions(ctx, q)
-            points.append(frame.CalcPoseInWorld(ctx).translation())
-        return np.asarray(points).T
+        return end_effector_points(self.scene, path, body)
 
     def draw_path(self, path, *, name: str = "path", rgba=(0.1, 0.8, 0.2, 1.0), line_width: float = 4.0) -> None:
         """Draw the end-effector trace of a joint-space path as a line."""
@@ -73,12 +63,43 @@ class SceneViewer:
 
     def save_html(self, path: str | Path) -> Path:
         """Write the current view as a self-contained HTML page (``Meshcat.StaticHtml``)."""
-        from pc_drake.errors import PcDrakeError
+        return save_html(self.meshcat, path)
 
-        path = Path(path)
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(self.meshcat.StaticHtml())
-        except OSError as exc:
-            raise PcDrakeError(f"cannot write {path}: {exc.strerror or exc}") from None
-        return path
+
+def _ee_frame(scene, name: str | None = None):
+    from pc_drake.errors import PcDrakeError
+
+    plant = scene.plant
+    name = name or scene.end_effector
+    if name is None:
+        raise PcDrakeError(f"scene {scene.name!r} names no robot.end_effector")
+    if plant.HasFrameNamed(name, scene.robot_instance):
+        return plant.GetFrameByName(name, scene.robot_instance)
+    if plant.HasBodyNamed(name, scene.robot_instance):
+        return plant.GetBodyByName(name, scene.robot_instance).body_frame()
+    raise PcDrakeError(f"scene {scene.name!r}: no frame or body {name!r} on the robot")
+
+
+def end_effector_points(scene, path, frame: str | None = None) -> np.ndarray:
+    """World positions ``(3, N)`` of the end effector along a joint-space path ``(N, dof)``."""
+    plant = scene.plant
+    ee = _ee_frame(scene, frame)
+    ctx = plant.CreateDefaultContext()
+    out = []
+    for q in np.atleast_2d(np.asarray(path, dtype=float)):
+        plant.SetPositions(ctx, q)
+        out.append(ee.CalcPoseInWorld(ctx).translation())
+    return np.asarray(out).T
+
+
+def save_html(meshcat, path: str | Path) -> Path:
+    """Write meshcat's scene (and recorded animation, if any) as one self-contained HTML file."""
+    from pc_drake.errors import PcDrakeError
+
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(meshcat.StaticHtml())
+    except OSError as exc:
+        raise PcDrakeError(f"cannot write {path}: {exc.strerror or exc}") from None
+    return path
