@@ -203,6 +203,29 @@ def _cmd_demo(args) -> int:
     return 0 if result.report.success else 1
 
 
+@command("bench")
+def _cmd_bench(args) -> int:
+    from pc_drake.benchmark import METHODS, plot_results, run_benchmark, to_markdown
+
+    methods = [m for m in ",".join(args.methods).replace(" ", ",").split(",") if m] if args.methods else list(METHODS)
+    run_dir = args.run_dir or f"runs/bench/{args.scene}-s{args.seed}-t{args.time_limit:g}"
+    result = run_benchmark(args.scene, methods, pairs=args.pairs, seed=args.seed, time_limit=args.time_limit,
+                           run_dir=run_dir)
+    from pathlib import Path
+
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result, indent=1))
+    text = to_markdown(result)
+    if args.markdown:
+        Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.markdown).write_text(text)
+    if args.plot:
+        plot_results(result, args.plot)
+    print(text)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pc-drake", description="PC-Planner neural motion planning on Drake")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -255,6 +278,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="pc")
     p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
     p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("bench", help="compare planners on the same pairs (exact Drake verdicts)")
+    p.add_argument("scene")
+    p.add_argument("--methods", nargs="+", help="comma/space separated, default all: rrt_star rrt_connect "
+                   "lazy_prm_star fmm ntfields pntfields pc_noadapt pc")
+    p.add_argument("--pairs", type=int, default=100)
+    p.add_argument("--seed", type=int, default=12345)
+    p.add_argument("--time-limit", type=float, default=5.0, help="seconds per query for the sampling planners")
+    p.add_argument("--run-dir", help="where per-method records go (resume/merge); default runs/bench/...")
+    p.add_argument("--json")
+    p.add_argument("--markdown")
+    p.add_argument("--plot")
 
     for register in _EXTRA_PARSERS:
         register(sub)

@@ -75,7 +75,10 @@ def test_tau_gradient_matches_finite_differences():
 
 def test_laplacian_matches_finite_differences():
     net = _net()
-    xs, xg = torch.rand(4, 3) - 0.5, torch.rand(4, 3) - 0.5
+    gen = torch.Generator().manual_seed(1)
+    # float64 inputs: a second difference with h = 1e-4 needs them (float32 rounds h itself)
+    xs = torch.rand(4, 3, generator=gen, dtype=torch.float64) - 0.5
+    xg = torch.rand(4, 3, generator=gen, dtype=torch.float64) - 0.5
     tau, gs, gg, a, b = tau_and_gradients(net, xs, xg)
     lap = laplacian(gs, a)
     h = 1e-4
@@ -89,6 +92,20 @@ def test_laplacian_matches_finite_differences():
     assert torch.allclose(lap, fd, atol=1e-4)
     S = torch.full((4,), 0.5)
     assert torch.allclose(viscous_speed(S, torch.zeros(4), 0.001), S)
+
+
+def test_hutchinson_laplacian_is_unbiased():
+    net = _net()
+    gen = torch.Generator().manual_seed(2)
+    xs = torch.rand(4, 3, generator=gen, dtype=torch.float64) - 0.5
+    xg = torch.rand(4, 3, generator=gen, dtype=torch.float64) - 0.5
+    tau, gs, gg, a, b = tau_and_gradients(net, xs, xg)
+    exact = laplacian(gs, a)
+    gen = torch.Generator().manual_seed(0)
+    estimate = laplacian(gs, a, probes=4000, generator=gen)
+    assert torch.allclose(estimate, exact, atol=0.05 * exact.abs().max().item() + 1e-6)
+    one = laplacian(gs, a, probes=1, generator=gen)
+    assert one.shape == exact.shape and torch.isfinite(one).all()
 
 
 def test_symmetry():

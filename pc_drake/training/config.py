@@ -50,6 +50,9 @@ class TrainConfig:
     min_pair_distance: float = 0.12
     """Pairs closer than this (normalized) are skipped by the constraints (s = g is singular)."""
     viscosity_gamma: float = 0.001
+    laplacian_probes: int = 1
+    """pntfields: Hutchinson probes for the Laplacian of tau (0 = exact, one backward pass per
+    joint: measured 1.07 s/step on arm4 with one thread, versus about 0.1 s/step with one probe)."""
     """P-NTFields' viscosity weight gamma."""
     progressive_start: float = 0.5
     """P-NTFields' progressive speed: S_train = a S* + 1 - a, a rising from this to 1."""

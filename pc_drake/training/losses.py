@@ -67,13 +67,25 @@ def optimal_loss(T_sg, T_sw, T_wg):
     return torch.relu(T_sg - T_sw - T_wg).mean()
 
 
-def laplacian(grad: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-    """Laplacian of a scalar field given its (graph-connected) gradient ``grad (B, dof)`` w.r.t. ``x``."""
+def laplacian(grad: torch.Tensor, x: torch.Tensor, *, probes: int = 0, generator: torch.Generator | None = None) -> torch.Tensor:
+    """Laplacian of a scalar field given its (graph-connected) gradient ``grad (B, dof)`` w.r.t. ``x``.
+
+    ``probes=0``: exact, one backward pass per dimension. ``probes=k``: Hutchinson's unbiased
+    estimate with ``k`` Rademacher vectors v, mean of v^T H v (one backward pass each), which
+    is what makes P-NTFields affordable on CPUs (see TrainConfig.laplacian_probes).
+    """
+    if probes <= 0:
+        total = torch.zeros(grad.shape[0], dtype=grad.dtype, device=grad.device)
+        for i in range(grad.shape[1]):
+            second = torch.autograd.grad(grad[:, i].sum(), x, create_graph=True)[0]
+            total = total + second[:, i]
+        return total
     total = torch.zeros(grad.shape[0], dtype=grad.dtype, device=grad.device)
-    for i in range(grad.shape[1]):
-        second = torch.autograd.grad(grad[:, i].sum(), x, create_graph=True)[0]
-        total = total + second[:, i]
-    return total
+    for _ in range(probes):
+        v = torch.randint(0, 2, grad.shape, generator=generator, device="cpu").to(grad.device, grad.dtype) * 2 - 1
+        hv = torch.autograd.grad((grad * v).sum(), x, create_graph=True)[0]
+        total = total + (hv * v).sum(-1)
+    return total / probes
 
 
 def viscous_speed(S, lap_tau, gamma: float):

@@ -151,8 +151,9 @@ class Trainer:
         S_s, S_g = eikonal_speeds(tau, gs, gg, xg_ - xs_)
         true_s, true_g = self.ss[idx], self.sg[idx]
         if c.method == "pntfields":
-            S_s = viscous_speed(S_s, laplacian(gs, xs_), c.viscosity_gamma)
-            S_g = viscous_speed(S_g, laplacian(gg, xg_), c.viscosity_gamma)
+            k = c.laplacian_probes
+            S_s = viscous_speed(S_s, laplacian(gs, xs_, probes=k, generator=self.generator), c.viscosity_gamma)
+            S_g = viscous_speed(S_g, laplacian(gg, xg_, probes=k, generator=self.generator), c.viscosity_gamma)
             a = c.progressive_start + (1 - c.progressive_start) * min(1.0, self.progress_fraction() / 0.8)
             true_s, true_g = a * true_s + 1 - a, a * true_g + 1 - a
         return speed_loss(S_s, S_g, true_s, true_g)

@@ -1,0 +1,256 @@
+"""The benchmark harness: every method on the same pairs, judged by the same exact check.
+
+``run_benchmark(scene, methods, pairs=..., seed=...)`` plans each pair with each method, then
+verifies every returned path with the scene's exact Drake path check at ``path_resolution``
+(and that it starts at the query's start and ends at its goal); a method's own claim is kept
+only for the record. Per method: SR, CSR (challenging = the straight segment collides), path
+length (mean over its successes; against the straight line; against the best path any method
+found on the same pair) and planning time per query (median, mean, p95).
+
+Long runs resume: each method's records are saved to ``run_dir/<method>.json`` every few
+pairs, and a later call (even with other methods) continues and merges what is there.
+"""
+
+from __future__ import annotations
+
+import gc
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pc_drake.benchmark.methods import METHODS, MethodUnavailable, make_method
+from pc_drake.errors import ConfigurationError, PcDrakeError
+
+__all__ = ["run_benchmark", "summarize_method", "to_markdown", "plot_results", "SCHEMA"]
+
+SCHEMA = "pc_drake.bench/1"
+SAVE_EVERY = 10
+
+
+@dataclass
+class _Pairs:
+    q_start: np.ndarray
+    q_goal: np.ndarray
+    challenging: np.ndarray
+
+
+def _pairs(scene, n: int, seed: int) -> _Pairs:
+    from pc_drake.planning import make_test_pairs
+
+    p = make_test_pairs(scene, n, seed=seed)
+    return _Pairs(p.q_start, p.q_goal, p.challenging)
+
+
+def verify(scene, path, q_start, q_goal) -> tuple[bool, str]:
+    """The harness's verdict on one path: joins start to goal and passes the exact check."""
+    path = np.asarray(path, dtype=float)
+    if path.ndim != 2 or len(path) < 2 or path.shape[1] != scene.dof:
+        return False, "no path"
+    if not np.all(np.isfinite(path)):
+        return False, "path has NaN"
+    if np.abs(path[0] - q_start).max() > 1e-6 or np.abs(path[-1] - q_goal).max() > 1e-6:
+        return False, "path does not join the query's start and goal"
+    check = scene.check_path(path)
+    if not check.free:
+        return False, f"exact check: collision on segment {check.segment}"
+    return True, ""
+
+
+def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run_file: Path | None,
+                progress: bool, keep_paths: bool, fmm_cells: int) -> dict:
+    from tqdm import tqdm
+
+    done = {"method": name, "records": [], "info": {}}
+    if run_file is not None and run_file.is_file():
+        done = json.loads(run_file.read_text())
+    n = len(pairs.q_start)
+    if len(done["records"]) >= n and done.get("unavailable") is None:
+        done["records"] = done["records"][:n]
+        return done
+    try:
+        method = make_method(scene, name, time_limit=time_limit, seed=seed, fmm_cells=fmm_cells)
+    except MethodUnavailable as exc:
+        out = {"method": name, "unavailable": str(exc), "records": [], "info": {}}
+        if run_file is not None:
+            run_file.write_text(json.dumps(out))
+        return out
+    done["info"] = {k: v for k, v in getattr(method, "info", {}).items()}
+    done.pop("unavailable", None)
+    start = len(done["records"])
+    bar = tqdm(range(start, n), desc=f"{name} {scene.name}", unit="pair", disable=not progress)
+    for i in bar:
+        out = method.plan(pairs.q_start[i], pairs.q_goal[i])
+        ok, why = verify(scene, out.path, pairs.q_start[i], pairs.q_goal[i])
+        length = scene.path_length(out.path) if ok else None
+        done["records"].append({"pair": i, "success": ok, "claimed": bool(out.claimed), "time_s": out.time_s,
+                                "length": length, "reason": why if out.claimed else (why or "method found no path"),
+                                "info": {k: v for k, v in out.info.items() if isinstance(v, (int, float, str, bool))}})
+        if keep_paths:
+            done["records"][-1]["path"] = np.asarray(out.path).tolist()
+        if run_file is not None and (len(done["records"]) % SAVE_EVERY == 0 or i == n - 1):
+            run_file.write_text(json.dumps(done))
+        bar.set_postfix(sr=f"{np.mean([r['success'] for r in done['records']]):.0%}")
+    if run_file is not None:
+        run_file.write_text(json.dumps(done))
+    del method
+    gc.collect()  # OMPL's objects go before the interpreter shuts down
+    return done
+
+
+def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
+    n = len(records)
+    ok = np.array([r["success"] for r in records], dtype=bool)
+    ch = pairs.challenging[:n]
+    times = np.array([r["time_s"] for r in records])
+    lengths = np.array([r["length"] if r["length"] is not None else np.nan for r in records])
+    straight = np.linalg.norm(pairs.q_goal[:n] - pairs.q_start[:n], axis=1)
+    claimed_bad = int(sum(r["claimed"] and not r["success"] for r in records))
+    return {
+        "pairs": n, "challenging": int(ch.sum()),
+        "sr": float(ok.mean()) if n else None,
+        "csr": float(ok[ch].mean()) if ch.any() else None,
+        "length_mean": float(np.nanmean(lengths[ok])) if ok.any() else None,
+        "length_over_straight": float(np.mean(lengths[ok] / np.maximum(straight[ok], 1e-9))) if ok.any() else None,
+        "length_over_best": float(np.mean(lengths[ok] / best[:n][ok])) if ok.any() else None,
+        "time_median_ms": float(np.median(times) * 1e3) if n else None,
+        "time_mean_ms": float(times.mean() * 1e3) if n else None,
+        "time_p95_ms": float(np.percentile(times, 95) * 1e3) if n else None,
+        "claimed_but_rejected": claimed_bad,
+    }
+
+
+def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
+                  run_dir: str | Path | None = None, progress: bool = True, keep_paths: bool = False,
+                  fmm_cells: int = 36) -> dict:
+    """Run ``methods`` on ``pairs`` random free pairs of ``scene`` (see module docs).
+
+    Args:
+        time_limit: seconds per query for the sampling planners.
+        run_dir: per-method records are saved (and resumed / merged) here.
+        keep_paths: also store every returned path in the records (large).
+        fmm_cells: grid cells per joint of ``fmm``.
+    """
+    from pc_drake.scene import Scene
+    from pc_drake.training.trainer import git_commit, machine_info
+
+    if not hasattr(scene, "plant"):
+        scene = Scene.load(scene)
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise ConfigurationError(f"unknown method(s) {', '.join(bad)}; choose from {', '.join(METHODS)}")
+    if pairs < 1:
+        raise ConfigurationError("--pairs must be at least 1")
+    if time_limit <= 0:
+        raise ConfigurationError("--time-limit must be positive")
+    p = _pairs(scene, pairs, seed)
+    run_path = None
+    if run_dir is not None:
+        run_path = Path(run_dir)
+        run_path.mkdir(parents=True, exist_ok=True)
+        meta = run_path / "meta.json"
+        key = {"scene": scene.name, "scene_hash": scene.hash, "seed": seed, "time_limit": time_limit,
+               "fmm_cells": fmm_cells}
+        if meta.is_file() and json.loads(meta.read_text()) != key:
+            raise PcDrakeError(f"{run_path} holds a run with other settings ({meta.read_text().strip()}); "
+                               "use another --run-dir")
+        meta.write_text(json.dumps(key))
+    raw = {}
+    for name in methods:
+        raw[name] = _run_method(scene, name, p, time_limit=time_limit, seed=seed,
+                                run_file=run_path / f"{name}.json" if run_path else None, progress=progress,
+                                keep_paths=keep_paths, fmm_cells=fmm_cells)
+    if run_path is not None:  # merge what earlier calls measured on the same pairs
+        for f in sorted(run_path.glob("*.json")):
+            if f.stem in METHODS and f.stem not in raw:
+                data = json.loads(f.read_text())
+                if data.get("unavailable") or len(data["records"]) >= pairs:
+                    data["records"] = data["records"][:pairs]
+                    raw[f.stem] = data
+    best = np.full(pairs, np.inf)
+    for data in raw.values():
+        for r in data["records"][:pairs]:
+            if r["success"]:
+                best[r["pair"]] = min(best[r["pair"]], r["length"])
+    out = {"schema": SCHEMA, "scene": scene.name, "scene_hash": scene.hash, "dof": scene.dof, "pairs": pairs,
+           "seed": seed, "time_limit_s": time_limit, "challenging": int(p.challenging.sum()),
+           "path_resolution": scene.path_resolution, "date": time.strftime("%Y-%m-%d %H:%M"),
+           "git_commit": git_commit(), "machine": machine_info(), "methods": {}}
+    order = [m for m in METHODS if m in raw]
+    for name in order:
+        data = raw[name]
+        entry = {"info": data.get("info", {})}
+        if data.get("unavailable"):
+            entry["unavailable"] = data["unavailable"]
+        else:
+            entry["summary"] = summarize_method(data["records"][:pairs], p, best)
+            entry["records"] = data["records"][:pairs]
+        out["methods"][name] = entry
+    return out
+
+
+def _fmt(v, pct=False, digits=3):
+    if v is None:
+        return "-"
+    return f"{100 * v:.1f}" if pct else f"{v:.{digits}g}"
+
+
+def to_markdown(results: list[dict] | dict) -> str:
+    """The paper's layout: one block per scene, methods x metrics."""
+    results = [results] if isinstance(results, dict) else results
+    lines = []
+    for res in results:
+        lines += [f"### {res['scene']} ({res['dof']}-DoF): {res['pairs']} pairs, {res['challenging']} challenging, "
+                  f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
+                  "", "| method | SR % | CSR % | length (rad) | length / straight | length / best | "
+                  "time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|"]
+        for name, entry in res["methods"].items():
+            if "unavailable" in entry:
+                lines.append(f"| {name} | n/a: {entry['unavailable']} |  |  |  |  |  |  |  |")
+                continue
+            s = entry["summary"]
+            lines.append(f"| {name} | {_fmt(s['sr'], True)} | {_fmt(s['csr'], True)} | {_fmt(s['length_mean'])} | "
+                         f"{_fmt(s['length_over_straight'])} | {_fmt(s['length_over_best'])} | "
+                         f"{_fmt(s['time_median_ms'])} | {_fmt(s['time_mean_ms'])} | {_fmt(s['time_p95_ms'])} |")
+        lines.append("")
+    head = results[0]
+    lines.append(f"Measured {head['date']} on {head['machine'].get('processor', '?')} "
+                 f"({head['machine'].get('cpu_count', '?')} cores), commit {head['git_commit']}; every success "
+                 f"verified by the exact Drake path check at {head['path_resolution']} rad.")
+    return "\n".join(lines) + "\n"
+
+
+def plot_results(res: dict, path: str | Path) -> Path:
+    """SR / CSR bars and the planning-time distribution per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [n for n, e in res["methods"].items() if "summary" in e]
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    x = np.arange(len(names))
+    sr = [100 * (res["methods"][n]["summary"]["sr"] or 0) for n in names]
+    csr = [100 * (res["methods"][n]["summary"]["csr"] or 0) for n in names]
+    a.bar(x - 0.2, sr, 0.4, label="SR")
+    a.bar(x + 0.2, csr, 0.4, label="CSR")
+    a.set_xticks(x, names, rotation=30, ha="right")
+    a.set_ylabel("%")
+    a.set_ylim(0, 100)
+    a.legend()
+    a.set_title(f"{res['scene']}: success ({res['pairs']} pairs)")
+    times = [[1e3 * r["time_s"] for r in res["methods"][n]["records"]] for n in names]
+    if names:
+        b.boxplot(times, showfliers=False)
+        b.set_xticks(np.arange(1, len(names) + 1), names, rotation=30, ha="right")
+    b.set_yscale("log")
+    b.set_ylabel("planning time per query (ms)")
+    b.set_title("planning time")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

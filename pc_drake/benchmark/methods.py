@@ -1,0 +1,83 @@
+"""The planners the benchmark compares, behind one interface.
+
+A method answers ``plan(q_start, q_goal) -> MethodOutput(path, claimed, time_s, info)``; it
+never decides success itself: the harness verifies every path with the scene's exact Drake
+path check at ``path_resolution`` (and that it joins the query's start and goal).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pc_drake.errors import ConfigurationError, PcDrakeError
+
+__all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable"]
+
+NEURAL = ["ntfields", "pntfields", "pc_noadapt", "pc"]
+SAMPLING = ["rrt_star", "rrt_connect", "lazy_prm_star"]
+METHODS = SAMPLING + ["fmm"] + NEURAL
+
+
+class MethodUnavailable(PcDrakeError):
+    """The method cannot run on this scene (no trained model, grid too large, ...)."""
+
+
+@dataclass
+class MethodOutput:
+    path: np.ndarray
+    """Waypoints ``(N, dof)`` in radians (empty when the method found nothing)."""
+    claimed: bool
+    """What the method itself reported (before the exact check)."""
+    time_s: float
+    """Wall time of this query."""
+    info: dict = field(default_factory=dict)
+
+
+class NeuralMethod:
+    """A trained time field (``ntfields``, ``pntfields``, ``pc``) planned one query at a time."""
+
+    def __init__(self, scene, model_method: str, adaptive: bool):
+        from pc_drake.model.io import default_model_path
+        from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+
+        path = default_model_path(scene.name, model_method)
+        if not path.is_file():
+            raise MethodUnavailable(f"no trained {model_method} model for {scene.name} ({path}); "
+                                    f"train it with `pc-drake train {scene.name} --method {model_method}`")
+        self.planner = TimeFieldPlanner.load(scene, model_method, config=PlannerConfig(adaptive=adaptive))
+        self.info = {"model": str(path), "training": self.planner.manifest.get("training", {})}
+        # warm-up: the first torch call pays one-time costs that no query should carry
+        q = scene.sample_free(2, np.random.default_rng(0))
+        self.planner.plan(q[0], q[1])
+
+    def plan(self, q_start, q_goal) -> MethodOutput:
+        t0 = time.perf_counter()
+        r = self.planner.plan(q_start, q_goal)
+        return MethodOutput(r.path, r.success, time.perf_counter() - t0,
+                            {"replanned": r.replanned, "reason": r.reason, "iterations": r.iterations})
+
+
+def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int = 36):
+    """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
+    if name not in METHODS:
+        raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
+    if name in ("ntfields", "pntfields"):
+        return NeuralMethod(scene, name, adaptive=False)
+    if name == "pc_noadapt":
+        return NeuralMethod(scene, "pc", adaptive=False)
+    if name == "pc":
+        return NeuralMethod(scene, "pc", adaptive=True)
+    if name in ("rrt_star", "rrt_connect"):
+        from pc_drake.benchmark.ompl_planners import OmplMethod
+
+        return OmplMethod(scene, name, time_limit=time_limit, seed=seed)
+    if name == "lazy_prm_star":
+        from pc_drake.benchmark.lazy_prm import LazyPRMStar
+
+        return LazyPRMStar(scene, time_limit=time_limit, seed=seed)
+    from pc_drake.benchmark.fmm import FMMMethod
+
+    return FMMMethod(scene, cells=fmm_cells)

@@ -1,0 +1,151 @@
+"""The benchmark harness: every method on a tiny case, the JSON layout, independent
+re-verification of every reported success, resume/merge, LazyPRM* and FMM on their own."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from pc_drake.benchmark import METHODS, SCHEMA, make_method, plot_results, run_benchmark, to_markdown, verify
+from pc_drake.benchmark.methods import MethodUnavailable
+from pc_drake.cli import main
+from pc_drake.errors import ConfigurationError
+from pc_drake.paths import SYSTEMS_DIR
+from pc_drake.scene import Scene
+
+SUMMARY_KEYS = {"pairs", "challenging", "sr", "csr", "length_mean", "length_over_straight", "length_over_best",
+                "time_median_ms", "time_mean_ms", "time_p95_ms", "claimed_but_rejected"}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory, arm4):
+    run_dir = tmp_path_factory.mktemp("bench")
+    methods = ["rrt_star", "rrt_connect", "lazy_prm_star", "fmm", "ntfields", "pc_noadapt", "pc"]
+    return run_benchmark(arm4, methods, pairs=4, seed=7, time_limit=0.3, run_dir=run_dir, progress=False,
+                         keep_paths=True, fmm_cells=14), run_dir
+
+
+def test_schema(tiny):
+    res, _ = tiny
+    assert res["schema"] == SCHEMA and res["scene"] == "arm4_crafted" and res["pairs"] == 4
+    for key in ("seed", "time_limit_s", "challenging", "git_commit", "machine", "date", "path_resolution"):
+        assert key in res
+    assert list(res["methods"]) == [m for m in METHODS if m in res["methods"]]  # the paper's order
+    for name, entry in res["methods"].items():
+        assert set(entry["summary"]) == SUMMARY_KEYS, name
+        assert len(entry["records"]) == 4
+        assert [r["pair"] for r in entry["records"]] == [0, 1, 2, 3]
+    json.dumps(res)  # serializable as is
+
+
+def test_every_success_passes_the_exact_check(tiny, arm4):
+    res, _ = tiny
+    from pc_drake.planning import make_test_pairs
+
+    pairs = make_test_pairs(arm4, 4, seed=7)
+    successes = 0
+    for name, entry in res["methods"].items():
+        for r in entry["records"]:
+            if r["success"]:
+                successes += 1
+                path = np.asarray(r["path"])
+                assert arm4.check_path(path).free, name  # re-verified independently
+                np.testing.assert_allclose(path[0], pairs.q_start[r["pair"]], atol=1e-6)
+                np.testing.assert_allclose(path[-1], pairs.q_goal[r["pair"]], atol=1e-6)
+                assert r["length"] == pytest.approx(arm4.path_length(path))
+    assert successes >= 10  # the tiny case is mostly solvable; a harness that rejects all would fail
+    for entry in res["methods"].values():
+        s = entry["summary"]
+        if s["sr"]:
+            assert s["length_over_best"] >= 1.0 - 1e-9 and s["length_over_straight"] >= 1.0 - 1e-9
+
+
+def test_rrt_star_uses_its_time_limit(tiny):
+    times = [r["time_s"] for r in tiny[0]["methods"]["rrt_star"]["records"]]
+    assert min(times) >= 0.25  # it keeps improving until the limit
+
+
+def test_resume_and_merge(tiny, arm4):
+    res, run_dir = tiny
+    again = run_benchmark(arm4, ["pc"], pairs=4, seed=7, time_limit=0.3, run_dir=run_dir, progress=False,
+                          fmm_cells=14)
+    # nothing re-planned: the same records, and the other methods merged from the run folder
+    assert again["methods"]["pc"]["records"][0]["time_s"] == res["methods"]["pc"]["records"][0]["time_s"]
+    assert set(again["methods"]) == set(res["methods"])
+    with pytest.raises(Exception, match="other settings"):
+        run_benchmark(arm4, ["pc"], pairs=4, seed=8, time_limit=0.3, run_dir=run_dir, progress=False)
+
+
+def test_interrupted_method_continues(arm4, tmp_path):
+    first = run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=3, run_dir=tmp_path, progress=False)
+    data = json.loads((tmp_path / "pc_noadapt.json").read_text())
+    assert len(data["records"]) == 2
+    more = run_benchmark(arm4, ["pc_noadapt"], pairs=3, seed=3, run_dir=tmp_path, progress=False)
+    assert len(more["methods"]["pc_noadapt"]["records"]) == 3
+    assert more["methods"]["pc_noadapt"]["records"][:2] == first["methods"]["pc_noadapt"]["records"]
+
+
+def test_markdown_and_plot(tiny, tmp_path):
+    res, _ = tiny
+    text = to_markdown(res)
+    assert "| method | SR % | CSR % |" in text and "| pc |" in text and "| rrt_star |" in text
+    png = plot_results(res, tmp_path / "bench.png")
+    assert png.stat().st_size > 5000
+
+
+def test_unavailable_methods_are_reported(tmp_path):
+    # a copy of a scene under another name has no trained models; a 6-DoF scene has no FMM grid
+    src = SYSTEMS_DIR / "arm4_crafted.yaml"
+    text = src.read_text()
+    copy = tmp_path / "arm4_copy.yaml"
+    copy.write_text(text)
+    scene = Scene.load(copy)
+    res = run_benchmark(scene, ["ntfields", "pc"], pairs=1, progress=False)
+    assert "no trained" in res["methods"]["pc"]["unavailable"]
+    assert "unavailable" in res["methods"]["ntfields"]
+
+
+def test_fmm_is_refused_beyond_four_joints(scene_by_name):
+    with pytest.raises(MethodUnavailable, match="does not fit"):
+        make_method(scene_by_name("arm6_crafted"), "fmm")
+
+
+def test_lazy_prm_reuses_its_roadmap(arm4):
+    from pc_drake.planning import make_test_pairs
+
+    planner = make_method(arm4, "lazy_prm_star", time_limit=2.0, seed=0)
+    pairs = make_test_pairs(arm4, 5, seed=11)
+    checks = []
+    for i in range(5):
+        out = planner.plan(pairs.q_start[i], pairs.q_goal[i])
+        checks.append(out.info["edge_checks"])
+        if out.claimed:
+            assert verify(arm4, out.path, pairs.q_start[i], pairs.q_goal[i])[0]
+    assert checks == sorted(checks)  # edge verdicts accumulate across queries
+    n = len(planner.nodes)
+    planner.plan(pairs.q_start[0], pairs.q_goal[0])
+    assert len(planner.nodes) == n  # query nodes are removed afterwards
+
+
+def test_bad_input(arm4):
+    with pytest.raises(ConfigurationError, match="unknown method"):
+        run_benchmark(arm4, ["rrt"], pairs=1)
+    with pytest.raises(ConfigurationError):
+        run_benchmark(arm4, ["pc"], pairs=0)
+    assert main(["bench", "arm4_crafted", "--methods", "nope", "--pairs", "1"]) == 2
+
+
+def test_cli_writes_outputs(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    code = main(["bench", "arm4_crafted", "--methods", "pc_noadapt,rrt_connect", "--pairs", "2", "--time-limit",
+                 "0.5", "--json", str(out), "--markdown", str(tmp_path / "r.md"), "--plot", str(tmp_path / "r.png"),
+                 "--run-dir", str(tmp_path / "run")])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert set(data["methods"]) == {"pc_noadapt", "rrt_connect"}
+    assert (tmp_path / "r.md").read_text().startswith("### arm4_crafted")
+    assert (tmp_path / "r.png").is_file()
+    shutil.rmtree(tmp_path / "run")
