@@ -207,6 +207,9 @@ def _cmd_demo(args) -> int:
 def _cmd_bench(args) -> int:
     from pc_drake.benchmark import METHODS, plot_results, run_benchmark, to_markdown
 
+    import torch
+
+    torch.set_num_threads(args.threads)
     methods = [m for m in ",".join(args.methods).replace(" ", ",").split(",") if m] if args.methods else list(METHODS)
     run_dir = args.run_dir or f"runs/bench/{args.scene}-s{args.seed}-t{args.time_limit:g}"
     result = run_benchmark(args.scene, methods, pairs=args.pairs, seed=args.seed, time_limit=args.time_limit,
@@ -287,6 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--time-limit", type=float, default=5.0, help="seconds per query for the sampling planners")
     p.add_argument("--run-dir", help="where per-method records go (resume/merge); default runs/bench/...")
+    p.add_argument("--threads", type=int, default=1, help="torch threads of the neural planners (default 1, so "
+                   "that two benchmark processes can share two cores)")
     p.add_argument("--json")
     p.add_argument("--markdown")
     p.add_argument("--plot")

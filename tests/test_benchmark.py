@@ -149,3 +149,19 @@ def test_cli_writes_outputs(tmp_path, capsys):
     assert (tmp_path / "r.md").read_text().startswith("### arm4_crafted")
     assert (tmp_path / "r.png").is_file()
     shutil.rmtree(tmp_path / "run")
+
+
+def test_fcl_geometry_matches_drake_distances(scene_by_name):
+    from pc_drake.benchmark.fcl_geometry import FclScene
+
+    for name in ("arm4_crafted", "ur5_single_cabinet"):  # primitives; meshes (convex hulls)
+        scene = scene_by_name(name)
+        fcl_scene = FclScene(scene)
+        q = scene.sample_uniform(40, np.random.default_rng(5))
+        d_fcl = np.array([fcl_scene.env_distance(x) for x in q])
+        d_drake = scene.clearance(q, influence=10.0, workers=1).environment
+        both = (d_fcl > 1e-4) & (d_drake > 1e-4)
+        assert both.sum() >= 5
+        np.testing.assert_allclose(d_fcl[both], d_drake[both], atol=1e-5)
+        collide = np.array([fcl_scene.collides(x) for x in q])
+        np.testing.assert_array_equal(collide, d_drake <= 0.0)

@@ -214,7 +214,9 @@ def test_recording_and_html(arm4, planner, tour, tmp_path):
         assert report.success
         path = save_html(meshcat, tmp_path / f"run_{record}.html")
         sizes[record] = path.stat().st_size
-        assert "<html" in path.read_text()[:2000].lower()
+        text = path.read_text()
+        assert "<html" in text[:2000].lower()
+        assert 'src="http' not in text and "src='http" not in text  # opens offline: scripts inlined
     # the recorded animation (30 fps over a motion of seconds) is in the page
     assert sizes[True] > sizes[False] + 5_000
 

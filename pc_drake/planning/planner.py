@@ -45,6 +45,11 @@ class PlannerConfig:
     accept_stalled: bool = False
     """Also accept a descent that stalled before its branches met when the joining straight
     segment happens to be free (off by default: the paper counts only converged descents)."""
+    backend: str = "auto"
+    """Descent arithmetic: 'torch', 'numpy' (``fast_field``: the same network with a hand-written
+    backward pass, several times faster for a few rows on a CPU) or 'auto' (numpy on a CPU for
+    batches up to ``numpy_max_batch`` rows, torch otherwise)."""
+    numpy_max_batch: int = 64
 
 
 @dataclass
@@ -141,6 +146,30 @@ class TimeFieldPlanner:
         self.manifest = manifest or {}
         self.device = torch.device(device)
         self.rng = np.random.default_rng(self.config.seed)
+        if self.config.backend not in ("auto", "torch", "numpy"):
+            raise ConfigurationError(f"backend must be 'auto', 'torch' or 'numpy', got {self.config.backend!r}")
+        self._numpy_field = None
+
+    def _use_numpy(self, rows: int) -> bool:
+        from pc_drake.model.time_field import TimeField
+
+        c = self.config
+        if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
+            if c.backend == "numpy":
+                raise ConfigurationError("backend 'numpy' needs a TimeField model")
+            return False
+        if c.backend == "numpy":
+            return True
+        return c.backend == "auto" and self.device.type == "cpu" and rows <= c.numpy_max_batch
+
+    @property
+    def numpy_field(self):
+        """The model as a ``fast_field.NumpyTimeField`` (built on first use)."""
+        if self._numpy_field is None:
+            from pc_drake.planning.fast_field import NumpyTimeField
+
+            self._numpy_field = NumpyTimeField(self.model)
+        return self._numpy_field
 
     @classmethod
     def load(cls, scene, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
@@ -159,11 +188,24 @@ class TimeFieldPlanner:
 
     def travel_time(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray:
         """T(s, g) for normalized ``(B, dof)`` arrays."""
+        if self._use_numpy(len(xs)):
+            return self.numpy_field.travel_time(np.asarray(xs, float), np.asarray(xg, float))
         with torch.no_grad():
             return self.model.travel_time(self._tensor(xs), self._tensor(xg)).cpu().numpy()
 
     def _descend(self, xs: np.ndarray, xg: np.ndarray):
         c = self.config
+        if self._use_numpy(len(xs)):
+            from pc_drake.planning.fast_field import bidirectional_descent_numpy
+
+            res = bidirectional_descent_numpy(self.numpy_field, xs, xg, alpha=c.alpha, tol=c.tol,
+                                              max_iters=c.max_iters, patience=c.patience)
+            paths = []
+            for b in range(len(xs)):
+                p = res.path(b)
+                p[0], p[-1] = xs[b], xg[b]
+                paths.append(p)
+            return paths, res.iterations, res.converged
         res = bidirectional_descent(self.model, self._tensor(xs), self._tensor(xg), alpha=c.alpha, tol=c.tol,
                                     max_iters=c.max_iters, patience=c.patience)
         paths = []

@@ -1,0 +1,117 @@
+"""The scene's collision geometry in python-fcl, for the collision-checking time table.
+
+Every proximity geometry of the plant becomes an FCL object: boxes, spheres, cylinders and
+capsules natively; meshes as the triangles of their convex hull (what Drake's distance
+queries use for meshes, so the two libraries see the same shapes). Robot objects are posed
+from Drake's forward kinematics per configuration; the environment objects are fixed. Only
+robot-environment pairs are queried (no self-collision), with no padding.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pc_drake.errors import PcDrakeError
+
+__all__ = ["FclScene"]
+
+
+def _fcl_geometry(shape):
+    import fcl
+    from pydrake.geometry import Box, Capsule, Convex, Cylinder, Mesh, Sphere
+
+    if isinstance(shape, Box):
+        return fcl.Box(shape.width(), shape.depth(), shape.height())
+    if isinstance(shape, Sphere):
+        return fcl.Sphere(shape.radius())
+    if isinstance(shape, Cylinder):
+        return fcl.Cylinder(shape.radius(), shape.length())
+    if isinstance(shape, Capsule):
+        return fcl.Capsule(shape.radius(), shape.length())
+    if isinstance(shape, (Mesh, Convex)):
+        hull = shape.GetConvexHull()  # Drake's own hull (scaled), so both libraries see one shape
+        verts = np.array([hull.vertex(i) for i in range(hull.num_vertices())], dtype=float)
+        tris = []
+        for f in range(hull.num_faces()):
+            poly = hull.element(f)
+            ids = [poly.vertex(j) for j in range(poly.num_vertices())]
+            tris.extend([ids[0], ids[j], ids[j + 1]] for j in range(1, len(ids) - 1))
+        model = fcl.BVHModel()
+        model.beginModel(len(verts), len(tris))
+        model.addSubModel(verts, np.asarray(tris, dtype=np.int32))
+        model.endModel()
+        return model
+    raise PcDrakeError(f"python-fcl: unsupported shape {type(shape).__name__}")
+
+
+def _transform(X):
+    import fcl
+
+    return fcl.Transform(np.asarray(X.rotation().matrix()), np.asarray(X.translation()))
+
+
+class FclScene:
+    def __init__(self, scene):
+        import fcl
+        from pydrake.geometry import Role
+
+        self.scene = scene
+        plant = scene.plant
+        inspector = scene.diagram.scene_graph().model_inspector()
+        self.ctx = plant.CreateDefaultContext()
+        # robot bodies welded to the world (a base) do not move: Drake filters them against the
+        # environment, so they are left out here too
+        static = set(int(b.index()) for b in plant.GetBodiesWeldedTo(plant.world_body()))
+        robot_bodies = set(int(i) for i in plant.GetBodyIndices(scene.robot_instance)) - static
+        self.robot: list[tuple] = []  # (body, X_BG, CollisionObject)
+        env = []
+        from pydrake.multibody.tree import BodyIndex
+
+        for index in range(plant.num_bodies()):
+            body = plant.get_body(BodyIndex(index))
+            frame_id = plant.GetBodyFrameIdIfExists(body.index())
+            if frame_id is None:
+                continue
+            X_WB = plant.EvalBodyPoseInWorld(self.ctx, body)
+            for gid in inspector.GetGeometries(frame_id, Role.kProximity):
+                geom = _fcl_geometry(inspector.GetShape(gid))
+                X_BG = inspector.GetPoseInFrame(gid)
+                if int(index) in robot_bodies:
+                    self.robot.append((body, X_BG, fcl.CollisionObject(geom, fcl.Transform())))
+                elif int(index) in static and body.model_instance() == scene.robot_instance:
+                    continue
+                else:
+                    env.append(fcl.CollisionObject(geom, _transform(X_WB @ X_BG)))
+        if not self.robot or not env:
+            raise PcDrakeError("python-fcl: the scene needs robot and environment geometry")
+        self.env = fcl.DynamicAABBTreeCollisionManager()
+        self.env.registerObjects(env)
+        self.env.setup()
+        self.robot_manager = fcl.DynamicAABBTreeCollisionManager()
+        self.robot_manager.registerObjects([o for _, _, o in self.robot])
+        self.robot_manager.setup()
+
+    def _pose(self, q) -> None:
+        plant = self.scene.plant
+        plant.SetPositions(self.ctx, np.asarray(q, dtype=float))
+        for body, X_BG, obj in self.robot:
+            obj.setTransform(_transform(plant.EvalBodyPoseInWorld(self.ctx, body) @ X_BG))
+        self.robot_manager.update()
+
+    def collides(self, q) -> bool:
+        """Whether the robot at ``q`` touches the environment (no padding)."""
+        import fcl
+
+        self._pose(q)
+        data = fcl.CollisionData()
+        self.robot_manager.collide(self.env, data, fcl.defaultCollisionCallback)
+        return bool(data.result.is_collision)
+
+    def env_distance(self, q) -> float:
+        """Minimum robot-environment distance at ``q`` (m; <= 0 when touching)."""
+        import fcl
+
+        self._pose(q)
+        data = fcl.DistanceData()
+        self.robot_manager.distance(self.env, data, fcl.defaultDistanceCallback)
+        return float(data.result.min_distance)

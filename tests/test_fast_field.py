@@ -1,0 +1,61 @@
+"""The NumPy fast path of the time field against torch autograd (the slow, independent path)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pc_drake.model.time_field import TimeField, TimeFieldConfig
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+from pc_drake.planning.descent import bidirectional_descent
+from pc_drake.planning.fast_field import NumpyTimeField, bidirectional_descent_numpy
+
+
+@pytest.mark.parametrize("activation,smooth,fourier", [("elu", False, 8), ("softplus", True, 8), ("elu", True, 0)])
+def test_value_and_gradients_match_autograd(activation, smooth, fourier):
+    cfg = TimeFieldConfig(dof=5, width=16, encoder_blocks=2, generator_blocks=1, fourier_features=fourier,
+                          activation=activation, smooth_symmetric=smooth, seed=3)
+    model = TimeField(cfg).double()
+    fast = NumpyTimeField(model)
+    rng = np.random.default_rng(0)
+    xs, xg = rng.random((7, 5)) - 0.5, rng.random((7, 5)) - 0.5
+    T, gs, gg = fast.value_and_grad(xs, xg)
+    a = torch.tensor(xs, requires_grad=True)
+    b = torch.tensor(xg, requires_grad=True)
+    Tt = model.travel_time(a, b)
+    ga, gb = torch.autograd.grad(Tt.sum(), (a, b))
+    np.testing.assert_allclose(T, Tt.detach().numpy(), rtol=1e-10)
+    np.testing.assert_allclose(gs, ga.numpy(), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(gg, gb.numpy(), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(fast.tau(xs, xg), model.tau(a, b).detach().numpy(), rtol=1e-10)
+
+
+def test_descent_matches_the_torch_descent(arm4):
+    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
+    model = planner.model.double()
+    fast = NumpyTimeField(model)
+    rng = np.random.default_rng(1)
+    xs, xg = rng.random((6, 4)) * 0.6 - 0.3, rng.random((6, 4)) * 0.6 - 0.3
+    a = bidirectional_descent_numpy(fast, xs, xg, max_iters=25)
+    b = bidirectional_descent(model, torch.tensor(xs), torch.tensor(xg), max_iters=25)
+    np.testing.assert_array_equal(a.iterations, b.iterations.numpy())
+    np.testing.assert_allclose(a.start_branch, b.start_branch.numpy(), atol=1e-9)  # 25 steps: no drift yet
+    np.testing.assert_allclose(a.goal_branch, b.goal_branch.numpy(), atol=1e-9)
+
+
+def test_planner_backends_agree(arm4):
+    from pc_drake.planning import make_test_pairs
+
+    pairs = make_test_pairs(arm4, 12, seed=4)
+    out = {}
+    for backend in ("torch", "numpy"):
+        planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False, backend=backend))
+        out[backend] = planner.plan_many(pairs.q_start, pairs.q_goal)
+    agree = np.mean([a.success == b.success for a, b in zip(out["torch"], out["numpy"])])
+    assert agree >= 0.9  # float32 torch vs float64 numpy: a borderline query may tip either way
+    for r in out["numpy"]:
+        if r.success:
+            assert arm4.check_path(r.path).free
+    with pytest.raises(Exception, match="backend"):
+        TimeFieldPlanner.load(arm4, config=PlannerConfig(backend="cuda"))
