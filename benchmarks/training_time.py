@@ -25,8 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = [("ntfields", {}), ("pntfields", {}), ("pc", {"constraint_start": 1.0}), ("pc", {"constraint_start": 0.0})]
 
 
-def steps_per_second(scene, method: str, extra: dict, steps: int, threads: int) -> float:
-    config = train_config_for(scene, method, {"steps": 10 * steps, "threads": threads, **extra})
+def steps_per_second(scene, method: str, extra: dict, steps: int, threads: int, pairs: int) -> float:
+    config = train_config_for(scene, method, {"steps": 10 * steps, "threads": threads, "data": {"num_pairs": pairs},
+                                              **extra})
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(scene, config, tmp, progress=False)
         for _ in range(5):
@@ -42,6 +43,7 @@ def main() -> int:
     parser.add_argument("scenes", nargs="*")
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--pairs", type=int, default=150000, help="training pairs (the shipped runs' cached data)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "training_time"))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -52,7 +54,7 @@ def main() -> int:
         for method, extra in VARIANTS:
             key = method if method != "pc" else ("pc (constraints on)" if extra["constraint_start"] == 0.0
                                                  else "pc (warm-up, speed only)")
-            row["steps_per_s"][key] = steps_per_second(scene, method, extra, args.steps, args.threads)
+            row["steps_per_s"][key] = steps_per_second(scene, method, extra, args.steps, args.threads, args.pairs)
             print(f"{name} {key}: {row['steps_per_s'][key]:.1f} steps/s", flush=True)
         for method in ("ntfields", "pntfields", "pc"):
             path = default_model_path(name, method).with_suffix(".json")

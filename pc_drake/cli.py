@@ -121,7 +121,8 @@ def _cmd_train(args) -> int:
     if args.threads is not None:
         overrides["threads"] = args.threads
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
-                           out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device)
+                           out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device,
+                           sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints)
     ev = manifest["evaluation"]
     print(f"wrote {path}: {manifest['training']['steps']} steps in {manifest['training']['wall_time_s'] / 60:.1f} min; "
           f"on {ev['pairs']} test pairs SR {ev['adaptive']['sr']:.1%} CSR {ev['adaptive']['csr']:.1%} "
@@ -161,6 +162,28 @@ def _cmd_plan(args) -> int:
               f"{result.time_s * 1e3:.1f} ms, {result.iterations} iterations, adaptive replanning "
               f"{'used' if result.replanned else 'not needed'}")
     return 0 if result.success else 1
+
+
+@command("train-sadf")
+def _cmd_train_sadf(args) -> int:
+    from pc_drake.sadf.train import SADFTrainConfig, train_sadf
+
+    scene = _scene(args)
+    config = SADFTrainConfig()
+    for key in ("configs", "steps", "minutes", "threads", "seed"):
+        value = getattr(args, key)
+        if value is not None:
+            if value <= 0 and key != "seed":
+                raise ConfigurationError(f"--{key} must be positive")
+            setattr(config, key, value)
+    if args.out is not None and not str(args.out).endswith(".pt"):
+        raise ConfigurationError(f"--out must name a .pt file, got {args.out!r}")
+    path, manifest = train_sadf(scene, config, out=args.out)
+    ev = manifest["evaluation"]
+    print(f"wrote {path}: {manifest['training']['steps']} steps in {manifest['training']['wall_time_s'] / 60:.1f} min; "
+          f"held-out MAE {ev['mae_all_m'] * 100:.2f} cm (near obstacles {ev['mae_near_m'] * 100:.2f} cm), "
+          f"collision agreement at d_min {ev['collision_agreement_at_d_min']:.1%}")
+    return 0
 
 
 @command("demo")
@@ -259,6 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
     p.add_argument("--threads", type=int, help="CPU threads for torch (default 2)")
+    p.add_argument("--sadf-speeds", action="store_true", help="training speeds from the learned SADF (models/<scene>/sadf.pt)")
+    p.add_argument("--sadf-waypoints", action="store_true", help="check constraint waypoints with the SADF")
 
     p = sub.add_parser("plan", help="plan one query with a trained time field")
     p.add_argument("scene")
@@ -270,6 +295,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
     p.add_argument("--html", help="meshcat HTML page with the end-effector path")
     p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("train-sadf", help="train the scene's shape-aware distance field (learned clearance)")
+    p.add_argument("scene")
+    p.add_argument("--configs", type=int, help="training configurations (default 12000)")
+    p.add_argument("--steps", type=int)
+    p.add_argument("--minutes", type=float)
+    p.add_argument("--threads", type=int)
+    p.add_argument("--seed", type=int)
+    p.add_argument("--out", help="model file (default models/<scene>/sadf.pt)")
 
     p = sub.add_parser("demo", help="plan, time, simulate and record a tour of goals (shipped model)")
     p.add_argument("scene", nargs="?", default="ur5_single_cabinet")

@@ -18,8 +18,13 @@ __all__ = ["train"]
 
 def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int | None = None,
           resume: bool = False, out: str | Path | None = None, run_dir: str | Path | None = None,
-          overrides: dict | None = None, device=None, progress: bool = True) -> tuple[Path, dict]:
+          overrides: dict | None = None, device=None, progress: bool = True, sadf=None,
+          sadf_speeds: bool = False, sadf_waypoints: bool = False) -> tuple[Path, dict]:
     """Train ``method`` on ``scene`` and write the model (default ``models/<scene>/<method>.pt``).
+
+    ``sadf`` (an ``ArticulatedSADF``) with ``sadf_speeds`` makes the training speeds come from
+    the learned distance instead of the exact clearance; with ``sadf_waypoints`` it checks the
+    constraint waypoints.
 
     Returns:
         (model path, manifest).
@@ -29,9 +34,25 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         settings["minutes"] = minutes
     if steps is not None:
         settings["steps"] = steps
+    if (sadf_speeds or sadf_waypoints) and sadf is None:
+        from pc_drake.sadf.train import load_sadf
+
+        sadf = load_sadf(scene)
+    if sadf_speeds:
+        settings["data"] = {**settings.get("data", {}), "source": "sadf"}
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or REPO_ROOT / "runs" / scene.name / method)
-    trainer = Trainer(scene, config, run_dir, device=device, progress=progress)
+    data, oracle = None, None
+    if sadf_speeds:
+        from pc_drake.data.pairs import generate_pairs
+        from pc_drake.sadf.uses import sadf_speed_source
+
+        data = generate_pairs(scene, config.data, speed_source=sadf_speed_source(sadf), progress=progress)
+    if sadf_waypoints:
+        from pc_drake.sadf.uses import sadf_waypoint_check
+
+        oracle = sadf_waypoint_check(sadf)
+    trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle)
     resumed = trainer.load_checkpoint() if resume else False
     summary = trainer.fit()
     pairs = make_test_pairs(scene, config.eval_pairs)
@@ -48,6 +69,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         "resumed": resumed,
         "training": summary,
         "settings": config.to_dict(),
+        "sadf": {"speeds": bool(sadf_speeds), "waypoints": bool(sadf_waypoints)},
         "evaluation": {"pairs": config.eval_pairs, "seed": 12345, **evaluation},
     }
     trainer.write_log({**summary, "evaluation": evaluation})
