@@ -29,16 +29,12 @@ def _fcl_geometry(shape):
     if isinstance(shape, Capsule):
         return fcl.Capsule(shape.radius(), shape.length())
     if isinstance(shape, (Mesh, Convex)):
-        hull = shape.GetConvexHull()  # Drake's own hull (scaled), so both libraries see one shape
-        verts = np.array([hull.vertex(i) for i in range(hull.num_vertices())], dtype=float)
-        tris = []
-        for f in range(hull.num_faces()):
-            poly = hull.element(f)
-            ids = [poly.vertex(j) for j in range(poly.num_vertices())]
-            tris.extend([ids[0], ids[j], ids[j + 1]] for j in range(1, len(ids) - 1))
+        from pc_drake.scene.hulls import hull_triangles
+
+        verts, tris = hull_triangles(shape)  # Drake's own hull (scaled), so both libraries see one shape
         model = fcl.BVHModel()
         model.beginModel(len(verts), len(tris))
-        model.addSubModel(verts, np.asarray(tris, dtype=np.int32))
+        model.addSubModel(verts, tris)
         model.endModel()
         return model
     raise PcDrakeError(f"python-fcl: unsupported shape {type(shape).__name__}")

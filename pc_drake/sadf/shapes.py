@@ -45,14 +45,10 @@ def shape_mesh(shape):
         m.apply_scale([shape.a(), shape.b(), shape.c()])
         return m
     if isinstance(shape, (Mesh, Convex)):
-        hull = shape.GetConvexHull()
-        verts = np.array([hull.vertex(i) for i in range(hull.num_vertices())], dtype=float)
-        tris = []
-        for f in range(hull.num_faces()):
-            poly = hull.element(f)
-            ids = [poly.vertex(j) for j in range(poly.num_vertices())]
-            tris.extend([ids[0], ids[j], ids[j + 1]] for j in range(1, len(ids) - 1))
-        return trimesh.Trimesh(verts, np.asarray(tris), process=True)
+        from pc_drake.scene.hulls import hull_triangles
+
+        verts, tris = hull_triangles(shape)
+        return trimesh.Trimesh(verts, tris, process=True)
     raise SceneError(f"unsupported shape {type(shape).__name__} for point sampling")
 
 
