@@ -17,7 +17,8 @@ from pc_drake.paths import SYSTEMS_DIR
 from pc_drake.scene import Scene
 
 SUMMARY_KEYS = {"pairs", "challenging", "sr", "csr", "length_mean", "length_over_straight", "length_over_best",
-                "time_median_ms", "time_mean_ms", "time_p95_ms", "claimed_but_rejected"}
+                "time_median_ms", "time_mean_ms", "time_p95_ms", "claimed_but_rejected", "solvable", "sr_solvable",
+                "csr_solvable"}
 
 
 @pytest.fixture(scope="module")

@@ -351,3 +351,40 @@ def test_robot_visual_meshes_are_drawable_by_meshcat(scene_by_name, name):
             if isinstance(shape, Mesh) and shape.extension() not in (".obj", ".gltf", ".dae"):
                 undrawable.append(f"{plant.get_body(index).name()}: {shape.extension()}")
     assert not undrawable, undrawable
+
+
+def test_narrow_phase_failures_count_as_collisions(arm4, monkeypatch):
+    """Drake's FCL narrow phase can throw on near-touching shapes (seen in an RRT* run:
+    "The origin is outside of the polytope by 7.97e-15 ..."). That exact configuration cannot
+    be reproduced on demand, so the checker is wrapped to throw for one configuration."""
+    import numpy as np
+
+    real = arm4.checker
+    bad = arm4.sample_free(3, np.random.default_rng(0))
+
+    class Throwing:
+        def __getattr__(self, name):
+            return getattr(real, name)
+
+        def CheckConfigCollisionFree(self, q):
+            if np.allclose(q, bad[1]):
+                raise RuntimeError("validateNearestFeatureOfPolytopeBeingEdge(): The origin is outside")
+            return real.CheckConfigCollisionFree(q)
+
+        def CheckConfigsCollisionFree(self, qs, parallelize=True):
+            if any(np.allclose(q, bad[1]) for q in qs):
+                raise RuntimeError("validateNearestFeatureOfPolytopeBeingEdge(): The origin is outside")
+            return real.CheckConfigsCollisionFree(qs, parallelize=parallelize)
+
+        def CalcRobotClearance(self, q, influence):
+            if np.allclose(q, bad[1]):
+                raise RuntimeError("validateNearestFeatureOfPolytopeBeingEdge(): The origin is outside")
+            return real.CalcRobotClearance(q, influence)
+
+    monkeypatch.setattr(arm4, "checker", Throwing())
+    before = arm4.narrow_phase_failures
+    assert list(arm4.is_free(bad)) == [True, False, True]
+    assert arm4.is_free(bad[1]) is False
+    clear = arm4.clearance(bad, workers=1)
+    assert clear.environment[1] == 0.0 and clear.environment[0] > 0.0
+    assert arm4.narrow_phase_failures == before + 3

@@ -101,9 +101,12 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
 
 
 def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
+    """Per-method figures; ``best`` holds the shortest verified length of each pair over all
+    methods (inf where none succeeded: those pairs count as unsolved by every method here)."""
     n = len(records)
     ok = np.array([r["success"] for r in records], dtype=bool)
     ch = pairs.challenging[:n]
+    solvable = np.isfinite(best[:n])
     times = np.array([r["time_s"] for r in records])
     lengths = np.array([r["length"] if r["length"] is not None else np.nan for r in records])
     straight = np.linalg.norm(pairs.q_goal[:n] - pairs.q_start[:n], axis=1)
@@ -112,6 +115,9 @@ def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
         "pairs": n, "challenging": int(ch.sum()),
         "sr": float(ok.mean()) if n else None,
         "csr": float(ok[ch].mean()) if ch.any() else None,
+        "solvable": int(solvable.sum()),
+        "sr_solvable": float(ok[solvable].mean()) if solvable.any() else None,
+        "csr_solvable": float(ok[solvable & ch].mean()) if (solvable & ch).any() else None,
         "length_mean": float(np.nanmean(lengths[ok])) if ok.any() else None,
         "length_over_straight": float(np.mean(lengths[ok] / np.maximum(straight[ok], 1e-9))) if ok.any() else None,
         "length_over_best": float(np.mean(lengths[ok] / best[:n][ok])) if ok.any() else None,
@@ -204,18 +210,21 @@ def to_markdown(results: list[dict] | dict) -> str:
     for res in results:
         lines += [f"### {res['scene']} ({res['dof']}-DoF): {res['pairs']} pairs, {res['challenging']} challenging, "
                   f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
-                  "", "| method | SR % | CSR % | length (rad) | length / straight | length / best | "
-                  "time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|"]
+                  "", "| method | SR % | CSR % | SR % solvable | CSR % solvable | length (rad) | length / straight | "
+                  "length / best | time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, entry in res["methods"].items():
             if "unavailable" in entry:
-                lines.append(f"| {name} | n/a: {entry['unavailable']} |  |  |  |  |  |  |  |")
+                lines.append(f"| {name} | n/a: {entry['unavailable']} |  |  |  |  |  |  |  |  |  |")
                 continue
             s = entry["summary"]
-            lines.append(f"| {name} | {_fmt(s['sr'], True)} | {_fmt(s['csr'], True)} | {_fmt(s['length_mean'])} | "
+            lines.append(f"| {name} | {_fmt(s['sr'], True)} | {_fmt(s['csr'], True)} | {_fmt(s['sr_solvable'], True)} | "
+                         f"{_fmt(s['csr_solvable'], True)} | {_fmt(s['length_mean'])} | "
                          f"{_fmt(s['length_over_straight'])} | {_fmt(s['length_over_best'])} | "
                          f"{_fmt(s['time_median_ms'])} | {_fmt(s['time_mean_ms'])} | {_fmt(s['time_p95_ms'])} |")
         lines.append("")
     head = results[0]
+    lines.append("\"Solvable\": the pairs that at least one method solved (verified); random free pairs can lie in "
+                 "different connected components of the free space, which no planner can join.")
     lines.append(f"Measured {head['date']} on {head['machine'].get('processor', '?')} "
                  f"({head['machine'].get('cpu_count', '?')} cores), commit {head['git_commit']}; every success "
                  f"verified by the exact Drake path check at {head['path_resolution']} rad.")

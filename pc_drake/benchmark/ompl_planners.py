@@ -48,12 +48,11 @@ class OmplMethod:
         space.setBounds(bounds)
         self.space = space
         self.setup = og.SimpleSetup(space)
-        checker = scene.checker
         self.checks = 0
 
         def valid(state) -> bool:
             self.checks += 1
-            return bool(checker.CheckConfigCollisionFree(np.fromiter((state[i] for i in range(dof)), float, dof)))
+            return scene._free_one(np.fromiter((state[i] for i in range(dof)), float, dof))
 
         self._valid = valid  # keep the callback alive as long as the setup
         self.setup.setStateValidityChecker(valid)

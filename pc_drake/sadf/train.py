@@ -77,7 +77,11 @@ def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: fl
     col = {int(plant.GetBodyByName(n, scene.robot_instance).index()): k for k, n in enumerate(link_names)}
     out = np.full((len(q), len(link_names)), influence)
     for i, x in enumerate(q):
-        r = scene.checker.CalcRobotClearance(x, influence)
+        try:
+            r = scene.checker.CalcRobotClearance(x, influence)
+        except RuntimeError:  # Drake narrow-phase failure (see Scene._free_one): contact, the safe side
+            out[i] = 0.0
+            continue
         if r.size() == 0:
             continue
         dist = np.asarray(r.distances()) + scene.d_min  # the checker subtracts the env padding

@@ -130,6 +130,8 @@ class Scene:
         self.disabled_pairs = self._apply_srdf() + self._apply_filtered_pairs()
         self.end_effector = config.robot.end_effector
         self._hash: str | None = None
+        self.narrow_phase_failures = 0
+        """Checks that Drake's narrow phase could not answer (reported as collisions)."""
 
     # ----------------------------------------------------------------- loading
     @classmethod
@@ -285,9 +287,22 @@ class Scene:
         """
         arr = self.validate_q(q, check_limits=False)
         if arr.ndim == 1:
-            return bool(self.checker.CheckConfigCollisionFree(arr))
-        result = self.checker.CheckConfigsCollisionFree(list(arr), parallelize=parallel)
+            return self._free_one(arr)
+        try:
+            result = self.checker.CheckConfigsCollisionFree(list(arr), parallelize=parallel)
+        except RuntimeError:  # one configuration tripped Drake's narrow phase: check one by one
+            return np.array([self._free_one(x) for x in arr], dtype=bool)
         return np.asarray(result, dtype=bool)
+
+    def _free_one(self, q: np.ndarray) -> bool:
+        """One boolean check. Drake's narrow phase (FCL's GJK/EPA) can throw on near-touching
+        shapes ("The origin is outside of the polytope by 8e-15 ..."); such a configuration is
+        reported as not free, which is the safe answer for a planner."""
+        try:
+            return bool(self.checker.CheckConfigCollisionFree(q))
+        except RuntimeError:
+            self.narrow_phase_failures += 1
+            return False
 
     def clearance(self, q, *, influence: float = DEFAULT_INFLUENCE, workers: int | None = None) -> Clearance:
         """Exact signed distances from Drake's geometry queries (see ``Clearance``).
@@ -311,7 +326,12 @@ class Scene:
         slf = np.full(n, influence)
         d_pad = self.d_min  # the checker reports distances minus padding; add it back
         for i in range(n):
-            result = self.checker.CalcRobotClearance(q[i], influence)
+            try:
+                result = self.checker.CalcRobotClearance(q[i], influence)
+            except RuntimeError:  # a narrow-phase failure (see _free_one): report contact, the safe side
+                self.narrow_phase_failures += 1
+                env[i] = slf[i] = 0.0
+                continue
             if result.size() == 0:
                 continue
             dist = np.asarray(result.distances())
