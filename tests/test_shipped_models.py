@@ -9,7 +9,8 @@ from pc_drake.model.io import load_time_field
 from pc_drake.paths import MODELS_DIR
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 
-SHIPPED = sorted(MODELS_DIR.glob("*/*.pt"))
+SHIPPED = sorted(p for p in MODELS_DIR.glob("*/*.pt") if p.stem != "sadf")
+SHIPPED_SADF = sorted(MODELS_DIR.glob("*/sadf.pt"))
 
 
 def test_models_are_shipped():
@@ -31,3 +32,18 @@ def test_shipped_model_matches_its_scene_and_plans(path, scene_by_name):
         if r.success:
             assert scene.check_path(r.path).free
     assert any(r.success for r in results)
+
+
+@pytest.mark.parametrize("path", SHIPPED_SADF, ids=[p.parent.name for p in SHIPPED_SADF])
+def test_shipped_sadf_loads_and_agrees_with_drake(path, scene_by_name):
+    from pc_drake.sadf import load_sadf
+
+    scene = scene_by_name(path.parent.name)
+    field = load_sadf(scene, path)  # raises on a scene-hash mismatch
+    manifest = json.loads(path.with_suffix(".json").read_text())
+    assert path.stat().st_size < 5_000_000 and manifest["scene_hash"] == scene.hash
+    q = scene.sample_uniform(200, np.random.default_rng(7))
+    exact = np.minimum(scene.clearance(q, influence=0.3).environment, 0.3)
+    pred = field.distance(q)
+    assert np.abs(pred - exact).mean() < 0.06  # shipped: 1.3-3 cm held-out MAE (benchmarks/sadf_eval.py)
+    assert np.mean((pred >= scene.d_min) == (exact >= scene.d_min)) > 0.9
