@@ -93,7 +93,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "collision_timing"))
     args = parser.parse_args()
-    rows = [run(name, args.repeats) for name in (args.scenes or list_scenes())]
+    rows = [run(name, args.repeats) for name in (args.scenes or list_scenes("manipulator"))]
     head = (f"`python benchmarks/collision_timing.py` ({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, "
             f"{machine_info()['processor']}, {machine_info()['cpu_count']} cores; median of {args.repeats} repeats)")
     out = Path(args.out)

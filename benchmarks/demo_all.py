@@ -29,7 +29,7 @@ def main() -> int:
     parser.add_argument("--html-dir", default=str(ROOT / "runs" / "demo"), help="where the HTML pages go")
     args = parser.parse_args()
     rows = []
-    for name in args.scenes or list_scenes():
+    for name in args.scenes or list_scenes("manipulator"):
         result = run_demo(name, html=Path(args.html_dir) / f"{name}.html")
         r = result.report
         ok = [p for p in r.plans if p["status"] >= 0]

@@ -31,7 +31,7 @@ def main() -> int:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     rows = []
-    for name in args.scenes or list_scenes():
+    for name in args.scenes or list_scenes("manipulator"):
         scene = Scene.load(name)
         pairs = make_test_pairs(scene, args.queries, seed=12345)
         row = {"scene": name}

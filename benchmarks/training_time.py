@@ -48,7 +48,7 @@ def main() -> int:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     rows = []
-    for name in args.scenes or list_scenes():
+    for name in args.scenes or list_scenes("manipulator"):
         scene = Scene.load(name)
         row = {"scene": name, "steps_per_s": {}, "shipped": {}}
         for method, extra in VARIANTS:

@@ -153,6 +153,8 @@ def _cmd_plan(args) -> int:
         viewer.show(q_goal if result.success else q_start)
         if len(result.path) > 1 and scene.end_effector:
             viewer.draw_path(result.path, rgba=(0.1, 0.8, 0.2, 1) if result.success else (0.9, 0.2, 0.1, 1))
+        if result.success:  # the robot moving along the plan, with ghosts at the start and the goal
+            viewer.animate(result.path)
         viewer.save_html(args.html)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))

@@ -11,8 +11,13 @@ import pytest
 
 from pc_drake.scene import Scene, list_scenes
 
-BUILTIN_SCENES = ["arm4_crafted", "arm6_crafted", "ur5_dual_cabinet", "ur5_single_cabinet"]
-UR5_SCENES = [name for name in BUILTIN_SCENES if name.startswith("ur5_")]
+MANIPULATOR_SCENES = ["arm4_crafted", "arm6_crafted", "ur5_dual_cabinet", "ur5_single_cabinet"]
+SE2_MAP_SCENES = ["se2_line_cluttered", "se2_line_fixed", "se2_triangle_cluttered", "se2_triangle_fixed"]
+ROOM_SCENES = ["se2_apartment_bear", "se2_apartment_mobile_base", "se2_house_piano", "se2_house_toy_car",
+               "se3_apartment_bird", "se3_house_drone"]
+RIGID_SCENES = SE2_MAP_SCENES + ROOM_SCENES + ["manifold_bunny"]
+BUILTIN_SCENES = MANIPULATOR_SCENES + RIGID_SCENES
+UR5_SCENES = [name for name in MANIPULATOR_SCENES if name.startswith("ur5_")]
 
 _CACHE: dict[str, Scene] = {}
 
@@ -31,9 +36,9 @@ def scene_by_name():
     return load_cached
 
 
-@pytest.fixture(scope="session", params=BUILTIN_SCENES)
+@pytest.fixture(scope="session", params=MANIPULATOR_SCENES)
 def scene(request, scene_by_name) -> Scene:
-    """Each built-in scene in turn (tests using it are parametrized over all four)."""
+    """Each built-in manipulator scene in turn (tests using it are parametrized over all four)."""
     return scene_by_name(request.param)
 
 

@@ -23,9 +23,16 @@ import numpy as np
 from pc_drake.benchmark.methods import MethodOutput, MethodUnavailable
 from pc_drake.paths import cache_dir
 
-__all__ = ["FMMMethod", "MAX_DOF"]
+__all__ = ["FMMMethod", "MAX_DOF", "default_fmm_cells"]
 
 MAX_DOF = 4
+GRID_CELLS = 1.7e6
+"""Default grid size: 36 cells per joint for 4 joints (36^4 = 1.68 M), 119 for 3."""
+
+
+def default_fmm_cells(dof: int) -> int:
+    """Cells per joint of a grid of about ``GRID_CELLS`` cells."""
+    return int(GRID_CELLS ** (1.0 / max(1, dof)))
 
 
 class FMMMethod:

@@ -130,14 +130,15 @@ def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
 
 def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
                   run_dir: str | Path | None = None, progress: bool = True, keep_paths: bool = False,
-                  fmm_cells: int = 36) -> dict:
+                  fmm_cells: int | None = None) -> dict:
     """Run ``methods`` on ``pairs`` random free pairs of ``scene`` (see module docs).
 
     Args:
         time_limit: seconds per query for the sampling planners.
         run_dir: per-method records are saved (and resumed / merged) here.
         keep_paths: also store every returned path in the records (large).
-        fmm_cells: grid cells per joint of ``fmm``.
+        fmm_cells: grid cells per joint of ``fmm`` (default: ``default_fmm_cells(dof)``, a grid of
+            about 1.7 M cells: 36 per joint for 4 joints, 119 for 3).
     """
     from pc_drake.scene import Scene
     from pc_drake.training.trainer import git_commit, machine_info
@@ -151,6 +152,10 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         raise ConfigurationError("--pairs must be at least 1")
     if time_limit <= 0:
         raise ConfigurationError("--time-limit must be positive")
+    from pc_drake.benchmark.fmm import default_fmm_cells
+
+    if fmm_cells is None:
+        fmm_cells = default_fmm_cells(scene.dof)
     p = _pairs(scene, pairs, seed)
     run_path = None
     if run_dir is not None:

@@ -60,7 +60,7 @@ class NeuralMethod:
                             {"replanned": r.replanned, "reason": r.reason, "iterations": r.iterations})
 
 
-def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int = 36):
+def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int | None = None):
     """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
     if name not in METHODS:
         raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
@@ -80,4 +80,6 @@ def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm
         return LazyPRMStar(scene, time_limit=time_limit, seed=seed)
     from pc_drake.benchmark.fmm import FMMMethod
 
-    return FMMMethod(scene, cells=fmm_cells)
+    from pc_drake.benchmark.fmm import default_fmm_cells
+
+    return FMMMethod(scene, cells=fmm_cells or default_fmm_cells(scene.dof))

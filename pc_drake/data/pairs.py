@@ -1,6 +1,7 @@
 """Training pairs (start, goal) with ground-truth speed at both ends.
 
-Sampling follows the published recipe: starts near obstacles (``d_min <= d <= d_max``,
+Sampling follows the published recipe: starts near obstacles (``d_min <= d <= d_max``, i.e. where
+the speed is strictly between its extremes: for a manifold scene, near the surface;
 here a configurable share of them; the rest uniform), goal = start + a random unit
 direction times U(0, 1) times the box diagonal, kept only inside the box. Speeds come
 from a pluggable source (default: the scene's exact Drake clearance over worker
@@ -79,7 +80,7 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
     source = speed_source or exact_speed_source(scene)
     rng = np.random.default_rng(config.seed)
     n, dof = config.num_pairs, scene.dof
-    s_low, s_high = scene.d_min / scene.d_max, 1.0
+    s_low, s_high = scene.speed_range()
     n_near = int(round(config.near_fraction * n))
     bar = tqdm(total=None, desc=f"speeds {scene.name}", unit="cfg", disable=not progress, smoothing=0.1)
     near_x, near_s = [], []

@@ -11,31 +11,11 @@ from __future__ import annotations
 import numpy as np
 
 from pc_drake.errors import PcDrakeError
-from pc_drake.scene.viewer import end_effector_points, make_meshcat, save_html
+from pc_drake.scene.viewer import draw_ghost, end_effector_points, make_meshcat, save_html
 
 __all__ = ["make_meshcat", "end_effector_points", "draw_ghost", "draw_execution", "record_execution", "save_html"]
 
 PATH_COLORS = [(0.10, 0.75, 0.25, 1.0), (0.15, 0.45, 0.95, 1.0), (0.95, 0.55, 0.10, 1.0), (0.80, 0.20, 0.70, 1.0)]
-
-
-def draw_ghost(meshcat, scene, q, name: str, rgba=(0.2, 0.6, 1.0, 0.25)) -> None:
-    """The robot's collision geometry at ``q`` drawn translucent under ``/pc_drake/ghosts/<name>``."""
-    from pydrake.geometry import Role, Rgba
-
-    plant = scene.plant
-    inspector = scene.diagram.scene_graph().model_inspector()
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, np.asarray(q, dtype=float))
-    for index in plant.GetBodyIndices(scene.robot_instance):
-        body = plant.get_body(index)
-        frame_id = plant.GetBodyFrameIdIfExists(index)
-        if frame_id is None:
-            continue
-        X_WB = plant.EvalBodyPoseInWorld(ctx, body)
-        for gid in inspector.GetGeometries(frame_id, Role.kProximity):
-            path = f"/pc_drake/ghosts/{name}/{body.name()}/{gid.get_value()}"
-            meshcat.SetObject(path, inspector.GetShape(gid), Rgba(*rgba))
-            meshcat.SetTransform(path, X_WB @ inspector.GetPoseInFrame(gid))
 
 
 def draw_execution(meshcat, scene, report, q_initial) -> None:

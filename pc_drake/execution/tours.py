@@ -131,7 +131,7 @@ def main(argv=None) -> int:
     parser.add_argument("scenes", nargs="*", default=None)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
-    for name in args.scenes or list_scenes():
+    for name in args.scenes or list_scenes("manipulator"):
         scene = Scene.load(name)
         planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))
         tour = find_tour(scene, planner, seed=args.seed)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_training_curve", "plot_time_field_slice"]
+__all__ = ["plot_training_curve", "plot_time_field_slice", "plot_rigid_paths"]
 
 
 def _pyplot():
@@ -83,4 +83,92 @@ def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=
     ax.set_ylabel(f"{scene.joint_names[j]} (rad)")
     ax.set_title(f"{scene.name}: time field slice (grey: in collision)")
     ax.legend(loc="upper right", fontsize=7)
+    return _save(plt, fig, path)
+
+
+def _world_geometries(scene, robot: bool):
+    """``(name, vertices (V, 3) in world)`` of every proximity geometry of the robot (at the
+    default configuration) or of the environment."""
+    from pydrake.geometry import Role
+
+    from pc_drake.sadf.shapes import shape_mesh
+
+    plant = scene.plant
+    inspector = scene.diagram.scene_graph().model_inspector()
+    ctx = plant.CreateDefaultContext()
+    robot_bodies = {int(b) for b in plant.GetBodyIndices(scene.robot_instance)}
+    out = []
+    for index in range(plant.num_bodies()):
+        from pydrake.multibody.tree import BodyIndex
+
+        body = plant.get_body(BodyIndex(index))
+        if (index in robot_bodies) != robot:
+            continue
+        frame_id = plant.GetBodyFrameIdIfExists(body.index())
+        if frame_id is None:
+            continue
+        X_WB = plant.EvalBodyPoseInWorld(ctx, body).GetAsMatrix4()
+        for gid in inspector.GetGeometries(frame_id, Role.kProximity):
+            mesh = shape_mesh(inspector.GetShape(gid))
+            X = (np.eye(4) if robot else X_WB) @ inspector.GetPoseInFrame(gid).GetAsMatrix4()
+            out.append((body.name(), mesh.vertices @ X[:3, :3].T + X[:3, 3]))
+    return out
+
+
+def _hull_xy(points: np.ndarray) -> np.ndarray:
+    from scipy.spatial import ConvexHull
+
+    xy = points[:, :2]
+    try:
+        return xy[ConvexHull(xy).vertices]
+    except Exception:  # degenerate (a flat shape seen edge-on): its bounding segment
+        return xy[[int(np.argmin(xy[:, 0])), int(np.argmax(xy[:, 0]))]]
+
+
+def plot_rigid_paths(scene, paths: list, path: str | Path, *, footprints: int = 12, title: str = "",
+                     colors=None) -> Path:
+    """Top-down view of a rigid-robot scene (SE(2)/SE(3)): the obstacles' footprints (those that
+    reach the robot's height band; the floor is left out), each path of the robot's origin, and
+    the robot's outline at ``footprints`` poses along each path (start white, goal green)."""
+    import torch
+    from matplotlib.patches import Polygon
+
+    plt = _pyplot()
+    robot_parts = _world_geometries(scene, robot=True)  # in the body frame
+    if not robot_parts:
+        raise ValueError(f"scene {scene.name!r}: the robot has no collision geometry to draw")
+    kin = scene.torch_kinematics(dtype=torch.float64)
+    body = kin.body_names[-1]
+    planar = scene.dof == 3
+    z_band = (-np.inf, np.inf)
+    if planar:  # SE(2): the robot's height band at its fixed height
+        X0 = scene.body_poses(np.clip(np.zeros(scene.dof), scene.q_min, scene.q_max))[body]
+        zs = np.concatenate([v[:, 2] for _, v in robot_parts]) + X0[2, 3]
+        z_band = (zs.min(), zs.max())
+    fig, ax = plt.subplots(figsize=(7, 7 * scene.q_span[1] / scene.q_span[0] if scene.q_span[0] > 0 else 7))
+    for _, v in _world_geometries(scene, robot=False):
+        if v[:, 2].max() <= 1e-6 or v[:, 2].max() < z_band[0] or v[:, 2].min() > z_band[1]:
+            continue  # the floor, or out of the robot's reach in height
+        ax.add_patch(Polygon(_hull_xy(v), closed=True, facecolor="0.55", edgecolor="0.3", lw=0.5, alpha=0.8))
+    colors = colors or plt.cm.tab10.colors
+    for k, p in enumerate(paths):
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        poses = kin(torch.as_tensor(p))[:, kin.body_names.index(body)].numpy()
+        color = colors[k % len(colors)]
+        ax.plot(poses[:, 0, 3], poses[:, 1, 3], "-", color=color, lw=1.8)
+        picks = np.unique(np.linspace(0, len(p) - 1, max(2, footprints)).round().astype(int))
+        for i in picks:
+            face = "white" if i == 0 else ("#4c4" if i == len(p) - 1 else "none")
+            for _, v in robot_parts:
+                w = v @ poses[i, :3, :3].T + poses[i, :3, 3]
+                ax.add_patch(Polygon(_hull_xy(w), closed=True, facecolor=face, edgecolor=color, lw=0.8,
+                                     alpha=0.9 if face != "none" else 0.6))
+    lo, hi = scene.q_min[:2], scene.q_max[:2]
+    pad = 0.05 * (hi - lo)
+    ax.set_xlim(lo[0] - pad[0], hi[0] + pad[0])
+    ax.set_ylim(lo[1] - pad[1], hi[1] + pad[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"{scene.name}: {len(paths)} path(s), top view")
     return _save(plt, fig, path)

@@ -14,6 +14,7 @@ A scene file (``systems/<name>.yaml``) is YAML with these top-level keys::
       d_min: 0.01                  # m, speed-model clip and collision margin
       d_max: 0.1                   # m, speed-model saturation distance
       path_resolution: 0.005       # rad, spacing of the exact path check
+      periodic: [yaw]              # optional: angle joints whose inputs wrap into the box
     training: {...}                # optional overrides of pc_drake's training defaults
     directives: [...]              # Drake model directives (pydrake.multibody.parsing)
 
@@ -94,6 +95,19 @@ class PlanningConfig:
     """Speed-model saturation distance (m): S* = clip(d, d_min, d_max) / d_max."""
     path_resolution: float = 0.005
     """Spacing (rad, L2 over joints) at which paths are checked exactly."""
+    periodic: list[str] | None = None
+    """Angle joints (names) whose given values wrap into the box, e.g. ``[yaw]`` of an SE(2)
+    robot: a start or goal of yaw 4.0 means 4.0 - 2 pi (see ``pc_drake.scene.rigid``). The
+    joint's box must span 2 pi."""
+    speed_model: str = "clearance"
+    """``clearance``: S* = clip(d, d_min, d_max) / d_max from the distance to the obstacles;
+    ``manifold``: the constraint-manifold model S* = exp(-min(D, d_max)^2 / (beta d_max^2)), D the
+    distance from the robot's end-effector body origin to ``manifold_mesh`` (see
+    ``pc_drake.scene.manifold``)."""
+    manifold_mesh: str | None = None
+    """The surface (OBJ; package URL or path relative to the scene file) of ``speed_model: manifold``."""
+    manifold_beta: float = 0.3
+    """beta of the manifold speed model."""
 
 
 @dataclass
@@ -184,6 +198,18 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
         value = getattr(planning, key)
         if not _is_number(value) or not math.isfinite(value) or value <= 0:
             raise SceneError(f"{path}: planning.{key} must be a positive number, got {value!r}")
+    if planning.periodic is not None and (
+            not isinstance(planning.periodic, list) or not all(isinstance(j, str) for j in planning.periodic)):
+        raise SceneError(f"{path}: planning.periodic must be a list of joint names")
+    if planning.speed_model not in ("clearance", "manifold"):
+        raise SceneError(f"{path}: planning.speed_model must be 'clearance' or 'manifold', got {planning.speed_model!r}")
+    if planning.speed_model == "manifold":
+        if not isinstance(planning.manifold_mesh, str) or not planning.manifold_mesh:
+            raise SceneError(f"{path}: planning.speed_model 'manifold' needs planning.manifold_mesh (an OBJ file)")
+        if not _is_number(planning.manifold_beta) or not planning.manifold_beta > 0:
+            raise SceneError(f"{path}: planning.manifold_beta must be a positive number")
+        if "://" not in planning.manifold_mesh:
+            planning.manifold_mesh = str((path.resolve().parent / planning.manifold_mesh).resolve())
     if planning.d_min >= planning.d_max:
         raise SceneError(f"{path}: planning.d_min ({planning.d_min}) must be below d_max ({planning.d_max})")
     directives = data["directives"]

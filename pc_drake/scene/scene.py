@@ -62,9 +62,20 @@ class PathCheck:
     num_checked: int
 
 
-def list_scenes() -> list[str]:
-    """Names of the built-in scenes (files in ``systems/``)."""
-    return sorted(p.stem for p in SYSTEMS_DIR.glob("*.yaml"))
+RIGID_PREFIXES = ("se2_", "se3_", "manifold_")
+"""Built-in scenes whose robot is a rigid body (SE(2)/SE(3), or a point on a manifold) are named
+with these prefixes."""
+
+
+def list_scenes(kind: str | None = None) -> list[str]:
+    """Names of the built-in scenes (files in ``systems/``); ``kind`` = ``"manipulator"`` or
+    ``"rigid"`` (named ``se2_*``/``se3_*``) keeps only those."""
+    names = sorted(p.stem for p in SYSTEMS_DIR.glob("*.yaml"))
+    if kind is None:
+        return names
+    if kind not in ("manipulator", "rigid"):
+        raise ValueError(f"kind must be 'manipulator' or 'rigid', got {kind!r}")
+    return [n for n in names if n.startswith(RIGID_PREFIXES) == (kind == "rigid")]
 
 
 def _resolve_scene_path(name_or_path: str | Path) -> tuple[Path, str]:
@@ -129,6 +140,14 @@ class Scene:
         )
         self.disabled_pairs = self._apply_srdf() + self._apply_filtered_pairs()
         self.end_effector = config.robot.end_effector
+        self.surface = None
+        """The ``ManifoldSurface`` of a ``speed_model: manifold`` scene, else None."""
+        if config.planning.speed_model == "manifold":
+            from pc_drake.scene.manifold import ManifoldSurface
+
+            if not self.end_effector:
+                raise SceneError(f"{config.path}: a manifold scene needs robot.end_effector (the point kept on the surface)")
+            self.surface = ManifoldSurface.load(self._manifold_path(), self.d_max, config.planning.manifold_beta)
         self._hash: str | None = None
         self.narrow_phase_failures = 0
         """Checks that Drake's narrow phase could not answer (reported as collisions)."""
@@ -164,6 +183,16 @@ class Scene:
         if np.any(q_min < lower - 1e-9) or np.any(q_max > upper + 1e-9):
             raise SceneError(f"{where}: the planning box must lie inside the joint limits")
         self.q_min, self.q_max = q_min, q_max
+        self.periodic: list[int] = []
+        """Indices of the joints whose inputs wrap into the box (``planning.periodic``)."""
+        for joint in planning.periodic or []:
+            if joint not in self.joint_names:
+                raise SceneError(f"{where}: planning.periodic names {joint!r}, not one of the joints {self.joint_names}")
+            j = self.joint_names.index(joint)
+            if abs((q_max[j] - q_min[j]) - 2 * np.pi) > 1e-4:
+                raise SceneError(f"{where}: periodic joint {joint!r} must span 2 pi in the planning box, "
+                                 f"got [{q_min[j]:.5g}, {q_max[j]:.5g}]")
+            self.periodic.append(j)
         self.q_center = 0.5 * (q_min + q_max)
         self.q_span = q_max - q_min
 
@@ -226,6 +255,15 @@ class Scene:
             pairs.append(names)  # type: ignore[arg-type]
         return pairs
 
+    def _manifold_path(self) -> Path:
+        url = self.config.planning.manifold_mesh
+        if url.startswith("package://"):
+            try:
+                return Path(self._parser.package_map().ResolveUrl(url))
+            except Exception as exc:  # noqa: BLE001 - Drake's unknown-package error
+                raise SceneError(f"{self.config.path}: cannot resolve planning.manifold_mesh {url}: {_first_line(exc)}") from None
+        return Path(url[len("file://"):] if url.startswith("file://") else url)
+
     @property
     def hash(self) -> str:
         """SHA-256 of the scene file and every model file its directives load (16 hex digits)."""
@@ -240,6 +278,8 @@ class Scene:
                     digest.update(path.read_bytes())
                 except Exception:
                     digest.update(url.encode())
+            if self.surface is not None:
+                digest.update(self._manifold_path().read_bytes())
             self._hash = digest.hexdigest()[:16]
         return self._hash
 
@@ -255,6 +295,10 @@ class Scene:
         if not np.all(np.isfinite(arr)):
             raise ConfigurationError(f"{name} contains NaN or infinity")
         if check_limits:
+            if self.periodic:  # angles given outside the box are the same poses as inside it
+                from pc_drake.scene.rigid import wrap_into_box
+
+                arr = wrap_into_box(arr, self.periodic, self.q_min, self.q_max)
             tol = 1e-9
             bad = (arr < self.q_min - tol) | (arr > self.q_max + tol)
             if np.any(bad):
@@ -343,13 +387,34 @@ class Scene:
         return env, slf
 
     def speed(self, q, *, workers: int | None = None) -> np.ndarray:
-        """Ground-truth speed S*(q) = clip(d_env, d_min, d_max) / d_max, shape ``(B,)``."""
+        """Ground-truth speed, shape ``(B,)``: S*(q) = clip(d_env, d_min, d_max) / d_max, or the
+        manifold model of a ``speed_model: manifold`` scene (``pc_drake.scene.manifold``)."""
+        if self.surface is not None:
+            return self.surface.speed(self.end_effector_positions(q))
         clear = self.clearance(q, influence=self.d_max * 1.5, workers=workers)
         # Self-contact makes a configuration as slow as touching an obstacle.
         distance = np.where(clear.self < 0.0, self.d_min, clear.environment)
         return speed_from_distance(distance, self.d_min, self.d_max)
 
     # --------------------------------------------------------------- sampling
+    def speed_range(self) -> tuple[float, float]:
+        """(slowest, fastest) value of the speed model."""
+        if self.surface is not None:
+            return self.surface.speed_range()
+        return self.d_min / self.d_max, 1.0
+
+    def end_effector_positions(self, q) -> np.ndarray:
+        """World positions ``(B, 3)`` of the end-effector body's origin (batched torch kinematics)."""
+        import torch
+
+        arr = np.atleast_2d(self.validate_q(q, check_limits=False))
+        if not hasattr(self, "_kin64"):
+            self._kin64 = self.torch_kinematics(dtype=torch.float64)
+            if self.end_effector not in self._kin64.body_names:
+                raise SceneError(f"scene {self.name!r}: end_effector {self.end_effector!r} is not a robot body")
+        poses = self._kin64(torch.as_tensor(arr))
+        return poses[:, self._kin64.body_names.index(self.end_effector), :3, 3].numpy()
+
     def sample_uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` configurations uniform in the planning box, shape ``(n, dof)``."""
         return self.q_min + rng.random((n, self.dof)) * self.q_span

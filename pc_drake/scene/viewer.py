@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["make_meshcat", "SceneViewer", "end_effector_points", "save_html"]
+__all__ = ["make_meshcat", "SceneViewer", "draw_ghost", "end_effector_points", "save_html"]
 
 
 def make_meshcat():
@@ -39,7 +39,7 @@ class SceneViewer:
         builder.plant().Finalize()
         params = MeshcatVisualizerParams()
         params.role = Role.kIllustration
-        MeshcatVisualizer.AddToBuilder(builder.builder(), builder.scene_graph(), self.meshcat, params)
+        self.visualizer = MeshcatVisualizer.AddToBuilder(builder.builder(), builder.scene_graph(), self.meshcat, params)
         self.diagram = builder.Build()
         self.plant = self.diagram.plant()
         self.context = self.diagram.CreateDefaultContext()
@@ -60,6 +60,31 @@ class SceneViewer:
         from pydrake.geometry import Rgba
 
         self.meshcat.SetLine(f"/pc_drake/{name}", self.end_effector_points(path), line_width, Rgba(*rgba))
+
+    def animate(self, path, *, speed: float = 0.4, fps: float = 30.0, ghosts: bool = True) -> float:
+        """Record the robot moving along a joint-space path ``(N, dof)`` as a meshcat animation
+        (kinematic playback: no dynamics), at ``speed`` box-widths per second in the normalized
+        planning box, with translucent ghosts at both ends; returns the duration (s).
+        ``save_html`` then writes a page that plays it."""
+        path = np.atleast_2d(self.scene.validate_q(path, name="path", check_limits=False))
+        x = self.scene.to_normalized(path)
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
+        duration = max(1.0, float(s[-1]) / speed)
+        times = np.linspace(0.0, duration, max(2, int(duration * fps) + 1))
+        along = times / duration * s[-1]
+        frames = np.stack([np.interp(along, s, path[:, j]) for j in range(self.scene.dof)], 1) if s[-1] > 0 else \
+            np.repeat(path[:1], len(times), 0)
+        if ghosts:
+            draw_ghost(self.meshcat, self.scene, path[0], "start", rgba=(0.95, 0.95, 0.95, 0.3))
+            draw_ghost(self.meshcat, self.scene, path[-1], "goal", rgba=(0.2, 0.9, 0.3, 0.3))
+        self.visualizer.StartRecording(set_transforms_while_recording=False)
+        for t, q in zip(times, frames):
+            self.context.SetTime(float(t))
+            self.plant.SetPositions(self.plant_context, q)
+            self.diagram.ForcedPublish(self.context)
+        self.visualizer.StopRecording()
+        self.visualizer.PublishRecording()
+        return duration
 
     def save_html(self, path: str | Path) -> Path:
         """Write the current view as a self-contained HTML page (``Meshcat.StaticHtml``)."""
@@ -90,6 +115,26 @@ def end_effector_points(scene, path, frame: str | None = None) -> np.ndarray:
         plant.SetPositions(ctx, q)
         out.append(ee.CalcPoseInWorld(ctx).translation())
     return np.asarray(out).T
+
+
+def draw_ghost(meshcat, scene, q, name: str, rgba=(0.2, 0.6, 1.0, 0.25)) -> None:
+    """The robot's collision geometry at ``q`` drawn translucent under ``/pc_drake/ghosts/<name>``."""
+    from pydrake.geometry import Role, Rgba
+
+    plant = scene.plant
+    inspector = scene.diagram.scene_graph().model_inspector()
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, np.asarray(q, dtype=float))
+    for index in plant.GetBodyIndices(scene.robot_instance):
+        body = plant.get_body(index)
+        frame_id = plant.GetBodyFrameIdIfExists(index)
+        if frame_id is None:
+            continue
+        X_WB = plant.EvalBodyPoseInWorld(ctx, body)
+        for gid in inspector.GetGeometries(frame_id, Role.kProximity):
+            path = f"/pc_drake/ghosts/{name}/{body.name()}/{gid.get_value()}"
+            meshcat.SetObject(path, inspector.GetShape(gid), Rgba(*rgba))
+            meshcat.SetTransform(path, X_WB @ inspector.GetPoseInFrame(gid))
 
 
 def save_html(meshcat, path: str | Path) -> Path:

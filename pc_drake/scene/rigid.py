@@ -1,0 +1,46 @@
+"""Configuration handling of rigid robots (SE(2): x, y, yaw).
+
+A rigid planar robot is a Drake model with two prismatic joints and a revolute yaw joint
+(``models/robots/generate_rigid.py``), so the plant, collision checker, torch kinematics,
+trainer, planner and benchmark treat it like an arm with three joints.
+
+Yaw is a *bounded* coordinate of the planning box, [-pi, pi], for every method alike (the
+network input, the descent, the path interpolation, OMPL's real-vector space, the FMM grid):
+no path crosses the seam at +-pi, so a motion from yaw 3.0 to -3.0 turns the long way
+(6 rad instead of 0.28). What wraps is the *input*: a scene lists its angle joints under
+``planning.periodic`` and every start, goal or configuration a user gives is mapped into
+the box by ``wrap_into_box`` (yaw 4.0 is the same pose as 4.0 - 2 pi = -2.28), instead of
+being rejected as outside the limits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["wrap_angle", "wrap_into_box", "se2_pose"]
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(angle, lower: float = -math.pi):
+    """Angles mapped into ``[lower, lower + 2 pi)`` (elementwise)."""
+    a = np.asarray(angle, dtype=float)
+    return lower + np.mod(a - lower, TWO_PI)
+
+
+def wrap_into_box(q: np.ndarray, periodic: list[int], q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """A copy of ``q`` (``(dof,)`` or ``(B, dof)``) whose ``periodic`` coordinates are wrapped into
+    ``[q_min, q_min + 2 pi)`` and then clipped to ``q_max`` (a box of a periodic joint spans 2 pi up
+    to rounding of its limits, e.g. +-3.14159: the clip moves a value by at most that rounding)."""
+    out = np.array(q, dtype=float, copy=True)
+    for j in periodic:
+        out[..., j] = np.minimum(wrap_angle(out[..., j], float(q_min[j])), float(q_max[j]))
+    return out
+
+
+def se2_pose(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    """The 4x4 pose of a planar robot's body at (x, y, yaw), at height ``z``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, z], [0.0, 0.0, 0.0, 1.0]])
