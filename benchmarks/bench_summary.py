@@ -1,11 +1,14 @@
-"""One compact table from the committed ``benchmarks/results/bench_<scene>.json`` files: per scene
-and method, SR / CSR on all pairs and on the solvable ones, length over the best path, median time.
+"""One compact table from committed benchmark JSON files: per scene and method, SR / CSR on all
+pairs and on the solvable ones, length over the best path, median time.
 
-    python benchmarks/bench_summary.py > benchmarks/results/bench_summary.md
+    python benchmarks/bench_summary.py > benchmarks/results/bench_summary.md            # bench_<scene>.json
+    python benchmarks/bench_summary.py --pattern 'bench1000_{scene}.json' > .../bench1000_summary.md
+    python benchmarks/bench_summary.py --pattern 'rigid/{scene}_all.json' --scenes se2_line_fixed ...
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 from pathlib import Path
 
@@ -18,10 +21,15 @@ def pct(v):
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--pattern", default="bench_{scene}.json", help="file under benchmarks/results, {scene} replaced")
+    parser.add_argument("--scenes", nargs="*", default=SCENES)
+    args = parser.parse_args()
+    res = None
     print("| scene | method | SR % | CSR % | SR % (solvable) | CSR % (solvable) | length / best | time median (ms) |")
     print("|---|---|---|---|---|---|---|---|")
-    for scene in SCENES:
-        path = RESULTS / f"bench_{scene}.json"
+    for scene in args.scenes:
+        path = RESULTS / args.pattern.format(scene=scene)
         if not path.is_file():
             continue
         res = json.loads(path.read_text())
@@ -33,6 +41,9 @@ def main() -> int:
             lb = "-" if s["length_over_best"] is None else f"{s['length_over_best']:.3f}"
             print(f"| {scene} | {name} | {pct(s['sr'])} | {pct(s['csr'])} | {pct(s['sr_solvable'])} | "
                   f"{pct(s['csr_solvable'])} | {lb} | {s['time_median_ms']:.1f} |")
+    if res is None:
+        print("\n(no result files found)")
+        return 1
     print(f"\n{res['pairs']} pairs per scene (seed {res['seed']}), {res['time_limit_s']:g} s per query for the sampling "
           "planners, every success verified by the exact Drake path check; 'solvable' = solved by at least one method.")
     return 0

@@ -67,6 +67,15 @@ def test_adaptive_replanning_escapes_where_plain_descent_collides(arm4):
             assert np.allclose(r.path[0], pairs.q_start[i]) and np.allclose(r.path[-1], pairs.q_goal[i])
 
 
+def test_adaptive_time_limit_stops_the_rounds(arm4):
+    pairs = make_test_pairs(arm4, 60, seed=3)
+    idx = np.nonzero(pairs.challenging)[0][:4]
+    capped = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(adaptive=True, adaptive_time_limit=0.0))
+    results = capped.plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+    for r in results:  # a zero budget ends before the first round: no detour is tried
+        assert r.replanned and not r.success and "found no valid detour" in r.reason
+
+
 def test_bad_queries(arm4):
     planner = TimeFieldPlanner(arm4, StraightField())
     good = np.zeros(arm4.dof)

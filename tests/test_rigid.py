@@ -84,3 +84,51 @@ def test_periodic_joint_errors(tmp_path):
     bad.write_text(text.replace("periodic: [yaw]", "periodic: yaw"))
     with pytest.raises(SceneError, match="list of joint names"):
         Scene.load(bad)
+
+
+@pytest.mark.parametrize("name", ["se2_triangle_fixed", "se2_house_toy_car", "se3_house_drone", "manifold_bunny"])
+def test_tiny_end_to_end_plan_per_robot_type(scene_by_name, name, tmp_path):
+    """Shipped model -> batched plans -> exact check -> top view and meshcat playback."""
+    from pc_drake.planning import TimeFieldPlanner, make_test_pairs
+    from pc_drake.planning.plots import plot_rigid_paths
+    from pc_drake.scene.viewer import SceneViewer
+
+    scene = scene_by_name(name)
+    planner = TimeFieldPlanner.load(scene)
+    pairs = make_test_pairs(scene, 6, seed=5)
+    results = planner.plan_many(pairs.q_start, pairs.q_goal)
+    ok = [(i, r) for i, r in enumerate(results) if r.success]
+    assert ok, [r.reason for r in results]
+    for i, r in ok:
+        assert np.allclose(r.path[0], pairs.q_start[i]) and np.allclose(r.path[-1], pairs.q_goal[i])
+        assert scene.check_path(r.path).free
+    path = ok[0][1].path
+    if scene.surface is None:
+        png = plot_rigid_paths(scene, [path], tmp_path / "top.png", footprints=4)
+        assert png.stat().st_size > 10_000
+    viewer = SceneViewer(scene)
+    assert viewer.animate(path) >= 1.0
+    assert "set_animation" in viewer.save_html(tmp_path / "motion.html").read_text()
+
+
+def test_se3_orientation_parameterization_and_interpolation(scene_by_name):
+    from pc_drake.scene.rigid import rotation_angle, rpy_rotation, se3_pose
+
+    scene = scene_by_name("se3_house_drone")
+    assert scene.joint_names == ["x", "y", "z", "yaw", "pitch", "roll"] and scene.periodic == [3]
+    assert np.allclose(scene.q_min[3:], [-3.14159, -math.pi / 2, -math.pi / 2], atol=1e-5)
+    assert scene.validate_q([5.0, 4.0, 1.0, -4.0, 0.2, 0.1])[3] == pytest.approx(-4.0 + 2 * math.pi)
+    rng = np.random.default_rng(11)
+    for q in scene.sample_uniform(10, rng):  # the joint chain is Rz(yaw) Ry(pitch) Rx(roll)
+        assert np.abs(scene.body_poses(q)["body"] - se3_pose(*q)).max() < 1e-9
+    # a segment interpolated in the angles (as the path check does) turns smoothly: each step
+    # rotates by at most the sum of its angle steps, and the midpoint is the angles' midpoint
+    a, b = np.array([2.0, 2.0, 1.0, -2.5, -1.2, 0.8]), np.array([6.0, 5.0, 1.5, 2.9, 1.3, -1.4])
+    dense, _ = scene.densify(np.stack([a, b]))
+    rots = [scene.body_poses(q)["body"][:3, :3] for q in dense]
+    steps = np.abs(np.diff(dense[:, 3:], axis=0)).sum(axis=1)  # composed rotations: the L1 step bounds the turn
+    turns = np.array([rotation_angle(r0, r1) for r0, r1 in zip(rots[:-1], rots[1:])])
+    assert np.all(turns <= steps + 1e-9) and turns.max() < 0.05
+    mid = dense[len(dense) // 2]
+    assert np.allclose(rots[len(dense) // 2], rpy_rotation(*mid[3:]), atol=1e-9)
+    assert rotation_angle(rpy_rotation(0.3, 0.0, 0.0), rpy_rotation(0.3 + 2 * math.pi, 0.0, 0.0)) < 1e-6

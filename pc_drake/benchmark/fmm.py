@@ -43,8 +43,10 @@ class FMMMethod:
             raise MethodUnavailable("scikit-fmm is not installed; pip install -e '.[baselines]'") from None
         if scene.dof > MAX_DOF:
             raise MethodUnavailable(
-                f"fmm needs a grid of the configuration space: {scene.dof} joints at {cells} cells each is "
-                f"{float(cells) ** scene.dof:.1e} cells, which does not fit in memory (see pc_drake/benchmark/fmm.py)")
+                f"fmm needs a grid of the configuration space: {scene.dof} joints at 36 cells each is "
+                f"{36.0 ** scene.dof:.1e} cells, which does not fit in memory, and a grid that fits "
+                f"({default_fmm_cells(scene.dof)} cells per joint) is coarser than the gaps between obstacles "
+                "(see pc_drake/benchmark/fmm.py)")
         self.scene, self.cells = scene, int(cells)
         self.dx = scene.q_span / self.cells
         t0 = time.perf_counter()

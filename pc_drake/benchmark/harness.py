@@ -186,7 +186,7 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
             if r["success"]:
                 best[r["pair"]] = min(best[r["pair"]], r["length"])
     out = {"schema": SCHEMA, "scene": scene.name, "scene_hash": scene.hash, "dof": scene.dof, "pairs": pairs,
-           "seed": seed, "time_limit_s": time_limit, "challenging": int(p.challenging.sum()),
+           "seed": seed, "time_limit_s": time_limit, "challenging": int(p.challenging.sum()), "units": scene.joint_units,
            "path_resolution": scene.path_resolution, "date": time.strftime("%Y-%m-%d %H:%M"),
            "git_commit": git_commit(), "machine": machine_info(), "methods": {}}
     order = [m for m in METHODS if m in raw]
@@ -215,7 +215,7 @@ def to_markdown(results: list[dict] | dict) -> str:
     for res in results:
         lines += [f"### {res['scene']} ({res['dof']}-DoF): {res['pairs']} pairs, {res['challenging']} challenging, "
                   f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
-                  "", "| method | SR % | CSR % | SR % solvable | CSR % solvable | length (rad) | length / straight | "
+                  "", f"| method | SR % | CSR % | SR % solvable | CSR % solvable | length ({res.get('units', 'rad')}) | length / straight | "
                   "length / best | time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, entry in res["methods"].items():
             if "unavailable" in entry:
@@ -230,9 +230,13 @@ def to_markdown(results: list[dict] | dict) -> str:
     head = results[0]
     lines.append("\"Solvable\": the pairs that at least one method solved (verified); random free pairs can lie in "
                  "different connected components of the free space, which no planner can join.")
+    complete = {"rrt_star", "rrt_connect", "lazy_prm_star", "fmm"}
+    if not any("summary" in e for res in results for m, e in res["methods"].items() if m in complete):
+        lines.append("No sampling or grid planner ran here, so \"solvable\" only counts what these methods solved "
+                     "themselves (a method's SR on it is not a measure of completeness).")
     lines.append(f"Measured {head['date']} on {head['machine'].get('processor', '?')} "
                  f"({head['machine'].get('cpu_count', '?')} cores), commit {head['git_commit']}; every success "
-                 f"verified by the exact Drake path check at {head['path_resolution']} rad.")
+                 f"verified by the exact Drake path check at {head['path_resolution']} {head.get('units', 'rad')}.")
     return "\n".join(lines) + "\n"
 
 

@@ -79,6 +79,8 @@ class ExecutionReport:
     q: np.ndarray = field(repr=False, default=None)
     q_desired: np.ndarray = field(repr=False, default=None)
     status: np.ndarray = field(repr=False, default=None)
+    units: str = "rad"
+    """Joint-space units of lengths and errors (``Scene.joint_units``)."""
 
     def to_dict(self) -> dict:
         out = {k: v for k, v in asdict(self).items() if k not in ("times", "q", "q_desired", "status")}
@@ -91,11 +93,11 @@ class ExecutionReport:
         lines = [
             f"goals reached: {self.goals_reached}/{self.goals} ({'success' if self.success else 'FAILED'})",
             f"plan time: {', '.join(f'{m:.0f}' for m in plan_ms)} ms",
-            f"path length: {', '.join(f'{x:.2f}' for x in lengths)} rad (total {sum(lengths):.2f})",
+            f"path length: {', '.join(f'{x:.2f}' for x in lengths)} {self.units} (total {sum(lengths):.2f})",
             f"motion duration: {', '.join(f'{x:.2f}' for x in durations)} s; simulated {self.sim_time_s:.2f} s "
             f"in {self.wall_time_s:.1f} s wall",
-            f"tracking error: max {self.tracking_error_max:.4f} rad, rms {self.tracking_error_rms:.4f} rad; "
-            f"final {self.final_error:.4f} rad",
+            f"tracking error: max {self.tracking_error_max:.4f} {self.units}, rms {self.tracking_error_rms:.4f} "
+            f"{self.units}; final {self.final_error:.4f} {self.units}",
             f"min clearance (simulated): environment {self.min_clearance_environment * 100:.1f} cm, "
             f"self {self.min_clearance_self * 100:.1f} cm",
         ]
@@ -194,7 +196,7 @@ class Execution:
         collision_free = bool(clear.environment.min() > 0.0 and clear.self.min() > 0.0)
         ok = reached == len(self.goals) and collision_free and all(r["status"] >= 0 for r in records)
         return ExecutionReport(
-            success=bool(ok), goals_reached=reached, goals=len(self.goals), plans=records,
+            units=self.scene.joint_units, success=bool(ok), goals_reached=reached, goals=len(self.goals), plans=records,
             sim_time_s=float(times[-1]) if len(times) else 0.0, wall_time_s=wall,
             tracking_error_max=float(err.max()), tracking_error_rms=float(np.sqrt(np.mean(err ** 2))),
             final_error=final_error, min_clearance_environment=float(clear.environment.min()),

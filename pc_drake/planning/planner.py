@@ -40,6 +40,11 @@ class PlannerConfig:
     rounds: list = field(default_factory=lambda: [[5, 0.05], [10, 0.075], [15, 0.1], [20, 0.15], [30, 0.25]])
     """Adaptive rounds: [number of candidates, hypersphere radius]; the radius grows when no
     candidate gives a valid path (the paper's 5/10/15 at 0.05/0.075/0.1, then two larger)."""
+    adaptive_time_limit: float | None = None
+    """Seconds of adaptive replanning per query after which the remaining rounds are skipped
+    (None: all rounds). A query that no detour rescues spends every round: up to several
+    seconds on the 6-DoF scenes (the p95 of ``pc`` in ``benchmarks/results/bench1000_*.md``);
+    a time-critical caller sets this, at the price of some rescues found late."""
     seed: int = 0
     """Seed of the candidate sampling."""
     accept_stalled: bool = False
@@ -295,7 +300,11 @@ class TimeFieldPlanner:
         prefix = path[: max(1, first + 1)]
         suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
         dof = len(xs)
+        limit = self.config.adaptive_time_limit
+        started = time.perf_counter()
         for count, radius in self.config.rounds:
+            if limit is not None and time.perf_counter() - started > limit:
+                break
             centres = []
             for _ in range(int(count)):
                 side = prefix if (self.rng.random() < 0.5 or len(suffix) == 0) else suffix

@@ -397,6 +397,18 @@ class Scene:
         return speed_from_distance(distance, self.d_min, self.d_max)
 
     # --------------------------------------------------------------- sampling
+    @property
+    def joint_units(self) -> str:
+        """Units of joint-space lengths: ``rad`` for an arm of revolute joints, ``m/rad`` when
+        some coordinates are positions (rigid robots: lengths are L2 over metres and radians)."""
+        from pydrake.multibody.tree import PrismaticJoint
+
+        if not hasattr(self, "_joint_units"):
+            prismatic = any(isinstance(self.plant.get_joint(j), PrismaticJoint)
+                            for j in self.plant.GetJointIndices(self.robot_instance))
+            self._joint_units = "m/rad" if prismatic else "rad"
+        return self._joint_units
+
     def speed_range(self) -> tuple[float, float]:
         """(slowest, fastest) value of the speed model."""
         if self.surface is not None:

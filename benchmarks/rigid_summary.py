@@ -1,0 +1,67 @@
+"""One table of the rigid-robot scenes: training (from the shipped manifests) and the benchmark
+runs of ``benchmarks/run_rigid_bench.sh`` (every method on 100 pairs; plain descent on 1,000).
+
+    python benchmarks/rigid_summary.py > benchmarks/results/rigid/summary.md
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results" / "rigid"
+SCENES = ["se2_line_fixed", "se2_triangle_fixed", "se2_line_cluttered", "se2_triangle_cluttered",
+          "se2_apartment_mobile_base", "se2_apartment_bear", "se3_apartment_bird",
+          "se2_house_piano", "se2_house_toy_car", "se3_house_drone"]
+PAPER = {"se2_line_fixed": "99.9 / 99.7", "se2_triangle_fixed": "100 / 100", "se2_line_cluttered": "99.8 / 99.5",
+         "se2_triangle_cluttered": "99.6 / 99.1"}
+
+
+def pct(x):
+    return "-" if x is None else f"{100 * x:.1f}"
+
+
+def load(path: Path):
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def main() -> int:
+    print("| scene | dof | training (min, steps) | pc SR / CSR % (100 pairs) | pc, no adaptive | plain descent SR / CSR % "
+          "(1,000 pairs) | best baseline SR % | solvable pairs | pc length / best | pc median ms | paper SR / CSR |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for scene in SCENES:
+        manifest = load(ROOT / "models" / scene / "pc.json")
+        small = load(RESULTS / f"{scene}_all.json")
+        big = load(RESULTS / f"{scene}_descent1000.json")
+        if manifest is None:
+            print(f"| {scene} | | not trained | | | | | | | | |")
+            continue
+        t = manifest["training"]
+        train = f"{t['wall_time_s'] / 60:.1f}, {t['steps']:,}"
+        cells = ["-"] * 7
+        dof = "?"
+        if small is not None:
+            dof = small["dof"]
+            m = small["methods"]
+            pc, na = m.get("pc", {}).get("summary"), m.get("pc_noadapt", {}).get("summary")
+            base = [(n, e["summary"]["sr"]) for n, e in m.items() if n not in ("pc", "pc_noadapt") and "summary" in e]
+            best = max(base, key=lambda x: x[1]) if base else None
+            cells[0] = f"{pct(pc['sr'])} / {pct(pc['csr'])}" if pc else "-"
+            cells[1] = f"{pct(na['sr'])} / {pct(na['csr'])}" if na else "-"
+            cells[3] = f"{best[0]} {pct(best[1])}" if best else "-"
+            cells[4] = f"{pc['solvable']} of {pc['pairs']}" if pc else "-"
+            cells[5] = f"{pc['length_over_best']:.2f}" if pc and pc["length_over_best"] else "-"
+            cells[6] = f"{pc['time_median_ms']:.1f}" if pc else "-"
+        if big is not None:
+            b = big["methods"]["pc_noadapt"]["summary"]
+            cells[2] = f"{pct(b['sr'])} / {pct(b['csr'])}"
+        print(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
+    print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs); benchmarks: "
+          "`bash benchmarks/run_rigid_bench.sh` (10 s per query for the sampling planners; RRT* not run); every "
+          "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates.")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
