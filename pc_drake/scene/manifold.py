@@ -9,10 +9,11 @@ surface and exp(-1/beta) from d_max on, so the time field's shortest paths hug t
 they approximate its geodesics. Nothing is an obstacle: the surface is drawn, not collided.
 
 D is the distance to the mesh itself, not to its convex hull (which a Drake query would use):
-the nearest of 100,000 points sampled on the surface (a KD-tree searched up to 1.2 d_max, beyond
-which the speed is constant; far faster than trimesh's exact point-to-triangle query; ``exact_distance`` is that slow reference, and
-``tests/test_manifold.py`` holds the two within 3 mm). ``bunny_mesh`` builds the bunny-like
-test surface (see its docs): trimesh ships no bunny and nothing can be downloaded here.
+a KD-tree over 100,000 points sampled on the surface finds the 4 nearest (searched up to
+1.2 d_max, beyond which the speed is constant), and D is the exact distance to the triangles they
+lie on. ``exact_distance`` (every triangle, brute force) is the slow reference that
+``tests/test_manifold.py`` compares it with. ``bunny_mesh`` builds the bunny-like test surface
+(see its docs): trimesh ships no bunny and nothing can be downloaded here.
 """
 
 from __future__ import annotations
@@ -141,11 +142,15 @@ class ManifoldSurface:
         return np.minimum(out, bound)  # nothing within the bound -> the bound (same speed beyond d_max)
 
     def exact_distance(self, points: np.ndarray) -> np.ndarray:
-        """The slow reference: trimesh's exact point-to-triangle distance."""
-        import trimesh
+        """The slow reference: the exact distance to every triangle of the mesh, brute force."""
+        from trimesh.triangles import closest_point
 
-        _, dist, _ = trimesh.proximity.ProximityQuery(self.mesh).on_surface(np.atleast_2d(np.asarray(points, float)))
-        return np.asarray(dist)
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        tri = self._triangles
+        out = np.empty(len(p))
+        for i, x in enumerate(p):
+            out[i] = np.linalg.norm(closest_point(tri, np.repeat(x[None], len(tri), 0)) - x, axis=1).min()
+        return out
 
     def speed(self, points: np.ndarray) -> np.ndarray:
         return manifold_speed(self.distance(points), self.d_max, self.beta)
