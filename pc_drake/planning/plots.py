@@ -90,6 +90,7 @@ def _world_geometries(scene, robot: bool):
     """``(name, vertices (V, 3) in world)`` of every proximity geometry of the robot (at the
     default configuration) or of the environment."""
     from pydrake.geometry import Role
+    from pydrake.multibody.tree import BodyIndex
 
     from pc_drake.sadf.shapes import shape_mesh
 
@@ -99,8 +100,6 @@ def _world_geometries(scene, robot: bool):
     robot_bodies = {int(b) for b in plant.GetBodyIndices(scene.robot_instance)}
     out = []
     for index in range(plant.num_bodies()):
-        from pydrake.multibody.tree import BodyIndex
-
         body = plant.get_body(BodyIndex(index))
         if (index in robot_bodies) != robot:
             continue
