@@ -17,8 +17,24 @@ for m in $METHODS; do
       > /dev/null || echo "FAILED $m $scene"
   done
 done
-all=$(echo "$METHODS" | tr ' ' ',')
+# The merged table holds every method whose 1,000 records are complete in the run folder (not
+# only this call's METHODS), so adding one method never drops the others from the table.
 for scene in $SCENES; do
+  all=$(.venv/bin/python - "runs/bench1000/$scene" <<'PY'
+import json, sys
+from pathlib import Path
+order = "rrt_star rrt_connect lazy_prm_star fmm ntfields pntfields pc_noadapt pc".split()
+done = []
+for m in order:
+    f = Path(sys.argv[1]) / f"{m}.json"
+    if f.exists():
+        d = json.loads(f.read_text())
+        if d.get("unavailable") or len(d.get("records", [])) >= 1000:
+            done.append(m)
+print(",".join(done))
+PY
+)
+  echo "merging $scene: $all"
   .venv/bin/pc-drake bench "$scene" --methods "$all" --pairs 1000 --run-dir "runs/bench1000/$scene" \
     --json "$out/bench1000_$scene.json" --markdown "$out/bench1000_$scene.md" --plot "$out/bench1000_$scene.png"
 done

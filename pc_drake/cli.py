@@ -122,7 +122,8 @@ def _cmd_train(args) -> int:
         overrides["threads"] = args.threads
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
                            out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device,
-                           sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints)
+                           sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints,
+                           speeds=args.speeds)
     ev = manifest["evaluation"]
     print(f"wrote {path}: {manifest['training']['steps']} steps in {manifest['training']['wall_time_s'] / 60:.1f} min; "
           f"on {ev['pairs']} test pairs SR {ev['adaptive']['sr']:.1%} CSR {ev['adaptive']['csr']:.1%} "
@@ -284,7 +285,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
     p.add_argument("--threads", type=int, help="CPU threads for torch (default 2)")
-    p.add_argument("--sadf-speeds", action="store_true", help="training speeds from the learned SADF (models/<scene>/sadf.pt)")
+    p.add_argument("--speeds", choices=["exact", "points", "sadf"], default="exact",
+                   help="distance behind the training speeds: Drake's exact clearance (default), the "
+                        "environment's exact distance at 32 surface points per link, or the learned SADF")
+    p.add_argument("--sadf-speeds", action="store_true", help="same as --speeds sadf (models/<scene>/sadf.pt)")
     p.add_argument("--sadf-waypoints", action="store_true", help="check constraint waypoints with the SADF")
 
     p = sub.add_parser("plan", help="plan one query with a trained time field")

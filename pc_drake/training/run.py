@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, save_time_field
 from pc_drake.paths import REPO_ROOT
 from pc_drake.planning.evaluate import evaluate_planner, make_test_pairs
@@ -13,18 +14,22 @@ from pc_drake.planning.plots import plot_training_curve
 from pc_drake.training.config import train_config_for
 from pc_drake.training.trainer import Trainer, git_commit, machine_info
 
-__all__ = ["train"]
+__all__ = ["train", "SPEED_SOURCES"]
+
+SPEED_SOURCES = ("exact", "points", "sadf")
 
 
 def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int | None = None,
           resume: bool = False, out: str | Path | None = None, run_dir: str | Path | None = None,
           overrides: dict | None = None, device=None, progress: bool = True, sadf=None,
-          sadf_speeds: bool = False, sadf_waypoints: bool = False) -> tuple[Path, dict]:
+          sadf_speeds: bool = False, sadf_waypoints: bool = False, speeds: str = "exact") -> tuple[Path, dict]:
     """Train ``method`` on ``scene`` and write the model (default ``models/<scene>/<method>.pt``).
 
-    ``sadf`` (an ``ArticulatedSADF``) with ``sadf_speeds`` makes the training speeds come from
-    the learned distance instead of the exact clearance; with ``sadf_waypoints`` it checks the
-    constraint waypoints.
+    ``speeds`` picks the training speeds' distance (the paper's SADF ablation): ``exact`` (Drake's
+    clearance), ``points`` (the environment's exact distance at 32 surface points per link,
+    ``pc_drake.sadf.points``) or ``sadf`` (the learned field; ``sadf_speeds`` is the same).
+    ``sadf`` (an ``ArticulatedSADF``) defaults to the scene's shipped field; with
+    ``sadf_waypoints`` it checks the constraint waypoints.
 
     Returns:
         (model path, manifest).
@@ -34,20 +39,32 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         settings["minutes"] = minutes
     if steps is not None:
         settings["steps"] = steps
+    if sadf_speeds:
+        speeds = "sadf"
+    if speeds not in SPEED_SOURCES:
+        raise ConfigurationError(f"unknown speed source {speeds!r}; choose one of {', '.join(SPEED_SOURCES)}")
+    sadf_speeds = speeds == "sadf"
     if (sadf_speeds or sadf_waypoints) and sadf is None:
         from pc_drake.sadf.train import load_sadf
 
         sadf = load_sadf(scene)
-    if sadf_speeds:
-        settings["data"] = {**settings.get("data", {}), "source": "sadf"}
+    if speeds != "exact":
+        settings["data"] = {**settings.get("data", {}), "source": speeds}
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or REPO_ROOT / "runs" / scene.name / method)
     data, oracle = None, None
-    if sadf_speeds:
+    if speeds != "exact":
         from pc_drake.data.pairs import generate_pairs
-        from pc_drake.sadf.uses import sadf_speed_source
 
-        data = generate_pairs(scene, config.data, speed_source=sadf_speed_source(sadf), progress=progress)
+        if speeds == "sadf":
+            from pc_drake.sadf.uses import sadf_speed_source
+
+            source = sadf_speed_source(sadf)
+        else:
+            from pc_drake.sadf.points import points_speed_source
+
+            source = points_speed_source(scene)
+        data = generate_pairs(scene, config.data, speed_source=source, progress=progress)
     if sadf_waypoints:
         from pc_drake.sadf.uses import sadf_waypoint_check
 
@@ -70,6 +87,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         "training": summary,
         "settings": config.to_dict(),
         "sadf": {"speeds": bool(sadf_speeds), "waypoints": bool(sadf_waypoints)},
+        "speed_source": speeds,
         "evaluation": {"pairs": config.eval_pairs, "seed": 12345, **evaluation},
     }
     trainer.write_log({**summary, "evaluation": evaluation})
