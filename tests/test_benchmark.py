@@ -18,7 +18,7 @@ from pc_drake.scene import Scene
 
 SUMMARY_KEYS = {"pairs", "challenging", "sr", "csr", "length_mean", "length_over_straight", "length_over_best",
                 "time_median_ms", "time_mean_ms", "time_p95_ms", "claimed_but_rejected", "solvable", "sr_solvable",
-                "csr_solvable"}
+                "csr_solvable", "replanned", "replanned_success", "replanned_time_median_ms", "direct_time_median_ms"}
 
 
 @pytest.fixture(scope="module")
@@ -62,6 +62,19 @@ def test_every_success_passes_the_exact_check(tiny, arm4):
         s = entry["summary"]
         if s["sr"]:
             assert s["length_over_best"] >= 1.0 - 1e-9 and s["length_over_straight"] >= 1.0 - 1e-9
+
+
+def test_replanning_figures_count_the_records(tiny):
+    for name, entry in tiny[0]["methods"].items():
+        s, recs = entry["summary"], entry["records"]
+        flags = [(r.get("info") or {}).get("replanned") for r in recs]
+        if name in ("rrt_star", "rrt_connect", "lazy_prm_star", "fmm"):
+            assert s["replanned"] is None, name
+            continue
+        assert s["replanned"] == sum(bool(f) for f in flags), name
+        assert s["replanned_success"] == sum(bool(f) and r["success"] for f, r in zip(flags, recs)), name
+        if name != "pc":
+            assert s["replanned"] == 0, name  # only pc replans
 
 
 def test_rrt_star_uses_its_time_limit(tiny):

@@ -125,7 +125,20 @@ def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
         "time_mean_ms": float(times.mean() * 1e3) if n else None,
         "time_p95_ms": float(np.percentile(times, 95) * 1e3) if n else None,
         "claimed_but_rejected": claimed_bad,
+        **_replanning(records, ok, times),
     }
+
+
+def _replanning(records: list, ok: np.ndarray, times: np.ndarray) -> dict:
+    """How many queries went to adaptive replanning, how many it rescued and what they cost
+    (None for methods that do not report ``info.replanned``: the sampling and grid planners)."""
+    flags = [(r.get("info") or {}).get("replanned") for r in records]
+    if not any(f is not None for f in flags):
+        return dict.fromkeys(("replanned", "replanned_success", "replanned_time_median_ms", "direct_time_median_ms"))
+    rep = np.array([bool(f) for f in flags], dtype=bool)
+    return {"replanned": int(rep.sum()), "replanned_success": int((rep & ok).sum()),
+            "replanned_time_median_ms": float(np.median(times[rep]) * 1e3) if rep.any() else None,
+            "direct_time_median_ms": float(np.median(times[~rep]) * 1e3) if (~rep).any() else None}
 
 
 def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
@@ -226,6 +239,13 @@ def to_markdown(results: list[dict] | dict) -> str:
                          f"{_fmt(s['csr_solvable'], True)} | {_fmt(s['length_mean'])} | "
                          f"{_fmt(s['length_over_straight'])} | {_fmt(s['length_over_best'])} | "
                          f"{_fmt(s['time_median_ms'])} | {_fmt(s['time_mean_ms'])} | {_fmt(s['time_p95_ms'])} |")
+        for name, entry in res["methods"].items():
+            s = entry.get("summary", {})
+            if s.get("replanned"):
+                lines.append(f"{name}: {s['replanned']} of {s['pairs']} queries went to adaptive replanning, "
+                             f"{s['replanned_success']} of them were rescued; median time "
+                             f"{_fmt(s['replanned_time_median_ms'])} ms for those, "
+                             f"{_fmt(s['direct_time_median_ms'])} ms for the rest.")
         lines.append("")
     head = results[0]
     lines.append("\"Solvable\": the pairs that at least one method solved (verified); random free pairs can lie in "

@@ -64,7 +64,9 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
             from pc_drake.sadf.points import points_speed_source
 
             source = points_speed_source(scene)
+        t_data = time.perf_counter()
         data = generate_pairs(scene, config.data, speed_source=source, progress=progress)
+        t_data = time.perf_counter() - t_data
     if sadf_waypoints:
         from pc_drake.sadf.uses import sadf_waypoint_check
 
@@ -72,6 +74,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle)
     resumed = trainer.load_checkpoint() if resume else False
     summary = trainer.fit()
+    if data is not None:  # generated here, not by the trainer (or loaded from the cache)
+        summary["data_seconds"] = t_data
     pairs = make_test_pairs(scene, config.eval_pairs)
     evaluation = {}
     for adaptive in (False, True):
