@@ -25,4 +25,4 @@ for scene in $SCENES; do  # merge: all methods of the run folder, same pairs
   .venv/bin/pc-drake bench "$scene" --methods "rrt_star,$OTHERS" --pairs "$PAIRS" --run-dir "runs/bench/$scene" \
     --json "$out/bench_$scene.json" --markdown "$out/bench_$scene.md" --plot "$out/bench_$scene.png"
 done
-cat $out/bench_*.md > $out/bench_manipulators.md
+for scene in $SCENES; do cat "$out/bench_$scene.md"; done > $out/bench_manipulators.md  # not bench_summary.md

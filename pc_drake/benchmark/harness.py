@@ -165,6 +165,7 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         raise ConfigurationError("--pairs must be at least 1")
     if time_limit <= 0:
         raise ConfigurationError("--time-limit must be positive")
+    from pc_drake.benchmark.fmm import MAX_DOF as FMM_MAX_DOF
     from pc_drake.benchmark.fmm import default_fmm_cells
 
     if fmm_cells is None:
@@ -177,7 +178,10 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         meta = run_path / "meta.json"
         key = {"scene": scene.name, "scene_hash": scene.hash, "seed": seed, "time_limit": time_limit,
                "fmm_cells": fmm_cells}
-        if meta.is_file() and json.loads(meta.read_text()) != key:
+        old = json.loads(meta.read_text()) if meta.is_file() else key
+        if scene.dof > FMM_MAX_DOF:  # no FMM grid on this scene: its size cannot change a result
+            old = {**old, "fmm_cells": fmm_cells}
+        if old != key:
             raise PcDrakeError(f"{run_path} holds a run with other settings ({meta.read_text().strip()}); "
                                "use another --run-dir")
         meta.write_text(json.dumps(key))
