@@ -179,3 +179,17 @@ def test_fcl_geometry_matches_drake_distances(scene_by_name):
         np.testing.assert_allclose(d_fcl[both], d_drake[both], atol=1e-5)
         collide = np.array([fcl_scene.collides(x) for x in q])
         np.testing.assert_array_equal(collide, d_drake <= 0.0)
+
+
+def test_grid_size_only_matters_where_fmm_runs(ur5_single, arm4, tmp_path):
+    # a 6-DoF scene has no FMM grid, so a run folder merges whatever grid size was asked for
+    run_benchmark(ur5_single, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "ur5",
+                  progress=False, fmm_cells=14)
+    again = run_benchmark(ur5_single, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "ur5",
+                          progress=False, fmm_cells=20)
+    assert len(again["methods"]["pc_noadapt"]["records"]) == 2
+    run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "arm4", progress=False,
+                  fmm_cells=14)
+    with pytest.raises(Exception, match="other settings"):  # on 4 DoF the grid is part of the result
+        run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "arm4",
+                      progress=False, fmm_cells=20)
