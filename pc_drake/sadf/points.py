@@ -46,12 +46,9 @@ class BoxEnvironment:
     def from_scene(cls, scene, *, dtype=torch.float64) -> "BoxEnvironment":
         from pydrake.geometry import Box
 
-        from pc_drake.sadf.train import _env_geometry_ids
+        from pc_drake.sadf.train import _env_geometry_ids, default_query_object
 
-        diagram = scene.diagram
-        context = diagram.CreateDefaultContext()
-        sg = diagram.scene_graph()
-        query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(context))
+        query = default_query_object(scene)
         inspector = query.inspector()
         rot, cen, half = [], [], []
         for g in sorted(_env_geometry_ids(scene), key=lambda g: g.get_value()):

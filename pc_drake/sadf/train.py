@@ -92,12 +92,16 @@ def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: fl
     return np.minimum(out, influence)
 
 
+def default_query_object(scene):
+    """SceneGraph's query object at the scene's default context (the environment is static)."""
+    diagram = scene.diagram
+    sg = diagram.scene_graph()
+    return sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(diagram.CreateDefaultContext()))
+
+
 def point_ground_truth(scene, points: np.ndarray, influence: float) -> np.ndarray:
     """The environment's exact signed distance at world points ``(N, 3)``, clipped at ``influence``."""
-    diagram = scene.diagram
-    context = diagram.CreateDefaultContext()
-    sg = diagram.scene_graph()
-    query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(context))
+    query = default_query_object(scene)
     env = _env_geometry_ids(scene)
     out = np.full(len(points), influence)
     for i, p in enumerate(points):
