@@ -14,7 +14,8 @@ Use (b) (``--sadf-waypoints`` in training) is a further training: add ``sadf_way
 
 Models go to ``runs/sadf_ablation/<scene>/`` and resume there (rerun to continue; ``--train-only``
 lets two copies train different variants side by side); results to
-``benchmarks/results/sadf_ablation_<scene>.{json,md}``. Single-threaded by default, so that it can
+``benchmarks/results/sadf_ablation_<scene>.{json,md}``, added to the earlier results of the same scene
+and number of pairs (a run of ``--sources sadf_waypoints`` keeps the other rows). Single-threaded by default, so that it can
 share the two cores with another job.
 
     nohup python benchmarks/sadf_ablation.py arm4_crafted > runs/sadf_ablation_arm4.log 2>&1 &
@@ -85,6 +86,15 @@ def evaluate(scene, path: Path, pairs, oracle=None) -> dict:
     return row
 
 
+def previous_results(path: Path, scene: str, pairs: int) -> dict:
+    """The earlier results of this scene on the same number of pairs, so that a run of some variants adds to them."""
+    if path.exists():
+        res = json.loads(path.read_text())
+        if res.get("scene") == scene and res.get("pairs") == pairs:
+            return res
+    return {"variants": {}}
+
+
 def to_markdown(res: dict) -> str:
     lines = [f"# SADF ablation: {res['scene']}", "",
              f"`{res['command']}` ({res['date']}, commit {res['commit']}, {res['pairs']} pairs, seed 12345, "
@@ -124,6 +134,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1, help="Drake workers for the exact source's rate")
     parser.add_argument("--rate-configs", type=int, default=20_000)
     parser.add_argument("--no-oracle", action="store_true", help="skip use (c)")
+    parser.add_argument("--no-rates", action="store_true", help="skip (keep) the speed sources' rates")
     parser.add_argument("--train-only", action="store_true",
                         help="only train the listed variants (two copies can share the cores; rerun to evaluate)")
     parser.add_argument("--folder", help="models and checkpoints (default runs/sadf_ablation/<scene>)")
@@ -145,10 +156,14 @@ def main() -> None:
                 print("trained", train_variant(scene, source, steps, args.minutes, args.threads, num_pairs, folder))
         return
     pairs = make_test_pairs(scene, args.pairs)
-    res = {"scene": scene.name, "date": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(), "pairs": args.pairs,
-           "threads": args.threads, "command": "python benchmarks/sadf_ablation.py " + args.scene, "variants": {}}
-    res["sources"] = source_rates(scene, args.rate_configs, args.workers)
-    res["source_workers"] = args.workers
+    out = Path(args.results) if args.results else RESULTS / f"sadf_ablation_{scene.name}"
+    res = previous_results(out.with_suffix(".json"), scene.name, args.pairs)
+    res.update({"scene": scene.name, "date": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(),
+                "pairs": args.pairs, "threads": args.threads,
+                "command": "python benchmarks/sadf_ablation.py " + args.scene})
+    if not args.no_rates:
+        res["sources"] = source_rates(scene, args.rate_configs, args.workers)
+        res["source_workers"] = args.workers
     for source in args.sources:
         path = shipped if source == "exact" else train_variant(scene, source, steps, args.minutes, args.threads,
                                                                  num_pairs, folder)
@@ -161,9 +176,11 @@ def main() -> None:
         model, _ = load_time_field(shipped, scene=scene)
         res["oracle"] = {}
         for name, oracle in (("exact (Drake)", None), ("SADF", SADFOracle(load_sadf(scene)))):
+            if oracle is None and "exact" in args.sources:  # the same run as variant (i) with adaptive replanning
+                res["oracle"][name] = res["variants"]["exact"]["adaptive"]
+                continue
             planner = TimeFieldPlanner(scene, model, PlannerConfig(adaptive=True), oracle=oracle)
             res["oracle"][name], _ = evaluate_planner(planner, pairs, batch=100)
-    out = Path(args.results) if args.results else RESULTS / f"sadf_ablation_{scene.name}"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(res, indent=2))
     out.with_suffix(".md").write_text(to_markdown(res))
