@@ -15,7 +15,8 @@ Use (b) (``--sadf-waypoints`` in training) is a further training: add ``sadf_way
 Models go to ``runs/sadf_ablation/<scene>/`` and resume there (rerun to continue; ``--train-only``
 lets two copies train different variants side by side); results to
 ``benchmarks/results/sadf_ablation_<scene>.{json,md}``, added to the earlier results of the same scene
-and number of pairs (a run of ``--sources sadf_waypoints`` keeps the other rows). Single-threaded by default, so that it can
+and number of pairs (a run of ``--sources sadf_waypoints`` keeps the other rows; two copies evaluating
+different variants of one scene side by side both land). Single-threaded by default, so that it can
 share the two cores with another job.
 
     nohup python benchmarks/sadf_ablation.py arm4_crafted > runs/sadf_ablation_arm4.log 2>&1 &
@@ -104,7 +105,8 @@ def to_markdown(res: dict) -> str:
              "(with adaptive replanning).", "",
              "| training speeds | steps | train min | SR % | CSR % | SR % no adaptive | CSR % no adaptive | ms/query |",
              "|---|---|---|---|---|---|---|---|"]
-    for name, row in res["variants"].items():
+    order = list(LABELS)
+    for name, row in sorted(res["variants"].items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)):
         a, n = row["adaptive"], row["no_adaptive"]
         lines.append(f"| {LABELS.get(name, name)} | {row['steps']} | {row['train_minutes']:.1f} | {100 * a['sr']:.1f} | "
                      f"{100 * a['csr']:.1f} | {100 * n['sr']:.1f} | {100 * n['csr']:.1f} | {a['time_mean_ms']:.1f} |")
@@ -182,6 +184,11 @@ def main() -> None:
             planner = TimeFieldPlanner(scene, model, PlannerConfig(adaptive=True), oracle=oracle)
             res["oracle"][name], _ = evaluate_planner(planner, pairs, batch=100)
     out.parent.mkdir(parents=True, exist_ok=True)
+    # re-read: another copy (other variants, same scene) may have written since this one started
+    latest = previous_results(out.with_suffix(".json"), scene.name, args.pairs)
+    for key in ("variants", "oracle"):
+        res[key] = {**latest.get(key, {}), **res.get(key, {})}
+    res = {**latest, **res}
     out.with_suffix(".json").write_text(json.dumps(res, indent=2))
     out.with_suffix(".md").write_text(to_markdown(res))
     print(to_markdown(res))
