@@ -50,8 +50,9 @@ def source_rates(scene, n: int, workers: int) -> dict:
     from pc_drake.sadf.uses import sadf_speed_source
 
     q = scene.sample_uniform(n, np.random.default_rng(7))
+    field = load_sadf(scene)
     sources = {"exact": lambda x: scene.speed(x, workers=workers), "points": points_speed_source(scene),
-               "sadf": sadf_speed_source(load_sadf(scene))}
+               "sadf": sadf_speed_source(field), "sadf, far links skipped": sadf_speed_source(field, skip_far=True)}
     out = {}
     for name, fn in sources.items():
         fn(q[:64])  # warm up

@@ -58,27 +58,41 @@ def main() -> int:
                "mae_all_cm": 100 * float(np.abs(pred - exact).mean()),
                "mae_near_cm": 100 * float(np.abs(pred - exact)[near].mean()),
                "agreement_at_d_min": float(np.mean((pred >= scene.d_min) == (exact >= scene.d_min))),
+               "agreement_is_free": float(np.mean(field.is_free(q) == (exact >= scene.d_min))),
                "paper_definition_vs_exact_mae_cm": 100 * float(np.abs(paper_def - exact[:100]).mean()),
                "ms": {}}
         qt = scene.sample_uniform(10000, rng)
         for n in (10, 100, 1000, 10000):
             row["ms"][str(n)] = {
                 "sadf": 1e3 * _time(lambda: field.distance(qt[:n])),
+                "sadf_to_d_max": 1e3 * _time(lambda: field.distance(qt[:n], cutoff=scene.d_max)),
+                "sadf_is_free": 1e3 * _time(lambda: field.is_free(qt[:n])),
                 "exact_clearance": 1e3 * _time(lambda: scene.clearance(qt[:n], influence=scene.d_max * 1.5)),
                 "boolean_check": 1e3 * _time(lambda: scene.is_free(qt[:n])),
             }
-        row["speedup_vs_exact_at_10000"] = row["ms"]["10000"]["exact_clearance"] / row["ms"]["10000"]["sadf"]
+        t = row["ms"]["10000"]
+        row["speedup_vs_exact_at_10000"] = t["exact_clearance"] / t["sadf"]
+        row["speedup_to_d_max_vs_exact_at_10000"] = t["exact_clearance"] / t["sadf_to_d_max"]
+        row["speedup_is_free_vs_boolean_at_10000"] = t["boolean_check"] / t["sadf_is_free"]
         rows.append(row)
         print(json.dumps(row, indent=1), flush=True)
     head = (f"`python benchmarks/sadf_eval.py {' '.join(args.scenes)}` ({time.strftime('%Y-%m-%d %H:%M')}, "
             f"commit {git_commit()}, {machine_info()['cpu_count']} cores, torch threads {args.threads})")
-    lines = [head, "", "| scene | MAE all (cm) | MAE near (cm) | agreement at d_min | paper definition vs exact MAE (cm) | "
-             "10k cfg: SADF ms | exact clearance ms | boolean ms | speed-up vs exact |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [head, "", "Held-out configurations concentrated near obstacles (as in training); timings on 10,000 uniform "
+             "configurations. *SADF to d_max*: distance clipped at d_max (what the speed model needs), links "
+             "certainly beyond it skipped by the exact box bound; *SADF free*: the collision check at d_min the same "
+             "way, against Drake's boolean check.", "",
+             "| scene | MAE all (cm) | MAE near (cm) | agreement at d_min | agreement, is_free | paper definition vs exact MAE (cm) | "
+             "10k cfg: SADF ms | SADF to d_max ms | exact clearance ms | speed-up (full / to d_max) | SADF free ms | "
+             "boolean ms | speed-up |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         t = r["ms"]["10000"]
         lines.append(f"| {r['scene']} | {r['mae_all_cm']:.2f} | {r['mae_near_cm']:.2f} | {100 * r['agreement_at_d_min']:.1f} % | "
-                     f"{r['paper_definition_vs_exact_mae_cm']:.2f} | {t['sadf']:.0f} | {t['exact_clearance']:.0f} | "
-                     f"{t['boolean_check']:.0f} | {r['speedup_vs_exact_at_10000']:.2f}x |")
+                     f"{100 * r['agreement_is_free']:.1f} % | "
+                     f"{r['paper_definition_vs_exact_mae_cm']:.2f} | {t['sadf']:.0f} | {t['sadf_to_d_max']:.0f} | "
+                     f"{t['exact_clearance']:.0f} | {r['speedup_vs_exact_at_10000']:.2f}x / "
+                     f"{r['speedup_to_d_max_vs_exact_at_10000']:.2f}x | {t['sadf_is_free']:.0f} | "
+                     f"{t['boolean_check']:.0f} | {r['speedup_is_free_vs_boolean_at_10000']:.2f}x |")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")

@@ -154,3 +154,58 @@ def test_uses_are_wired(arm4, field):
     for r in planner.plan_many(qs, qg):
         if r.success:  # whatever the (untrained) oracle said, a success passed the exact check
             assert arm4.check_path(r.path).free
+
+
+def test_folded_inference_matches_the_training_forward(field, arm4):
+    q = arm4.sample_uniform(7, np.random.default_rng(6))
+    with torch.no_grad():
+        pts = field.world_points(torch.as_tensor(q, dtype=torch.float32))
+        slow, _ = field.net(pts, field.features.unsqueeze(0))
+        fast = field.net.shape_distance(pts, field.bias.unsqueeze(0))
+    np.testing.assert_allclose(fast.numpy(), slow.numpy(), atol=1e-5)
+
+
+def test_chunks_and_cutoff_against_one_batch(field, arm4):
+    q = arm4.sample_uniform(300, np.random.default_rng(7))
+    chunk = field.chunk
+    try:
+        field.chunk = 10_000
+        whole = field.link_distances(q).numpy()
+        field.chunk = 7
+        np.testing.assert_allclose(field.link_distances(q).numpy(), whole, atol=1e-6)
+        cut = field.link_distances(q, cutoff=arm4.d_max).numpy()
+    finally:
+        field.chunk = chunk
+    assert np.all(cut <= arm4.d_max + 1e-7)
+    # a link is either evaluated (the clipped network value) or skipped as certainly beyond the cutoff
+    evaluated = np.isclose(cut, np.minimum(whole, arm4.d_max), atol=1e-6)
+    assert np.all(evaluated | np.isclose(cut, arm4.d_max))
+    assert (~evaluated).any() and evaluated.any()  # the bound skips some links of random configurations
+    free = field.is_free(q)
+    np.testing.assert_array_equal(free[whole.min(axis=1) >= arm4.d_min], True)
+
+
+def test_cull_bound_is_below_drake_clearance(field, arm4):
+    """The skipped links' lower bound (bounding sphere against the exact box environment) never
+    exceeds Drake's exact distance of that link."""
+    q = arm4.sample_uniform(60, np.random.default_rng(8))
+    with torch.no_grad():
+        poses = field.kin(torch.as_tensor(q, dtype=torch.float32))[:, field.link_index]
+        centres = torch.einsum("blij,lj->bli", poses[..., :3, :3], field.centres) + poses[..., :3, 3]
+        bound = (field.env.distance(centres) - field.radii).numpy()  # (B, L)
+    exact = link_ground_truth(arm4, q, field.link_names, influence=2.0)  # (B, L), Drake per link
+    assert np.all(bound <= exact + 1e-6)
+    assert np.mean(bound > 0.0) > 0.2  # and it is not vacuous
+    with pytest.raises(ConfigurationError):
+        ArticulatedSADF(arm4, field.net, field.shapes, chunk=0)
+
+
+def test_speed_source_skipping_far_links_keeps_the_speeds(field, arm4):
+    from pc_drake.sadf.uses import sadf_speed_source
+
+    q = arm4.sample_uniform(200, np.random.default_rng(9))
+    full, fast = sadf_speed_source(field)(q), sadf_speed_source(field, skip_far=True)(q)
+    # skipping only replaces a network value below d_max, on a link the exact bound puts beyond d_max, by
+    # d_max: the speed is the same or higher, never lower
+    same = np.isclose(full, fast, atol=1e-6)
+    assert same.mean() > 0.5 and np.all(fast[~same] > full[~same])

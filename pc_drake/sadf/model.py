@@ -156,6 +156,29 @@ class SADFNet(nn.Module):
         w = self.sadf_in.weight[:, self.feat:self.feat + self.config.shape_dim]
         return shape_features @ w.T + self.sadf_in.bias
 
+    def _folded_head(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Grid encoding: the point layer, the point-distance head and the SADF head's first layer
+        are all affine in the interpolated grid features, so they fold into one ``(C, 32)`` map."""
+        point, head, w = self.point[0], self.point_head, self.sadf_in.weight
+        wg, wd = w[:, :self.feat], w[:, -1]  # (32, 16), (32,)
+        a = point.weight.T  # (C, 16)
+        weight = a @ wg.T + (a @ head.weight.T) * wd  # (C, 32)
+        bias = point.bias @ wg.T + (point.bias @ head.weight.T + head.bias) * wd  # (32,)
+        return weight, bias
+
+    def shape_distance(self, points_world: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+        """The shape distance of ``forward`` alone (inference: no per-point distances), with the
+        grid encoding's affine layers folded: ``points_world (..., P, 3)``, ``bias`` broadcast to
+        ``(..., P, 32)`` -> ``(...)``."""
+        if self.config.point_encoding != "grid":
+            return self.forward(points_world, bias=bias)[0]
+        weight, b = self._folded_head()
+        h = self.grid(points_world) @ weight
+        h += b
+        h += bias
+        e = torch.nn.functional.elu_(h) @ self.sadf_out.weight[0] + self.sadf_out.bias[0]
+        return softmin(e, self.config.temperature)
+
     def forward(self, points_world: torch.Tensor, shape_features: torch.Tensor | None = None, *,
                 bias: torch.Tensor | None = None):
         """``points_world (..., P, 3)`` with ``shape_features (..., P, F)`` or their precomputed

@@ -67,6 +67,11 @@ class BoxEnvironment:
     def __len__(self) -> int:
         return len(self.centers)
 
+    def to(self, device) -> "BoxEnvironment":
+        """This environment with its tensors on ``device``."""
+        return BoxEnvironment(self.rotations.to(device), self.centers.to(device), self.half.to(device),
+                              dtype=self.centers.dtype)
+
     def distance(self, points) -> torch.Tensor:
         """Exact signed distance of the environment at world points ``(..., 3)``: shape ``(...)``."""
         p = torch.as_tensor(points, dtype=self.centers.dtype)

@@ -25,12 +25,17 @@ def _self_free(scene, q: np.ndarray) -> np.ndarray:
     return scene.clearance(q, influence=0.05, workers=1).self > 0.0
 
 
-def sadf_speed_source(field):
-    """(a) ``q (B, dof) -> S* (B,)`` from the learned distance (self-contact not modelled)."""
+def sadf_speed_source(field, *, skip_far: bool = False):
+    """(a) ``q (B, dof) -> S* (B,)`` from the learned distance (self-contact not modelled).
+
+    ``skip_far``: links certainly beyond d_max (where S* saturates) report d_max without running
+    the network (``ArticulatedSADF`` cutoff): faster, and never less accurate. Off by default, so
+    that the ablation's SADF speeds are the network's alone."""
     scene = field.scene
+    cutoff = scene.d_max if skip_far else None
 
     def speed(q: np.ndarray) -> np.ndarray:
-        return speed_from_distance(field.distance(q).astype(float), scene.d_min, scene.d_max)
+        return speed_from_distance(field.distance(q, cutoff=cutoff).astype(float), scene.d_min, scene.d_max)
 
     return speed
 
