@@ -78,7 +78,10 @@ def train_variant(scene, source: str, steps: int, minutes: float, threads: int, 
 
 def evaluate(scene, path: Path, pairs, oracle=None) -> dict:
     model, manifest = load_time_field(path, scene=scene)
+    from pc_drake.training.trainer import git_commit
+
     row = {"model": str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path),
+           "evaluated": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(),
            "steps": manifest["training"]["steps"], "train_minutes": manifest["training"]["wall_time_s"] / 60,
            "data_seconds": manifest["training"].get("data_seconds")}
     for adaptive in (False, True):

@@ -194,6 +194,26 @@ def test_check_path_passes_a_free_segment(scene):
     assert result.num_checked > 2
 
 
+def test_coarse_to_fine_paths_free_equals_the_full_check(scene, monkeypatch):
+    rng = rng_for(scene, "paths_free")
+    free_q = scene.sample_free(12, rng)
+    paths = [np.stack([free_q[i], free_q[(i + 1) % 12], free_q[(i + 5) % 12]]) for i in range(12)]
+    paths += [np.stack([free_q[i], free_q[i]]) for i in range(2)]  # degenerate: one point repeated
+    expect = np.array([scene.check_path(p).free for p in paths])
+    calls = []
+    original = scene.is_free
+    monkeypatch.setattr(scene, "is_free", lambda q, **kw: calls.append(len(q)) or original(q, **kw))
+    for stride in (1, 3, 16):
+        calls.clear()
+        np.testing.assert_array_equal(scene.paths_free(paths, first_stride=stride), expect)
+        total = sum(len(scene.densify(p)[0]) for p in paths)
+        assert sum(calls) <= total  # never more samples than the full check
+    assert (~expect).any() and sum(calls) < total  # colliding paths stop early
+    assert scene.paths_free([]).shape == (0,)
+    with pytest.raises(ConfigurationError):
+        scene.paths_free(paths, first_stride=0)
+
+
 @pytest.mark.parametrize("resolution", [None, 0.05, 0.3])
 def test_densify_respects_the_resolution(scene, resolution):
     rng = rng_for(scene, f"densify{resolution}")

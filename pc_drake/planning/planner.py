@@ -103,7 +103,7 @@ class ExactOracle:
         return np.asarray(self.scene.is_free(self.scene.from_normalized(np.atleast_2d(x))), dtype=bool)
 
     def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        return _first_collisions(self.scene, [self.scene.from_normalized(p) for p in paths])[0]
+        return self.scene.paths_free([self.scene.from_normalized(p) for p in paths])  # coarse to fine, exact
 
 
 def _first_collisions(scene, paths_q: list[np.ndarray]):

@@ -479,6 +479,38 @@ class Scene:
         first = int(np.argmin(free))
         return PathCheck(False, first, int(segs[first]), len(samples))
 
+    def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16) -> np.ndarray:
+        """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.
+
+        Every ``first_stride``-th densified sample of every path is checked first, then the samples
+        in between (the stride halving each pass), each pass skipping the paths already found in
+        collision. The verdict is the full check's (a path is free exactly when all its samples at
+        ``resolution`` are); a colliding path usually costs a fraction of its samples.
+        """
+        if first_stride < 1:
+            raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
+        samples, owner, local = [], [], []
+        for i, path in enumerate(paths):
+            pts, _ = self.densify(self.validate_q(np.atleast_2d(path), name="path", check_limits=False), resolution)
+            samples.append(pts)
+            owner.append(np.full(len(pts), i))
+            local.append(np.arange(len(pts)))
+        ok = np.ones(len(samples), dtype=bool)
+        if not samples:
+            return ok
+        samples, owner, local = np.concatenate(samples), np.concatenate(owner), np.concatenate(local)
+        done = np.zeros(len(samples), dtype=bool)
+        stride = int(first_stride)
+        while True:
+            sel = np.nonzero(~done & (local % stride == 0) & ok[owner])[0]
+            if len(sel):
+                free = np.asarray(self.is_free(samples[sel]), dtype=bool)
+                done[sel] = True
+                ok[owner[sel[~free]]] = False
+            if stride == 1:
+                return ok
+            stride //= 2
+
     def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:
         """For ``(B, dof)`` endpoint arrays, whether each straight segment leaves free space, ``(B,)``."""
         res = self.path_resolution if resolution is None else float(resolution)
