@@ -96,14 +96,15 @@ class CollisionOracle(Protocol):
 class ExactOracle:
     """The scene's exact Drake checker (paths densified at ``scene.path_resolution``)."""
 
-    def __init__(self, scene):
-        self.scene = scene
+    def __init__(self, scene, *, first_stride: int = 16):
+        self.scene, self.first_stride = scene, first_stride
 
     def configs_free(self, x: np.ndarray) -> np.ndarray:
         return np.asarray(self.scene.is_free(self.scene.from_normalized(np.atleast_2d(x))), dtype=bool)
 
     def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        return self.scene.paths_free([self.scene.from_normalized(p) for p in paths])  # coarse to fine, exact
+        # coarse to fine (first_stride 1: every sample in one pass); the verdict is the same
+        return self.scene.paths_free([self.scene.from_normalized(p) for p in paths], first_stride=self.first_stride)
 
 
 def _first_collisions(scene, paths_q: list[np.ndarray]):
