@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene, list_scenes
 from pc_drake.training.trainer import git_commit, machine_info
 
@@ -58,10 +59,7 @@ def main() -> int:
             x = r[b]
             lines.append(f"| {r['scene']} | {b} | {x['median_ms']:.1f} | {x['p95_ms']:.1f} | {x['descent_median_ms']:.1f} | "
                          f"{100 * x['sr']:.0f} % |")
-    out = Path(args.out)
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "rows": rows}, indent=1))
-    print("\n".join(lines))
+    write_report(args.out, lines, rows)
     return 0
 
 

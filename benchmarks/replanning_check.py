@@ -21,8 +21,9 @@ import torch
 
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.planner import ExactOracle
+from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene, list_scenes
-from pc_drake.training.trainer import git_commit, machine_info
+from pc_drake.training.trainer import git_commit
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -77,10 +78,7 @@ def main() -> int:
         lines.append(f"| {r['scene']} | {r['queries']} | {b['rescued']} | {a['median_ms']:.0f} / {a['mean_ms']:.0f} / "
                      f"{a['p95_ms']:.0f} | {b['median_ms']:.0f} / {b['mean_ms']:.0f} / {b['p95_ms']:.0f} | "
                      f"{r['speedup_mean']:.2f}x |")
-    out = Path(args.out)
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "rows": rows}, indent=1))
-    print("\n".join(lines))
+    write_report(args.out, lines, rows)
     return 0
 
 

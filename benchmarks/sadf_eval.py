@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from pc_drake.sadf.train import load_sadf, point_definition_distance, sample_training_configs
+from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene
 from pc_drake.training.trainer import git_commit, machine_info
 
@@ -93,11 +94,7 @@ def main() -> int:
                      f"{t['exact_clearance']:.0f} | {r['speedup_vs_exact_at_10000']:.2f}x / "
                      f"{r['speedup_to_d_max_vs_exact_at_10000']:.2f}x | {t['sadf_is_free']:.0f} | "
                      f"{t['boolean_check']:.0f} | {r['speedup_is_free_vs_boolean_at_10000']:.2f}x |")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "rows": rows}, indent=1))
-    print("\n".join(lines))
+    write_report(args.out, lines, rows)
     return 0
 
 

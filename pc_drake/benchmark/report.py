@@ -1,0 +1,19 @@
+"""Writing a benchmark script's results: a Markdown table and the JSON rows behind it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+__all__ = ["write_report"]
+
+
+def write_report(out, lines: list[str], rows: list[dict]) -> None:
+    """``out.md`` (the ``lines``) and ``out.json`` (the machine and the ``rows``); prints the table."""
+    from pc_drake.training.trainer import machine_info
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "rows": rows}, indent=1))
+    print("\n".join(lines))
