@@ -91,6 +91,9 @@ def evaluate(scene, path: Path, pairs, oracle=None) -> dict:
     return row
 
 
+OLD_EVALUATION = "4b6cdb0"  # the commit of the evaluations that carry no stamp (session 4)
+
+
 def previous_results(path: Path, scene: str, pairs: int) -> dict:
     """The earlier results of this scene on the same number of pairs, so that a run of some variants adds to them."""
     if path.exists():
@@ -107,15 +110,23 @@ def to_markdown(res: dict) -> str:
              "Time fields (method pc, same recipe and step count) trained on speeds from each distance; "
              "every success is the exact Drake path check's. Times are per query, planned in batches of 100 "
              "(with adaptive replanning).", "",
-             "| training speeds | steps | train min | SR % | CSR % | SR % no adaptive | CSR % no adaptive | ms/query |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| training speeds | steps | train min | SR % | CSR % | SR % no adaptive | CSR % no adaptive | ms/query | "
+             "evaluated at |",
+             "|---|---|---|---|---|---|---|---|---|"]
     order = list(LABELS)
     for name, row in sorted(res["variants"].items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)):
         a, n = row["adaptive"], row["no_adaptive"]
         lines.append(f"| {LABELS.get(name, name)} | {row['steps']} | {row['train_minutes']:.1f} | {100 * a['sr']:.1f} | "
-                     f"{100 * a['csr']:.1f} | {100 * n['sr']:.1f} | {100 * n['csr']:.1f} | {a['time_mean_ms']:.1f} |")
+                     f"{100 * a['csr']:.1f} | {100 * n['sr']:.1f} | {100 * n['csr']:.1f} | {a['time_mean_ms']:.1f} | "
+                     f"{row.get('commit', OLD_EVALUATION)} |")
+    if any("commit" not in row for row in res["variants"].values()):
+        lines += ["", f"Rows evaluated at {OLD_EVALUATION} predate the coarse-to-fine check of candidate detours "
+                  "(commit 83bef49, which keeps every verdict: `benchmarks/replanning_check.py` compares them); their times are "
+                  "not comparable with later rows."]
     if "oracle" in res:
-        lines += ["", "Use (c): the shipped model's adaptive replanning with each collision oracle.", "",
+        lines += ["", "Use (c): the shipped model's adaptive replanning with each collision oracle"
+                  + (f" (evaluated at {OLD_EVALUATION})." if "commit" not in res["oracle"].get("SADF", {"commit": 1})
+                     else "."), "",
                   "| oracle | SR % | CSR % | replanned | rescued | ms/query |", "|---|---|---|---|---|---|"]
         for name, a in res["oracle"].items():
             lines.append(f"| {name} | {100 * a['sr']:.1f} | {100 * a['csr']:.1f} | {a['replanned']} | "
@@ -187,6 +198,7 @@ def main() -> None:
                 continue
             planner = TimeFieldPlanner(scene, model, PlannerConfig(adaptive=True), oracle=oracle)
             res["oracle"][name], _ = evaluate_planner(planner, pairs, batch=100)
+            res["oracle"][name]["commit"] = git_commit()
     out.parent.mkdir(parents=True, exist_ok=True)
     # re-read: another copy (other variants, same scene) may have written since this one started
     latest = previous_results(out.with_suffix(".json"), scene.name, args.pairs)
