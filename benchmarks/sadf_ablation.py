@@ -123,7 +123,7 @@ def to_markdown(res: dict) -> str:
         lines += ["", f"Rows evaluated at {OLD_EVALUATION} predate the coarse-to-fine check of candidate detours "
                   "(commit 83bef49, which keeps every verdict: `benchmarks/replanning_check.py` compares them); their times are "
                   "not comparable with later rows."]
-    if "oracle" in res:
+    if res.get("oracle"):
         lines += ["", "Use (c): the shipped model's adaptive replanning with each collision oracle"
                   + (f" (evaluated at {OLD_EVALUATION})." if "commit" not in res["oracle"].get("SADF", {"commit": 1})
                      else "."), "",
@@ -203,7 +203,9 @@ def main() -> None:
     # re-read: another copy (other variants, same scene) may have written since this one started
     latest = previous_results(out.with_suffix(".json"), scene.name, args.pairs)
     for key in ("variants", "oracle"):
-        res[key] = {**latest.get(key, {}), **res.get(key, {})}
+        merged = {**latest.get(key, {}), **res.get(key, {})}
+        if merged:
+            res[key] = merged
     res = {**latest, **res}
     out.with_suffix(".json").write_text(json.dumps(res, indent=2))
     out.with_suffix(".md").write_text(to_markdown(res))
