@@ -209,3 +209,16 @@ def test_speed_source_skipping_far_links_keeps_the_speeds(field, arm4):
     # d_max: the speed is the same or higher, never lower
     same = np.isclose(full, fast, atol=1e-6)
     assert same.mean() > 0.5 and np.all(fast[~same] > full[~same])
+
+
+def test_sadf_oracle_paths_free_equals_checking_every_sample(arm4, field):
+    from pc_drake.sadf.uses import SADFOracle
+
+    oracle = SADFOracle(field)
+    rng = np.random.default_rng(10)
+    paths = [arm4.to_normalized(arm4.sample_uniform(3, rng)) for _ in range(8)]
+    every = []
+    for p in paths:
+        pts, _ = arm4.densify(arm4.from_normalized(p))
+        every.append(bool(oracle.check(arm4.to_normalized(pts)).all()))
+    np.testing.assert_array_equal(oracle.paths_free(paths), every)

@@ -65,12 +65,7 @@ class SADFOracle:
         return self.check(x)
 
     def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        samples, owner = [], []
-        for i, p in enumerate(paths):
-            pts, _ = self.scene.densify(self.scene.from_normalized(p))
-            samples.append(self.scene.to_normalized(pts))
-            owner.append(np.full(len(pts), i))
-        free = self.check(np.concatenate(samples))
-        ok = np.ones(len(paths), dtype=bool)
-        np.logical_and.at(ok, np.concatenate(owner), free)
-        return ok
+        from pc_drake.scene.scene import coarse_to_fine_free
+
+        samples = [self.scene.to_normalized(self.scene.densify(self.scene.from_normalized(p))[0]) for p in paths]
+        return coarse_to_fine_free(samples, self.check)  # same verdict as checking every sample

@@ -489,27 +489,9 @@ class Scene:
         """
         if first_stride < 1:
             raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
-        samples, owner, local = [], [], []
-        for i, path in enumerate(paths):
-            pts, _ = self.densify(self.validate_q(np.atleast_2d(path), name="path", check_limits=False), resolution)
-            samples.append(pts)
-            owner.append(np.full(len(pts), i))
-            local.append(np.arange(len(pts)))
-        ok = np.ones(len(samples), dtype=bool)
-        if not samples:
-            return ok
-        samples, owner, local = np.concatenate(samples), np.concatenate(owner), np.concatenate(local)
-        done = np.zeros(len(samples), dtype=bool)
-        stride = int(first_stride)
-        while True:
-            sel = np.nonzero(~done & (local % stride == 0) & ok[owner])[0]
-            if len(sel):
-                free = np.asarray(self.is_free(samples[sel]), dtype=bool)
-                done[sel] = True
-                ok[owner[sel[~free]]] = False
-            if stride == 1:
-                return ok
-            stride //= 2
+        samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
+                   for p in paths]
+        return coarse_to_fine_free(samples, self.is_free, first_stride)
 
     def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:
         """For ``(B, dof)`` endpoint arrays, whether each straight segment leaves free space, ``(B,)``."""
@@ -602,3 +584,31 @@ def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     text = re.sub(r"\s+", " ", text.splitlines()[0] if text else type(exc).__name__)
     return text[:300]
+
+
+def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16) -> np.ndarray:
+    """Whether every sample of each path is free, ``(len(samples),)`` bool, checking coarse to fine.
+
+    ``samples``: one ``(M_i, dof)`` array per path; ``free_fn``: ``(N, dof) -> (N,)`` bool. Every
+    ``first_stride``-th sample of every path goes first, then the samples in between (the stride
+    halving each pass); a path found in collision is not checked further.
+    """
+    if first_stride < 1:
+        raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
+    ok = np.ones(len(samples), dtype=bool)
+    if not samples:
+        return ok
+    owner = np.concatenate([np.full(len(x), i) for i, x in enumerate(samples)])
+    local = np.concatenate([np.arange(len(x)) for x in samples])
+    flat = np.concatenate(samples)
+    done = np.zeros(len(flat), dtype=bool)
+    stride = int(first_stride)
+    while True:
+        sel = np.nonzero(~done & (local % stride == 0) & ok[owner])[0]
+        if len(sel):
+            free = np.asarray(free_fn(flat[sel]), dtype=bool)
+            done[sel] = True
+            ok[owner[sel[~free]]] = False
+        if stride == 1:
+            return ok
+        stride //= 2
