@@ -62,6 +62,9 @@ def main() -> int:
                "agreement_is_free": float(np.mean(field.is_free(q) == (exact >= scene.d_min))),
                "paper_definition_vs_exact_mae_cm": 100 * float(np.abs(paper_def - exact[:100]).mean()),
                "ms": {}}
+        qu = scene.sample_uniform(args.configs, rng)  # uniform held-out configurations too
+        exact_u = scene.clearance(qu, influence=0.3).environment
+        row["agreement_uniform"] = float(np.mean(field.is_free(qu) == (exact_u >= scene.d_min)))
         qt = scene.sample_uniform(10000, rng)
         for n in (10, 100, 1000, 10000):
             row["ms"][str(n)] = {
@@ -79,17 +82,17 @@ def main() -> int:
         print(json.dumps(row, indent=1), flush=True)
     head = (f"`python benchmarks/sadf_eval.py {' '.join(args.scenes)}` ({time.strftime('%Y-%m-%d %H:%M')}, "
             f"commit {git_commit()}, {machine_info()['cpu_count']} cores, torch threads {args.threads})")
-    lines = [head, "", "Held-out configurations concentrated near obstacles (as in training); timings on 10,000 uniform "
+    lines = [head, "", "Held-out configurations concentrated near obstacles (as in training), and uniform ones; timings on 10,000 uniform "
              "configurations. *SADF to d_max*: distance clipped at d_max (what the speed model needs), links "
              "certainly beyond it skipped by the exact box bound; *SADF free*: the collision check at d_min the same "
              "way, against Drake's boolean check.", "",
-             "| scene | MAE all (cm) | MAE near (cm) | agreement at d_min | agreement, is_free | paper definition vs exact MAE (cm) | "
+             "| scene | MAE all (cm) | MAE near (cm) | agreement at d_min | agreement, is_free | agreement, uniform | paper definition vs exact MAE (cm) | "
              "10k cfg: SADF ms | SADF to d_max ms | exact clearance ms | speed-up (full / to d_max) | SADF free ms | "
-             "boolean ms | speed-up |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "boolean ms | speed-up |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         t = r["ms"]["10000"]
         lines.append(f"| {r['scene']} | {r['mae_all_cm']:.2f} | {r['mae_near_cm']:.2f} | {100 * r['agreement_at_d_min']:.1f} % | "
-                     f"{100 * r['agreement_is_free']:.1f} % | "
+                     f"{100 * r['agreement_is_free']:.1f} % | {100 * r['agreement_uniform']:.1f} % | "
                      f"{r['paper_definition_vs_exact_mae_cm']:.2f} | {t['sadf']:.0f} | {t['sadf_to_d_max']:.0f} | "
                      f"{t['exact_clearance']:.0f} | {r['speedup_vs_exact_at_10000']:.2f}x / "
                      f"{r['speedup_to_d_max_vs_exact_at_10000']:.2f}x | {t['sadf_is_free']:.0f} | "
