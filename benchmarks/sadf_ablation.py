@@ -37,6 +37,7 @@ from pc_drake.paths import REPO_ROOT
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.evaluate import evaluate_planner
 from pc_drake.scene import Scene
+from pc_drake.training.trainer import git_commit
 
 RESULTS = Path(__file__).resolve().parent / "results"
 LABELS = {"exact": "(i) exact distance", "points": "(ii) 32 surface points", "sadf": "(iii) SADF",
@@ -78,8 +79,6 @@ def train_variant(scene, source: str, steps: int, minutes: float, threads: int, 
 
 def evaluate(scene, path: Path, pairs, oracle=None) -> dict:
     model, manifest = load_time_field(path, scene=scene)
-    from pc_drake.training.trainer import git_commit
-
     row = {"model": str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path),
            "evaluated": time.strftime("%Y-%m-%d %H:%M"), "commit": git_commit(),
            "steps": manifest["training"]["steps"], "train_minutes": manifest["training"]["wall_time_s"] / 60,
@@ -158,7 +157,6 @@ def main() -> None:
     parser.add_argument("--results", help="results prefix (default benchmarks/results/sadf_ablation_<scene>)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    from pc_drake.training.trainer import git_commit
 
     scene = Scene.load(args.scene)
     shipped = default_model_path(scene.name, "pc")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from pc_drake.errors import ConfigurationError
+from pc_drake.errors import ConfigurationError, SceneError
 
 __all__ = ["ArticulatedSADF"]
 
@@ -57,7 +57,6 @@ class ArticulatedSADF:
 
     def _box_environment(self, scene):
         """The exact box environment for the cull bound, or ``None`` (other shapes: no culling)."""
-        from pc_drake.errors import SceneError
         from pc_drake.sadf.points import BoxEnvironment
 
         try:
@@ -65,10 +64,14 @@ class ArticulatedSADF:
         except SceneError:
             return None
 
+    def _link_frames(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``q (B, dof)`` -> the links' world rotations ``(B, L, 3, 3)`` and origins ``(B, L, 3)``."""
+        poses = self.kin(q)[:, self.link_index]  # (B, L, 4, 4)
+        return poses[..., :3, :3], poses[..., :3, 3]
+
     def world_points(self, q: torch.Tensor) -> torch.Tensor:
         """``q (B, dof)`` rad -> sparse points of every link in the world ``(B, L, P, 3)``."""
-        poses = self.kin(q)[:, self.link_index]  # (B, L, 4, 4)
-        R, t = poses[..., :3, :3], poses[..., :3, 3]
+        R, t = self._link_frames(q)
         return torch.einsum("blij,lpj->blpi", R, self.sparse) + t.unsqueeze(2)
 
     def link_distances(self, q, *, cutoff: float | None = None) -> torch.Tensor:
@@ -87,12 +90,10 @@ class ArticulatedSADF:
         return out
 
     def _chunk_distances(self, q: torch.Tensor, cutoff: float | None) -> torch.Tensor:
-        poses = self.kin(q)[:, self.link_index]  # (B, L, 4, 4)
-        R, t = poses[..., :3, :3], poses[..., :3, 3]
         if cutoff is None or self.env is None:
-            points = torch.einsum("blij,lpj->blpi", R, self.sparse) + t.unsqueeze(2)
-            dist = self.net.shape_distance(points, self.bias.unsqueeze(0))
+            dist = self.net.shape_distance(self.world_points(q), self.bias.unsqueeze(0))
             return dist if cutoff is None else dist.clamp(max=cutoff)
+        R, t = self._link_frames(q)
         centres = torch.einsum("blij,lj->bli", R, self.centres) + t
         near = self.env.distance(centres) - self.radii < cutoff  # (B, L)
         dist = torch.full(near.shape, float(cutoff), device=self.device)

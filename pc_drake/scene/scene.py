@@ -487,8 +487,6 @@ class Scene:
         collision. The verdict is the full check's (a path is free exactly when all its samples at
         ``resolution`` are); a colliding path usually costs a fraction of its samples.
         """
-        if first_stride < 1:
-            raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
         samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
                    for p in paths]
         return coarse_to_fine_free(samples, self.is_free, first_stride)
