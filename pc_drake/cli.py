@@ -104,6 +104,27 @@ def _cmd_view(args) -> int:
     return 0
 
 
+def parse_setting(item: str) -> dict:
+    """``--set model.fourier_scale=6`` -> ``{"model": {"fourier_scale": "6"}}`` (values are coerced
+    to the setting's type by the training config, which also rejects unknown names)."""
+    key, sep, value = item.partition("=")
+    names = key.strip().split(".")
+    if not sep or not all(n.strip() for n in names) or not value.strip():
+        raise ConfigurationError(f"--set expects NAME=VALUE (dotted names for sections, e.g. model.width=128), got {item!r}")
+    out: dict = {names[-1].strip(): value.strip()}
+    for name in reversed(names[:-1]):
+        out = {name.strip(): out}
+    return out
+
+
+def merge_settings(into: dict, extra: dict) -> None:
+    for key, value in extra.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            merge_settings(into[key], value)
+        else:
+            into[key] = value
+
+
 @command("train")
 def _cmd_train(args) -> int:
     from pc_drake.training.run import train
@@ -120,6 +141,8 @@ def _cmd_train(args) -> int:
         overrides["seed"] = args.seed
     if args.threads is not None:
         overrides["threads"] = args.threads
+    for item in args.set or []:
+        merge_settings(overrides, parse_setting(item))
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
                            out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device,
                            sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints,
@@ -290,6 +313,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "environment's exact distance at 32 surface points per link, or the learned SADF")
     p.add_argument("--sadf-speeds", action="store_true", help="same as --speeds sadf (models/<scene>/sadf.pt)")
     p.add_argument("--sadf-waypoints", action="store_true", help="check constraint waypoints with the SADF")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="override a training setting (repeatable; dotted for sections: model.fourier_scale=6, "
+                        "data.num_pairs=200000, lambda_m=0.1); the manifest records every setting")
 
     p = sub.add_parser("plan", help="plan one query with a trained time field")
     p.add_argument("scene")

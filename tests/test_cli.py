@@ -123,6 +123,11 @@ def test_view_writes_meshcat_html(capsys, tmp_path, name):
         (["check", "missing_file.yaml", "--q", "0"], ["not found"]),
         (["view", "nope", "--html", "unused.html"], ["unknown scene"]),
         (["view", "arm4_crafted", "--q", "0", "--html", "unused.html"], ["4 values"]),
+        (["train", "arm4_crafted", "--set", "nope=1"], ["unknown training setting 'nope'"]),
+        (["train", "arm4_crafted", "--set", "model.widht=1"], ["unknown training setting 'widht'", "width"]),
+        (["train", "arm4_crafted", "--set", "model.width=wide"], ["model.width", "expected a int"]),
+        (["train", "arm4_crafted", "--set", "lambda_m"], ["NAME=VALUE"]),
+        (["train", "arm4_crafted", "--set", "model=1"], ["'model' must be a mapping"]),
     ],
 )
 def test_bad_inputs_exit_2_with_one_line(capsys, tmp_path, monkeypatch, argv, needles):
@@ -218,6 +223,19 @@ def test_console_script_exits_2_without_traceback():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and "NaN" in proc.stderr
+
+
+def test_parse_setting_builds_the_override_the_training_config_reads(scene_by_name):
+    from pc_drake.cli import merge_settings, parse_setting
+    from pc_drake.training.config import train_config_for
+
+    assert parse_setting("model.fourier_scale = 6") == {"model": {"fourier_scale": "6"}}
+    overrides: dict = {}
+    for item in ("lambda_m=0.1", "model.fourier_scale=6", "model.smooth_symmetric=true"):
+        merge_settings(overrides, parse_setting(item))
+    config = train_config_for(scene_by_name("arm4_crafted"), "pc", overrides)
+    assert config.lambda_m == 0.1 and config.model.fourier_scale == 6.0 and config.model.smooth_symmetric is True
+    assert config.model.width == 64  # untouched defaults stay
 
 
 def test_parse_vector():

@@ -99,6 +99,8 @@ def _coerce(current, value, where: str):
         return value
     try:
         if isinstance(current, bool):
+            if isinstance(value, str) and value.strip().lower() in ("true", "false"):
+                return value.strip().lower() == "true"
             if not isinstance(value, bool):
                 raise ValueError
             return value
