@@ -1,5 +1,6 @@
 """One table of the rigid-robot scenes: training (from the shipped manifests) and the benchmark
-runs of ``benchmarks/run_rigid_bench.sh`` (every method on 100 pairs; plain descent on 1,000).
+runs of ``benchmarks/run_rigid_bench.sh`` (every method on 100 pairs; plain descent on 1,000) and
+``benchmarks/run_rigid_pc1000.sh`` (pc with adaptive replanning on 1,000 pairs).
 
     python benchmarks/rigid_summary.py > benchmarks/results/rigid/summary.md
 """
@@ -40,6 +41,9 @@ def main() -> int:
             continue
         t = manifest["training"]
         train = f"{t['wall_time_s'] / 60:.1f}, {t['steps']:,}"
+        scale = manifest["settings"]["model"]["fourier_scale"]
+        if scale != 1.0:  # retrained with benchmarks/retrain_rigid.sh
+            train += f", Fourier scale {scale:g}"
         cells = ["-"] * 8
         dof = "?"
         if small is not None:
@@ -61,7 +65,8 @@ def main() -> int:
             b = pc1000["methods"]["pc"]["summary"]
             cells[3] = f"{pct(b['sr'])} / {pct(b['csr'])}"
         print(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
-    print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs); benchmarks: "
+    print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
+          "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see `benchmarks/field_design.py`); benchmarks: "
           "`bash benchmarks/run_rigid_bench.sh` and `bash benchmarks/run_rigid_pc1000.sh` (10 s per query for the sampling planners; RRT* not run); every "
           "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates.")
     return 0

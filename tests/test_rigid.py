@@ -39,6 +39,7 @@ def test_wrap_into_box_only_touches_periodic_joints():
 def test_se2_scene_layout(scene_by_name, name):
     scene = scene_by_name(name)
     assert scene.dof == 3 and scene.joint_names == ["x", "y", "yaw"] and scene.periodic == [2]
+    assert scene.coordinate_units == ["m", "m", "rad"] and scene.joint_units == "m/rad"
     assert np.allclose(scene.q_min, [-0.5, -0.5, -3.14159]) and np.allclose(scene.q_max, [0.5, 0.5, 3.14159])
     # a yaw outside the box wraps (same pose); x outside the box is still an error
     q = scene.validate_q([0.1, -0.2, 4.0])

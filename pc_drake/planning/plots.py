@@ -79,8 +79,9 @@ def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=
         ax.plot(plan.path[:, i], plan.path[:, j], color="tab:red", lw=2, label="plan (projected)")
     ax.plot(q_start[i], q_start[j], "o", color="white", mec="k", label="start")
     ax.plot(q_goal[i], q_goal[j], "*", color="gold", mec="k", ms=12, label="goal")
-    ax.set_xlabel(f"{scene.joint_names[i]} (rad)")
-    ax.set_ylabel(f"{scene.joint_names[j]} (rad)")
+    units = scene.coordinate_units
+    ax.set_xlabel(f"{scene.joint_names[i]} ({units[i]})")
+    ax.set_ylabel(f"{scene.joint_names[j]} ({units[j]})")
     ax.set_title(f"{scene.name}: time field slice (grey: in collision)")
     ax.legend(loc="upper right", fontsize=7)
     return _save(plt, fig, path)

@@ -409,6 +409,19 @@ class Scene:
             self._joint_units = "m/rad" if prismatic else "rad"
         return self._joint_units
 
+    @property
+    def coordinate_units(self) -> list[str]:
+        """Unit of each coordinate: ``m`` for a prismatic joint's, ``rad`` otherwise."""
+        from pydrake.multibody.tree import PrismaticJoint
+
+        units = ["rad"] * self.dof
+        for index in self.plant.GetJointIndices(self.robot_instance):
+            joint = self.plant.get_joint(index)
+            for k in range(joint.num_positions()):
+                if isinstance(joint, PrismaticJoint):
+                    units[joint.position_start() + k] = "m"
+        return units
+
     def speed_range(self) -> tuple[float, float]:
         """(slowest, fastest) value of the speed model."""
         if self.surface is not None:
