@@ -222,3 +222,17 @@ def test_sadf_oracle_paths_free_equals_checking_every_sample(arm4, field):
         pts, _ = arm4.densify(arm4.from_normalized(p))
         every.append(bool(oracle.check(arm4.to_normalized(pts)).all()))
     np.testing.assert_array_equal(oracle.paths_free(paths), every)
+
+
+def test_fingerprint_keys_the_training_data_cache_to_the_field(arm4, shapes):
+    """Training data generated with one SADF must not be reused for another (a retrained SADF)."""
+    from pc_drake.data.pairs import PairDataConfig
+
+    cfg = SADFConfig(bounds=[[-1.5, -1.5, -0.2], [1.5, 1.5, 1.8]])
+    a, b = ArticulatedSADF(arm4, SADFNet(cfg), shapes), ArticulatedSADF(arm4, SADFNet(cfg), shapes)
+    assert a.fingerprint() == b.fingerprint()  # same seed, same weights
+    with torch.no_grad():
+        next(b.net.parameters()).add_(1e-3)
+    assert a.fingerprint() != b.fingerprint()
+    keys = {PairDataConfig(source=f"sadf:{f.fingerprint()}").key(arm4.hash) for f in (a, b)}
+    assert len(keys) == 2

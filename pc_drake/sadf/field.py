@@ -13,6 +13,8 @@ the network."""
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import torch
 
@@ -54,6 +56,18 @@ class ArticulatedSADF:
         self.centres = 0.5 * (lo + hi)  # (L, 3)
         self.radii = 1.02 * (dense - self.centres[:, None]).norm(dim=-1).max(dim=1).values + 0.005  # (L,)
         self.env = self._box_environment(scene)
+
+    def fingerprint(self) -> str:
+        """16 hex digits identifying the learned field (network weights and link point clouds):
+        part of the cache key of training data generated with it."""
+        digest = hashlib.sha256()
+        for name, tensor in sorted(self.net.state_dict().items()):
+            digest.update(name.encode())
+            digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+        for shape in self.shapes:
+            digest.update(shape.name.encode())
+            digest.update(np.ascontiguousarray(shape.sparse, dtype=np.float64).tobytes())
+        return digest.hexdigest()[:16]
 
     def _box_environment(self, scene):
         """The exact box environment for the cull bound, or ``None`` (other shapes: no culling)."""

@@ -49,7 +49,9 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
 
         sadf = load_sadf(scene)
     if speeds != "exact":
-        settings["data"] = {**settings.get("data", {}), "source": speeds}
+        # the cache key must change with the learned field, not only with the source's name
+        source_name = f"sadf:{sadf.fingerprint()}" if speeds == "sadf" else speeds
+        settings["data"] = {**settings.get("data", {}), "source": source_name}
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or REPO_ROOT / "runs" / scene.name / method)
     data, oracle = None, None
