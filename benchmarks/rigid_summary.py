@@ -29,22 +29,22 @@ def load(path: Path):
 
 def main() -> int:
     print("| scene | dof | training (min, steps) | pc SR / CSR % (100 pairs) | pc, no adaptive | plain descent SR / CSR % "
-          "(1,000 pairs) | pc SR / CSR % (1,000 pairs) | best baseline SR % | solvable pairs | pc length / best | pc median ms | paper SR / CSR |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "(1,000 pairs) | pc SR / CSR % (1,000 pairs) | NTFields / P-NTFields SR % (1,000 pairs) | best baseline SR % | solvable pairs | pc length / best | pc median ms | paper SR / CSR |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in SCENES:
         manifest = load(ROOT / "models" / scene / "pc.json")
         small = load(RESULTS / f"{scene}_all.json")
         big = load(RESULTS / f"{scene}_descent1000.json")
         pc1000 = load(RESULTS / f"{scene}_pc1000.json")
         if manifest is None:
-            print(f"| {scene} | | not trained | | | | | | | | | |")
+            print(f"| {scene} | | not trained | | | | | | | | | | |")
             continue
         t = manifest["training"]
         train = f"{t['wall_time_s'] / 60:.1f}, {t['steps']:,}"
         scale = manifest["settings"]["model"]["fourier_scale"]
         if scale != 1.0:  # retrained with benchmarks/retrain_rigid.sh
             train += f", Fourier scale {scale:g}"
-        cells = ["-"] * 8
+        cells = ["-"] * 9
         dof = "?"
         if small is not None:
             dof = small["dof"]
@@ -54,16 +54,19 @@ def main() -> int:
             best = max(base, key=lambda x: x[1]) if base else None
             cells[0] = f"{pct(pc['sr'])} / {pct(pc['csr'])}" if pc else "-"
             cells[1] = f"{pct(na['sr'])} / {pct(na['csr'])}" if na else "-"
-            cells[4] = f"{best[0]} {pct(best[1])}" if best else "-"
-            cells[5] = f"{pc['solvable']} of {pc['pairs']}" if pc else "-"
-            cells[6] = f"{pc['length_over_best']:.2f}" if pc and pc["length_over_best"] else "-"
-            cells[7] = f"{pc['time_median_ms']:.1f}" if pc else "-"
+            cells[5] = f"{best[0]} {pct(best[1])}" if best else "-"
+            cells[6] = f"{pc['solvable']} of {pc['pairs']}" if pc else "-"
+            cells[7] = f"{pc['length_over_best']:.2f}" if pc and pc["length_over_best"] else "-"
+            cells[8] = f"{pc['time_median_ms']:.1f}" if pc else "-"
         if big is not None:
             b = big["methods"]["pc_noadapt"]["summary"]
             cells[2] = f"{pct(b['sr'])} / {pct(b['csr'])}"
         if pc1000 is not None:
             b = pc1000["methods"]["pc"]["summary"]
             cells[3] = f"{pct(b['sr'])} / {pct(b['csr'])}"
+            nt = [pc1000["methods"].get(m, {}).get("summary") for m in ("ntfields", "pntfields")]
+            if any(nt):
+                cells[4] = " / ".join(pct(x["sr"]) if x else "-" for x in nt)
         print(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
     print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
           "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see `benchmarks/field_design.py`); benchmarks: "
