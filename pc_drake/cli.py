@@ -108,12 +108,12 @@ def parse_setting(item: str) -> dict:
     """``--set model.fourier_scale=6`` -> ``{"model": {"fourier_scale": "6"}}`` (values are coerced
     to the setting's type by the training config, which also rejects unknown names)."""
     key, sep, value = item.partition("=")
-    names = key.strip().split(".")
-    if not sep or not all(n.strip() for n in names) or not value.strip():
+    names, value = [n.strip() for n in key.split(".")], value.strip()
+    if not sep or not all(names) or not value:
         raise ConfigurationError(f"--set expects NAME=VALUE (dotted names for sections, e.g. model.width=128), got {item!r}")
-    out: dict = {names[-1].strip(): value.strip()}
+    out: dict = {names[-1]: value}
     for name in reversed(names[:-1]):
-        out = {name.strip(): out}
+        out = {name: out}
     return out
 
 

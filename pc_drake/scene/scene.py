@@ -401,26 +401,22 @@ class Scene:
     def joint_units(self) -> str:
         """Units of joint-space lengths: ``rad`` for an arm of revolute joints, ``m/rad`` when
         some coordinates are positions (rigid robots: lengths are L2 over metres and radians)."""
-        from pydrake.multibody.tree import PrismaticJoint
-
-        if not hasattr(self, "_joint_units"):
-            prismatic = any(isinstance(self.plant.get_joint(j), PrismaticJoint)
-                            for j in self.plant.GetJointIndices(self.robot_instance))
-            self._joint_units = "m/rad" if prismatic else "rad"
-        return self._joint_units
+        return "m/rad" if "m" in self.coordinate_units else "rad"
 
     @property
     def coordinate_units(self) -> list[str]:
         """Unit of each coordinate: ``m`` for a prismatic joint's, ``rad`` otherwise."""
         from pydrake.multibody.tree import PrismaticJoint
 
-        units = ["rad"] * self.dof
-        for index in self.plant.GetJointIndices(self.robot_instance):
-            joint = self.plant.get_joint(index)
-            for k in range(joint.num_positions()):
+        if not hasattr(self, "_coordinate_units"):
+            units = ["rad"] * self.dof
+            for index in self.plant.GetJointIndices(self.robot_instance):
+                joint = self.plant.get_joint(index)
                 if isinstance(joint, PrismaticJoint):
-                    units[joint.position_start() + k] = "m"
-        return units
+                    start = joint.position_start()
+                    units[start:start + joint.num_positions()] = ["m"] * joint.num_positions()
+            self._coordinate_units = units
+        return list(self._coordinate_units)
 
     def speed_range(self) -> tuple[float, float]:
         """(slowest, fastest) value of the speed model."""
