@@ -34,6 +34,7 @@ def main() -> int:
         n = max(n, len(data.get("records", [])))
         solved |= {r["pair"] for r in data.get("records", []) if r["success"]}
     scene = Scene.load(args.scene)
+    n = meta.get("pairs", n)  # the pair set's size (older run folders did not store it)
     pairs = make_test_pairs(scene, n, seed=meta["seed"])
     unsolved = [i for i in range(n) if i not in solved][: args.max_pairs]
     planner = OmplMethod(scene, "rrt_connect", time_limit=args.time_limit, seed=1)

@@ -260,9 +260,9 @@ def _cmd_bench(args) -> int:
 
     torch.set_num_threads(args.threads)
     methods = [m for m in ",".join(args.methods).replace(" ", ",").split(",") if m] if args.methods else list(METHODS)
-    run_dir = args.run_dir or f"runs/bench/{args.scene}-s{args.seed}-t{args.time_limit:g}"
+    run_dir = args.run_dir or f"runs/bench/{args.scene}-n{args.pairs}-s{args.seed}-t{args.time_limit:g}"
     result = run_benchmark(args.scene, methods, pairs=args.pairs, seed=args.seed, time_limit=args.time_limit,
-                           run_dir=run_dir)
+                           run_dir=run_dir, first=args.first, reuse=args.reuse)
     from pathlib import Path
 
     if args.json:
@@ -355,7 +355,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pairs", type=int, default=100)
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--time-limit", type=float, default=5.0, help="seconds per query for the sampling planners")
-    p.add_argument("--run-dir", help="where per-method records go (resume/merge); default runs/bench/...")
+    p.add_argument("--first", type=int, help="plan only the first K of the --pairs pairs (for slow methods: "
+                   "RRT* spends its whole time limit on every query)")
+    p.add_argument("--reuse", metavar="TABLE.json", help="carry the other methods over from an earlier --json result "
+                   "of the same scene, pairs, seed and time limit (add or rerun one method alone)")
+    p.add_argument("--run-dir", help="where per-method records go (resume/merge); default "
+                   "runs/bench/<scene>-n<pairs>-s<seed>-t<limit>")
     p.add_argument("--threads", type=int, default=1, help="torch threads of the neural planners (default 1, so "
                    "that two benchmark processes can share two cores)")
     p.add_argument("--json")

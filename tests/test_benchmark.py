@@ -94,12 +94,60 @@ def test_resume_and_merge(tiny, arm4):
 
 
 def test_interrupted_method_continues(arm4, tmp_path):
-    first = run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=3, run_dir=tmp_path, progress=False)
+    # the first K pairs of a set are planned, then the rest of the same set continues
+    first = run_benchmark(arm4, ["pc_noadapt"], pairs=3, first=2, seed=3, run_dir=tmp_path, progress=False)
+    assert first["pairs"] == 2 and first["pair_set"] == 3
     data = json.loads((tmp_path / "pc_noadapt.json").read_text())
     assert len(data["records"]) == 2
     more = run_benchmark(arm4, ["pc_noadapt"], pairs=3, seed=3, run_dir=tmp_path, progress=False)
     assert len(more["methods"]["pc_noadapt"]["records"]) == 3
     assert more["methods"]["pc_noadapt"]["records"][:2] == first["methods"]["pc_noadapt"]["records"]
+    # another pair count draws other pairs, so its records cannot be mixed into this folder
+    with pytest.raises(Exception, match="other settings"):
+        run_benchmark(arm4, ["pc_noadapt"], pairs=4, seed=3, run_dir=tmp_path, progress=False)
+
+
+def test_first_pairs_are_the_sets_first_pairs(arm4):
+    from pc_drake.planning import make_test_pairs
+
+    res = run_benchmark(arm4, ["pc_noadapt"], pairs=6, first=2, seed=5, progress=False, keep_paths=True)
+    pairs = make_test_pairs(arm4, 6, seed=5)
+    for r in res["methods"]["pc_noadapt"]["records"]:
+        path = np.asarray(r["path"])
+        if len(path):
+            np.testing.assert_allclose(path[0], pairs.q_start[r["pair"]], atol=1e-6)
+            np.testing.assert_allclose(path[-1], pairs.q_goal[r["pair"]], atol=1e-6)
+    assert res["challenging"] == int(pairs.challenging[:2].sum())
+    assert "the first 2 of 6 pairs" in to_markdown(res)
+    with pytest.raises(ConfigurationError, match="--first"):
+        run_benchmark(arm4, ["pc_noadapt"], pairs=3, first=4, progress=False)
+
+
+def test_reuse_carries_other_methods_over(tiny, arm4, tmp_path):
+    res, _ = tiny
+    table = tmp_path / "table.json"
+    table.write_text(json.dumps(res))
+    again = run_benchmark(arm4, ["pc_noadapt"], pairs=4, seed=7, time_limit=0.3, progress=False, fmm_cells=14,
+                          reuse=table)
+    assert set(again["methods"]) == set(res["methods"])
+    assert "reused_from" not in again["methods"]["pc_noadapt"]  # the named method was run again
+    for name in ("rrt_connect", "pc"):
+        assert again["methods"][name]["records"] == res["methods"][name]["records"]
+        assert again["methods"][name]["reused_from"]["git_commit"] == res["git_commit"]
+    assert "records carried over from the run of" in to_markdown(again)
+    sub = run_benchmark(arm4, ["pc_noadapt"], pairs=4, first=2, seed=7, time_limit=0.3, progress=False,
+                        fmm_cells=14, reuse=res)
+    assert [r["pair"] for r in sub["methods"]["pc"]["records"]] == [0, 1]
+    for kwargs, match in (({"pairs": 5}, "pair set"), ({"seed": 8}, "seed"), ({"time_limit": 1.0}, "time limit"),
+                          ({"fmm_cells": 20}, "FMM grid")):
+        args = {"pairs": 4, "seed": 7, "time_limit": 0.3, "fmm_cells": 14, **kwargs}
+        with pytest.raises(ConfigurationError, match=match):
+            run_benchmark(arm4, ["pc_noadapt"], progress=False, reuse=res, **args)
+    with pytest.raises(ConfigurationError, match="no such result"):
+        run_benchmark(arm4, ["pc_noadapt"], pairs=4, progress=False, reuse=tmp_path / "missing.json")
+    (tmp_path / "bad.json").write_text("{not json")
+    assert main(["bench", "arm4_crafted", "--methods", "pc_noadapt", "--pairs", "4", "--reuse",
+                 str(tmp_path / "bad.json")]) == 2
 
 
 def test_markdown_and_plot(tiny, tmp_path):

@@ -76,6 +76,25 @@ def test_adaptive_time_limit_stops_the_rounds(arm4):
         assert r.replanned and not r.success and "found no valid detour" in r.reason
 
 
+def test_global_round_reaches_detours_no_hypersphere_does(arm4):
+    pairs = make_test_pairs(arm4, 60, seed=3)
+    idx = np.nonzero(pairs.challenging)[0][:10]
+    tiny_rounds = [[5, 0.01]]  # candidates hug the failed straight path: next to no rescue
+    local = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(rounds=tiny_rounds, global_candidates=0, seed=0))
+    wide = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(rounds=tiny_rounds, global_candidates=256,
+                                                                  global_descents=16, seed=0))
+    local_ok = sum(r.success for r in local.plan_many(pairs.q_start[idx], pairs.q_goal[idx]))
+    wide_results = wide.plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+    assert sum(r.success for r in wide_results) > local_ok
+    for r, i in zip(wide_results, idx):
+        if r.success:
+            assert r.replanned and arm4.check_path(r.path).free
+            assert np.allclose(r.path[0], pairs.q_start[i]) and np.allclose(r.path[-1], pairs.q_goal[i])
+    capped = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(rounds=[], global_candidates=256,
+                                                                    adaptive_time_limit=0.0))
+    assert not any(r.success for r in capped.plan_many(pairs.q_start[idx], pairs.q_goal[idx]))
+
+
 def test_bad_queries(arm4):
     planner = TimeFieldPlanner(arm4, StraightField())
     good = np.zeros(arm4.dof)

@@ -8,7 +8,15 @@ length (mean over its successes; against the straight line; against the best pat
 found on the same pair) and planning time per query (median, mean, p95).
 
 Long runs resume: each method's records are saved to ``run_dir/<method>.json`` every few
-pairs, and a later call (even with other methods) continues and merges what is there.
+pairs, and a later call (even with other methods) continues and merges what is there. A run
+folder belongs to one pair set (scene, seed, number of pairs, time limit): the pairs drawn for
+``n`` are not a prefix of those drawn for another ``n``.
+
+Two ways to keep slow methods affordable without breaking the same-pairs rule:
+``first=K`` plans only the first K pairs of the set (RRT*, which always spends its whole limit,
+on 20 of 100 pairs), and ``reuse=TABLE.json`` carries the other methods' records over from an
+earlier table of the same pair set, so one method can be added or rerun alone (the carried
+methods' timings come from that earlier run, and the table says so).
 """
 
 from __future__ import annotations
@@ -143,12 +151,16 @@ def _replanning(records: list, ok: np.ndarray, times: np.ndarray) -> dict:
 
 def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
                   run_dir: str | Path | None = None, progress: bool = True, keep_paths: bool = False,
-                  fmm_cells: int | None = None) -> dict:
+                  fmm_cells: int | None = None, first: int | None = None,
+                  reuse: str | Path | dict | None = None) -> dict:
     """Run ``methods`` on ``pairs`` random free pairs of ``scene`` (see module docs).
 
     Args:
         time_limit: seconds per query for the sampling planners.
         run_dir: per-method records are saved (and resumed / merged) here.
+        first: plan only the first ``first`` pairs of the set (the table covers those).
+        reuse: an earlier result (file or dict) of the same scene, seed, pair set and time
+            limit; its methods that are not in ``methods`` (nor in ``run_dir``) are carried over.
         keep_paths: also store every returned path in the records (large).
         fmm_cells: grid cells per joint of ``fmm`` (default: ``default_fmm_cells(dof)``, a grid of
             about 1.7 M cells: 36 per joint for 4 joints, 119 for 3).
@@ -165,18 +177,24 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         raise ConfigurationError("--pairs must be at least 1")
     if time_limit <= 0:
         raise ConfigurationError("--time-limit must be positive")
+    if first is not None and not 1 <= first <= pairs:
+        raise ConfigurationError(f"--first must be between 1 and --pairs ({pairs}), got {first}")
     from pc_drake.benchmark.fmm import MAX_DOF as FMM_MAX_DOF
     from pc_drake.benchmark.fmm import default_fmm_cells
 
     if fmm_cells is None:
         fmm_cells = default_fmm_cells(scene.dof)
+    previous = _load_reuse(reuse, scene, pairs=pairs, seed=seed, time_limit=time_limit, fmm_cells=fmm_cells,
+                           check_grid=scene.dof <= FMM_MAX_DOF) if reuse is not None else None
     p = _pairs(scene, pairs, seed)
+    n_eval = pairs if first is None else int(first)
+    p = _Pairs(p.q_start[:n_eval], p.q_goal[:n_eval], p.challenging[:n_eval])
     run_path = None
     if run_dir is not None:
         run_path = Path(run_dir)
         run_path.mkdir(parents=True, exist_ok=True)
         meta = run_path / "meta.json"
-        key = {"scene": scene.name, "scene_hash": scene.hash, "seed": seed, "time_limit": time_limit,
+        key = {"scene": scene.name, "scene_hash": scene.hash, "seed": seed, "pairs": pairs, "time_limit": time_limit,
                "fmm_cells": fmm_cells}
         old = json.loads(meta.read_text()) if meta.is_file() else key
         if scene.dof > FMM_MAX_DOF:  # no FMM grid on this scene: its size cannot change a result
@@ -194,29 +212,71 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         for f in sorted(run_path.glob("*.json")):
             if f.stem in METHODS and f.stem not in raw:
                 data = json.loads(f.read_text())
-                if data.get("unavailable") or len(data["records"]) >= pairs:
-                    data["records"] = data["records"][:pairs]
+                if data.get("unavailable") or len(data["records"]) >= n_eval:
+                    data["records"] = data["records"][:n_eval]
                     raw[f.stem] = data
-    best = np.full(pairs, np.inf)
+    if previous is not None:
+        for name, entry in previous["methods"].items():
+            if name in raw or name not in METHODS:
+                continue
+            if "unavailable" in entry:
+                raw[name] = {"method": name, "unavailable": entry["unavailable"], "records": [],
+                             "info": entry.get("info", {})}
+                continue
+            records = [r for r in entry["records"] if r["pair"] < n_eval]
+            if [r["pair"] for r in records] != list(range(n_eval)):
+                raise ConfigurationError(f"the reused table holds {len(records)} of the first {n_eval} pairs for "
+                                         f"{name}; rerun {name} instead of reusing it")
+            raw[name] = {"method": name, "records": records, "info": entry.get("info", {}),
+                         "reused_from": {"date": previous.get("date"), "git_commit": previous.get("git_commit")}}
+    best = np.full(n_eval, np.inf)
     for data in raw.values():
-        for r in data["records"][:pairs]:
+        for r in data["records"][:n_eval]:
             if r["success"]:
                 best[r["pair"]] = min(best[r["pair"]], r["length"])
-    out = {"schema": SCHEMA, "scene": scene.name, "scene_hash": scene.hash, "dof": scene.dof, "pairs": pairs,
-           "seed": seed, "time_limit_s": time_limit, "challenging": int(p.challenging.sum()), "units": scene.joint_units,
+    out = {"schema": SCHEMA, "scene": scene.name, "scene_hash": scene.hash, "dof": scene.dof, "pairs": n_eval,
+           "pair_set": pairs, "seed": seed, "time_limit_s": time_limit, "fmm_cells": fmm_cells,
+           "challenging": int(p.challenging.sum()), "units": scene.joint_units,
            "path_resolution": scene.path_resolution, "date": time.strftime("%Y-%m-%d %H:%M"),
            "git_commit": git_commit(), "machine": machine_info(), "methods": {}}
     order = [m for m in METHODS if m in raw]
     for name in order:
         data = raw[name]
         entry = {"info": data.get("info", {})}
+        if data.get("reused_from"):
+            entry["reused_from"] = data["reused_from"]
         if data.get("unavailable"):
             entry["unavailable"] = data["unavailable"]
         else:
-            entry["summary"] = summarize_method(data["records"][:pairs], p, best)
-            entry["records"] = data["records"][:pairs]
+            entry["summary"] = summarize_method(data["records"][:n_eval], p, best)
+            entry["records"] = data["records"][:n_eval]
         out["methods"][name] = entry
     return out
+
+
+def _load_reuse(reuse, scene, *, pairs: int, seed: int, time_limit: float, fmm_cells: int, check_grid: bool) -> dict:
+    """An earlier result to carry methods over from, checked to hold the same pair set."""
+    if isinstance(reuse, dict):
+        previous = reuse
+    else:
+        path = Path(reuse)
+        if not path.is_file():
+            raise ConfigurationError(f"--reuse: no such result file {path}")
+        try:
+            previous = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise ConfigurationError(f"--reuse: {path} is not a benchmark result ({exc})") from None
+    if not isinstance(previous, dict) or previous.get("schema") != SCHEMA or "methods" not in previous:
+        raise ConfigurationError(f"--reuse: not a {SCHEMA} result")
+    want = {"scene_hash": scene.hash, "seed": seed, "pair set": pairs, "time limit": time_limit}
+    have = {"scene_hash": previous.get("scene_hash"), "seed": previous.get("seed"),
+            "pair set": previous.get("pair_set", previous.get("pairs")), "time limit": previous.get("time_limit_s")}
+    if check_grid and "fmm_cells" in previous:
+        want["FMM grid"], have["FMM grid"] = fmm_cells, previous["fmm_cells"]
+    bad = [f"{k} {have[k]} (here {v})" for k, v in want.items() if have[k] != v]
+    if bad:
+        raise ConfigurationError(f"--reuse: the table was measured on another pair set: {', '.join(bad)}")
+    return previous
 
 
 def _fmt(v, pct=False, digits=3):
@@ -230,7 +290,9 @@ def to_markdown(results: list[dict] | dict) -> str:
     results = [results] if isinstance(results, dict) else results
     lines = []
     for res in results:
-        lines += [f"### {res['scene']} ({res['dof']}-DoF): {res['pairs']} pairs, {res['challenging']} challenging, "
+        which = (f"the first {res['pairs']} of {res['pair_set']} pairs" if res.get("pair_set", res["pairs"]) != res["pairs"]
+                 else f"{res['pairs']} pairs")
+        lines += [f"### {res['scene']} ({res['dof']}-DoF): {which}, {res['challenging']} challenging, "
                   f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
                   "", f"| method | SR % | CSR % | SR % solvable | CSR % solvable | length ({res.get('units', 'rad')}) | length / straight | "
                   "length / best | time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -250,6 +312,13 @@ def to_markdown(results: list[dict] | dict) -> str:
                              f"{s['replanned_success']} of them were rescued; median time "
                              f"{_fmt(s['replanned_time_median_ms'])} ms for those, "
                              f"{_fmt(s['direct_time_median_ms'])} ms for the rest.")
+        carried = {}
+        for name, entry in res["methods"].items():
+            if entry.get("reused_from"):
+                src = entry["reused_from"]
+                carried.setdefault(f"{src.get('date')} (commit {src.get('git_commit')})", []).append(name)
+        for when, names in carried.items():
+            lines.append(f"{', '.join(names)}: records carried over from the run of {when} on the same pairs.")
         lines.append("")
     head = results[0]
     lines.append("\"Solvable\": the pairs that at least one method solved (verified); random free pairs can lie in "

@@ -8,12 +8,14 @@ from pathlib import Path
 __all__ = ["write_report"]
 
 
-def write_report(out, lines: list[str], rows: list[dict]) -> None:
-    """``out.md`` (the ``lines``) and ``out.json`` (the machine and the ``rows``); prints the table."""
+def write_report(out, lines: list[str], rows: list[dict], *, quiet: bool = False) -> None:
+    """``out.md`` (the ``lines``) and ``out.json`` (the machine and the ``rows``); prints the table
+    unless ``quiet``."""
     from pc_drake.training.trainer import machine_info
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
     out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "rows": rows}, indent=1))
-    print("\n".join(lines))
+    if not quiet:
+        print("\n".join(lines))

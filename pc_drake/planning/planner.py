@@ -40,6 +40,15 @@ class PlannerConfig:
     rounds: list = field(default_factory=lambda: [[5, 0.05], [10, 0.075], [15, 0.1], [20, 0.15], [30, 0.25]])
     """Adaptive rounds: [number of candidates, hypersphere radius]; the radius grows when no
     candidate gives a valid path (the paper's 5/10/15 at 0.05/0.075/0.1, then two larger)."""
+    global_candidates: int = 512
+    """Our addition to the paper's replanning, tried only when every round above failed: draw this
+    many configurations uniformly over the whole box, keep the free ones with the smallest
+    T(s, c) + T(c, g) and plan s -> c -> g through the ``global_descents`` best. The field ranks
+    far detours that no hypersphere around the failed path reaches, which is what a descent
+    stalled in a cluttered map needs (``benchmarks/replanning_variants.py``). 0: the paper's
+    replanning alone."""
+    global_descents: int = 32
+    """Candidates of the global round that are actually descended (the best by travel time)."""
     adaptive_time_limit: float | None = None
     """Seconds of adaptive replanning per query after which the remaining rounds are skipped
     (None: all rounds). A query that no detour rescues spends every round: up to several
@@ -301,11 +310,16 @@ class TimeFieldPlanner:
         prefix = path[: max(1, first + 1)]
         suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
         dof = len(xs)
-        limit = self.config.adaptive_time_limit
+        c = self.config
+        limit = c.adaptive_time_limit
         started = time.perf_counter()
-        for count, radius in self.config.rounds:
-            if limit is not None and time.perf_counter() - started > limit:
-                break
+
+        def out_of_time() -> bool:
+            return limit is not None and time.perf_counter() - started > limit
+
+        for count, radius in c.rounds:
+            if out_of_time():
+                return None
             centres = []
             for _ in range(int(count)):
                 side = prefix if (self.rng.random() < 0.5 or len(suffix) == 0) else suffix
@@ -314,21 +328,35 @@ class TimeFieldPlanner:
             d = self.rng.normal(size=(len(centres), dof))
             d /= np.linalg.norm(d, axis=1, keepdims=True)
             cand = np.clip(centres + d * self.rng.random((len(centres), 1)) * radius, -0.5, 0.5)
+            detour = self._through_candidates(xs, xg, cand[self.oracle.configs_free(cand)])
+            if detour is not None:
+                return detour
+        if c.global_candidates > 0 and not out_of_time():
+            cand = self.rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
-            if len(cand) == 0:
-                continue
-            m = len(cand)
-            starts = np.concatenate([np.repeat(xs[None], m, 0), cand])
-            goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
-            legs, _, conv = self._descend(starts, goals)
-            usable = (conv[:m] & conv[m:]) | self.config.accept_stalled
-            cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
-            # The valid candidate with the smallest T(s,c) + T(c,g): check in order of cost and
-            # stop at the first valid one (same choice, far fewer exact path checks).
-            for j in np.argsort(np.where(usable, cost, np.inf)):
-                if not usable[j]:
-                    break
-                detour = np.concatenate([legs[j], legs[m + j][1:]])
-                if self.oracle.paths_free([detour])[0]:
-                    return detour
+            if len(cand):
+                m = len(cand)
+                cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
+                return self._through_candidates(xs, xg, cand[np.argsort(cost)[: max(1, int(c.global_descents))]])
+        return None
+
+    def _through_candidates(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray | None:
+        """Plan s -> c and c -> g for free candidates ``cand`` in one batch; the valid detour
+        through the candidate with the smallest T(s, c) + T(c, g), or None."""
+        m = len(cand)
+        if m == 0:
+            return None
+        starts = np.concatenate([np.repeat(xs[None], m, 0), cand])
+        goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
+        legs, _, conv = self._descend(starts, goals)
+        usable = (conv[:m] & conv[m:]) | self.config.accept_stalled
+        cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
+        # Check in order of cost and stop at the first valid one (the same choice as checking
+        # all, with far fewer exact path checks).
+        for j in np.argsort(np.where(usable, cost, np.inf)):
+            if not usable[j]:
+                break
+            detour = np.concatenate([legs[j], legs[m + j][1:]])
+            if self.oracle.paths_free([detour])[0]:
+                return detour
         return None

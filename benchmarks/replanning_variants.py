@@ -1,0 +1,103 @@
+"""Replanning variants of one shipped pc model, side by side on the same pairs.
+
+The shipped ``models/<scene>/pc.pt`` plans the first ``--pairs`` of the benchmark's 1,000-pair
+set (seed 12345, the same pairs as ``benchmarks/results/rigid/<scene>_pc1000.json`` and
+``bench1000_<scene>.json``) with each planner variant; every success is verified by the
+harness's exact Drake check (``verify``). Variants:
+
+- ``paper``: the paper's rounds of hypersphere candidates alone (``global_candidates=0``);
+- ``stalled``: ``paper``, also accepting a stalled descent whose straight join happens to be free;
+- ``global32``: the shipped default: after the rounds, a global round (512 uniform candidates
+  ranked by T(s, c) + T(c, g), the best 32 descended; ``PlannerConfig.global_candidates``);
+- ``global16``, ``global64``, ``global16_2048``: other sizes of that round.
+
+Results: ``benchmarks/results/replanning_variants.{md,json}`` (rows merged by scene and variant).
+
+    OMP_NUM_THREADS=1 python benchmarks/replanning_variants.py se2_line_cluttered --pairs 200
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from pc_drake.benchmark import verify
+from pc_drake.benchmark.report import write_report
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.scene import Scene
+from pc_drake.training.trainer import git_commit
+
+OUT = Path(__file__).resolve().parent / "results" / "replanning_variants"
+VARIANTS = {
+    "paper": {"global_candidates": 0},
+    "stalled": {"global_candidates": 0, "accept_stalled": True},
+    "global16": {"global_candidates": 512, "global_descents": 16},
+    "global32": {},
+    "global64": {"global_candidates": 1024, "global_descents": 64},
+    "global16_2048": {"global_candidates": 2048, "global_descents": 16},
+}
+
+
+def run_variant(scene, name: str, pairs, n: int) -> dict:
+    planner = TimeFieldPlanner.load(scene, "pc", config=PlannerConfig(**VARIANTS[name]))
+    planner.plan(pairs.q_start[0], pairs.q_goal[0])  # warm-up
+    ok, times, lengths = [], [], []
+    for i in tqdm(range(n), desc=f"{scene.name} {name}", unit="pair"):
+        t0 = time.perf_counter()
+        r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
+        times.append(time.perf_counter() - t0)
+        good = verify(scene, r.path, pairs.q_start[i], pairs.q_goal[i])[0]
+        ok.append(good)
+        lengths.append(scene.path_length(r.path) if good else np.nan)
+    ok, times = np.array(ok), np.array(times)
+    ch = pairs.challenging[:n]
+    return {"scene": scene.name, "variant": name, "settings": VARIANTS[name], "pairs": n,
+            "sr": float(ok.mean()), "csr": float(ok[ch].mean()) if ch.any() else None,
+            "length_mean": float(np.nanmean(lengths)) if ok.any() else None,
+            "time_median_ms": float(np.median(times) * 1e3), "time_mean_ms": float(times.mean() * 1e3),
+            "time_p95_ms": float(np.percentile(times, 95) * 1e3), "successes": ok.tolist(),
+            "date": time.strftime("%Y-%m-%d %H:%M"), "git_commit": git_commit()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("scenes", nargs="+")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--pairs", type=int, default=200, help="the first N of the 1,000-pair set")
+    parser.add_argument("--threads", type=int, default=1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    old = json.loads(OUT.with_suffix(".json").read_text())["rows"] if OUT.with_suffix(".json").is_file() else []
+    rows = {(r["scene"], r["variant"]): r for r in old}
+    for scene_name in args.scenes:
+        scene = Scene.load(scene_name)
+        pairs = make_test_pairs(scene, 1000, seed=12345)
+        for name in args.variants:
+            rows[(scene_name, name)] = run_variant(scene, name, pairs, args.pairs)
+            # written after every variant, so a long run can be read while it goes
+            if OUT.with_suffix(".json").is_file():  # a copy on the other core may have added rows
+                for r in json.loads(OUT.with_suffix(".json").read_text())["rows"]:
+                    rows.setdefault((r["scene"], r["variant"]), r)
+            lines = ["| scene | variant | pairs | SR % | CSR % | length | time median / mean / p95 (ms) | commit |",
+                     "|---|---|---|---|---|---|---|---|"]
+            for r in sorted(rows.values(), key=lambda r: (r["scene"], list(VARIANTS).index(r["variant"]))):
+                csr = "-" if r["csr"] is None else f"{100 * r['csr']:.1f}"
+                length = "-" if r["length_mean"] is None else f"{r['length_mean']:.3g}"
+                lines.append(f"| {r['scene']} | {r['variant']} | {r['pairs']} | {100 * r['sr']:.1f} | {csr} | {length} | "
+                             f"{r['time_median_ms']:.0f} / {r['time_mean_ms']:.0f} / {r['time_p95_ms']:.0f} | "
+                             f"{r['git_commit']} |")
+            lines += ["", "Same pairs for every variant of a scene (the first N of the 1,000-pair benchmark set, "
+                      "seed 12345); every success verified by the exact Drake path check; one torch thread. "
+                      "Variants: " + "; ".join(f"{k} = {v or 'shipped default'}" for k, v in VARIANTS.items()) + "."]
+            last = scene_name == args.scenes[-1] and name == args.variants[-1]
+            write_report(OUT, lines, list(rows.values()), quiet=not last)
+
+
+if __name__ == "__main__":
+    main()
