@@ -73,17 +73,16 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    old = json.loads(OUT.with_suffix(".json").read_text())["rows"] if OUT.with_suffix(".json").is_file() else []
-    rows = {(r["scene"], r["variant"]): r for r in old}
+    mine: dict = {}  # this run's rows win over the file's; the file's others are kept (another copy's)
     for scene_name in args.scenes:
         scene = Scene.load(scene_name)
         pairs = make_test_pairs(scene, 1000, seed=12345)
         for name in args.variants:
-            rows[(scene_name, name)] = run_variant(scene, name, pairs, args.pairs)
-            # written after every variant, so a long run can be read while it goes
-            if OUT.with_suffix(".json").is_file():  # a copy on the other core may have added rows
-                for r in json.loads(OUT.with_suffix(".json").read_text())["rows"]:
-                    rows.setdefault((r["scene"], r["variant"]), r)
+            mine[(scene_name, name)] = run_variant(scene, name, pairs, args.pairs)
+            path = OUT.with_suffix(".json")
+            rows = {(r["scene"], r["variant"]): r for r in (json.loads(path.read_text())["rows"] if path.is_file() else [])}
+            rows.update(mine)
+            rows = {k: r for k, r in rows.items() if r["variant"] in VARIANTS}  # rows of retired variants go
             lines = ["| scene | variant | pairs | SR % | CSR % | length | time median / mean / p95 (ms) | commit |",
                      "|---|---|---|---|---|---|---|---|"]
             for r in sorted(rows.values(), key=lambda r: (r["scene"], list(VARIANTS).index(r["variant"]))):

@@ -1,6 +1,8 @@
 """One table of the rigid-robot scenes: training (from the shipped manifests) and the benchmark
 runs of ``benchmarks/run_rigid_bench.sh`` (every method on 100 pairs; plain descent on 1,000) and
-``benchmarks/run_rigid_pc1000.sh`` (pc with adaptive replanning on 1,000 pairs).
+``benchmarks/run_rigid_pc1000.sh`` (pc with adaptive replanning on 1,000 pairs), refreshed by
+``benchmarks/rebench.sh`` (``benchmarks/rebench_jobs.txt``: NTFields / P-NTFields, pc with the
+global replanning round, RRT* on the first 20 of the 100 pairs beside every other method).
 
     python benchmarks/rigid_summary.py > benchmarks/results/rigid/summary.md
 """
@@ -29,15 +31,17 @@ def load(path: Path):
 
 def main() -> int:
     print("| scene | dof | training (min, steps) | pc SR / CSR % (100 pairs) | pc, no adaptive | plain descent SR / CSR % "
-          "(1,000 pairs) | pc SR / CSR % (1,000 pairs) | NTFields / P-NTFields SR % (1,000 pairs) | best baseline SR % | solvable pairs | pc length / best | pc median ms | paper SR / CSR |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "(1,000 pairs) | pc SR / CSR % (1,000 pairs) | NTFields / P-NTFields SR % (1,000 pairs) | best baseline SR % | "
+          "RRT* / pc SR %, length / best (first 20 pairs) | solvable pairs | pc length / best | pc median ms | paper SR / CSR |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in SCENES:
         manifest = load(ROOT / "models" / scene / "pc.json")
         small = load(RESULTS / f"{scene}_all.json")
         big = load(RESULTS / f"{scene}_descent1000.json")
         pc1000 = load(RESULTS / f"{scene}_pc1000.json")
+        star = load(RESULTS / f"{scene}_rrtstar20.json")
         if manifest is None:
-            print(f"| {scene} | | not trained | | | | | | | | | | |")
+            print(f"| {scene} | | not trained | | | | | | | | | | | |")
             continue
         t = manifest["training"]
         train = f"{t['wall_time_s'] / 60:.1f}, {t['steps']:,}"
@@ -50,7 +54,8 @@ def main() -> int:
             dof = small["dof"]
             m = small["methods"]
             pc, na = m.get("pc", {}).get("summary"), m.get("pc_noadapt", {}).get("summary")
-            base = [(n, e["summary"]["sr"]) for n, e in m.items() if n not in ("pc", "pc_noadapt") and "summary" in e]
+            base = [(n, e["summary"]["sr"]) for n, e in m.items()
+                    if n not in ("pc", "pc_noadapt", "ntfields", "pntfields") and "summary" in e]
             best = max(base, key=lambda x: x[1]) if base else None
             cells[0] = f"{pct(pc['sr'])} / {pct(pc['csr'])}" if pc else "-"
             cells[1] = f"{pct(na['sr'])} / {pct(na['csr'])}" if na else "-"
@@ -67,10 +72,17 @@ def main() -> int:
             nt = [pc1000["methods"].get(m, {}).get("summary") for m in ("ntfields", "pntfields")]
             if any(nt):
                 cells[4] = " / ".join(pct(x["sr"]) if x else "-" for x in nt)
+        star_cell = "-"
+        if star is not None and "summary" in star["methods"].get("rrt_star", {}):
+            a, b = star["methods"]["rrt_star"]["summary"], star["methods"]["pc"]["summary"]
+            ratio = lambda x: "-" if x["length_over_best"] is None else f"{x['length_over_best']:.2f}"  # noqa: E731
+            star_cell = f"{pct(a['sr'])} / {pct(b['sr'])}, {ratio(a)} / {ratio(b)}"
+        cells.insert(6, star_cell)
         print(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
     print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
           "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see `benchmarks/field_design.py`); benchmarks: "
-          "`bash benchmarks/run_rigid_bench.sh` and `bash benchmarks/run_rigid_pc1000.sh` (10 s per query for the sampling planners; RRT* not run); every "
+          "`bash benchmarks/run_rigid_bench.sh` and `bash benchmarks/run_rigid_pc1000.sh`, refreshed by `benchmarks/rebench.sh` (10 s per query for the sampling planners; RRT*, "
+          "which always spends its 10 s, on the first 20 of the 100 pairs only); every "
           "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates.")
     return 0
 

@@ -2,7 +2,7 @@
 one long RRT-Connect attempt (default 30 s, six times the benchmark's limit); the path, if
 found, is verified by the exact check.
 
-    python benchmarks/unsolved_pairs.py arm4_crafted [--time-limit 30] [--run-dir runs/bench/arm4_crafted]
+    python benchmarks/unsolved_pairs.py arm4_crafted --run-dir runs/bench/arm4_crafted-n100-s12345-t5 [--time-limit 30]
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scene")
     parser.add_argument("--time-limit", type=float, default=30.0)
-    parser.add_argument("--run-dir")
+    parser.add_argument("--run-dir", required=True, help="a `pc-drake bench` run folder")
     parser.add_argument("--max-pairs", type=int, default=20)
     args = parser.parse_args()
-    run_dir = Path(args.run_dir or f"runs/bench/{args.scene}")
+    run_dir = Path(args.run_dir)
     meta = json.loads((run_dir / "meta.json").read_text())
     solved, n = set(), 0
     for f in run_dir.glob("*.json"):
@@ -34,8 +34,9 @@ def main() -> int:
         n = max(n, len(data.get("records", [])))
         solved |= {r["pair"] for r in data.get("records", []) if r["success"]}
     scene = Scene.load(args.scene)
-    n = meta.get("pairs", n)  # the pair set's size (older run folders did not store it)
-    pairs = make_test_pairs(scene, n, seed=meta["seed"])
+    # the pairs are drawn as a set of meta["pairs"] (older folders did not store it); only the
+    # first n were planned (a folder may hold a --first run)
+    pairs = make_test_pairs(scene, meta.get("pairs", n), seed=meta["seed"])
     unsolved = [i for i in range(n) if i not in solved][: args.max_pairs]
     planner = OmplMethod(scene, "rrt_connect", time_limit=args.time_limit, seed=1)
     found = 0

@@ -112,11 +112,12 @@ def test_first_pairs_are_the_sets_first_pairs(arm4):
 
     res = run_benchmark(arm4, ["pc_noadapt"], pairs=6, first=2, seed=5, progress=False, keep_paths=True)
     pairs = make_test_pairs(arm4, 6, seed=5)
-    for r in res["methods"]["pc_noadapt"]["records"]:
+    records = res["methods"]["pc_noadapt"]["records"]
+    assert [r["pair"] for r in records] == [0, 1]
+    for r in records:  # a descent returns a path even when it fails: its ends are the query's
         path = np.asarray(r["path"])
-        if len(path):
-            np.testing.assert_allclose(path[0], pairs.q_start[r["pair"]], atol=1e-6)
-            np.testing.assert_allclose(path[-1], pairs.q_goal[r["pair"]], atol=1e-6)
+        np.testing.assert_allclose(path[0], pairs.q_start[r["pair"]], atol=1e-6)
+        np.testing.assert_allclose(path[-1], pairs.q_goal[r["pair"]], atol=1e-6)
     assert res["challenging"] == int(pairs.challenging[:2].sum())
     assert "the first 2 of 6 pairs" in to_markdown(res)
     with pytest.raises(ConfigurationError, match="--first"):
@@ -147,7 +148,28 @@ def test_reuse_carries_other_methods_over(tiny, arm4, tmp_path):
         run_benchmark(arm4, ["pc_noadapt"], pairs=4, progress=False, reuse=tmp_path / "missing.json")
     (tmp_path / "bad.json").write_text("{not json")
     assert main(["bench", "arm4_crafted", "--methods", "pc_noadapt", "--pairs", "4", "--reuse",
-                 str(tmp_path / "bad.json")]) == 2
+                 str(tmp_path / "bad.json"), "--run-dir", str(tmp_path / "cli")]) == 2
+
+
+def test_reuse_keeps_provenance_and_checks_coverage_first(tiny, arm4, tmp_path):
+    res, _ = tiny
+    once = run_benchmark(arm4, ["pc_noadapt"], pairs=4, seed=7, time_limit=0.3, progress=False, fmm_cells=14,
+                         reuse=res)
+    twice = run_benchmark(arm4, ["fmm"], pairs=4, seed=7, time_limit=0.3, progress=False, fmm_cells=14,
+                          reuse={**once, "date": "later", "git_commit": "other"})
+    # carried twice, still named after the run that measured it
+    assert twice["methods"]["rrt_connect"]["reused_from"]["date"] == res["date"]
+    assert twice["methods"]["pc_noadapt"]["reused_from"]["date"] == "later"
+    gap = json.loads(json.dumps(res))
+    gap["methods"]["pc"]["records"] = gap["methods"]["pc"]["records"][:3]
+    gap["methods"]["rrt_star"] = {"unavailable": "not here", "info": {}}
+    with pytest.raises(ConfigurationError, match="3 of the first 4 pairs for pc"):
+        run_benchmark(arm4, ["pc_noadapt"], pairs=4, seed=7, time_limit=0.3, progress=False, fmm_cells=14,
+                      reuse=gap, run_dir=tmp_path / "run")
+    assert not (tmp_path / "run" / "pc_noadapt.json").exists()  # refused before planning anything
+    ok = run_benchmark(arm4, ["pc_noadapt"], pairs=4, first=3, seed=7, time_limit=0.3, progress=False,
+                       fmm_cells=14, reuse=gap)
+    assert ok["methods"]["rrt_star"]["unavailable"] == "not here" and ok["methods"]["rrt_star"]["reused_from"]
 
 
 def test_markdown_and_plot(tiny, tmp_path):

@@ -90,9 +90,48 @@ def test_global_round_reaches_detours_no_hypersphere_does(arm4):
         if r.success:
             assert r.replanned and arm4.check_path(r.path).free
             assert np.allclose(r.path[0], pairs.q_start[i]) and np.allclose(r.path[-1], pairs.q_goal[i])
-    capped = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(rounds=[], global_candidates=256,
-                                                                    adaptive_time_limit=0.0))
+    only_global = PlannerConfig(rounds=[], global_candidates=256)
+    free = TimeFieldPlanner(arm4, StraightField(), only_global)
+    assert any(r.success for r in free.plan_many(pairs.q_start[idx], pairs.q_goal[idx]))
+    only_global.adaptive_time_limit = 0.0  # a zero budget skips the global round too
+    capped = TimeFieldPlanner(arm4, StraightField(), only_global)
     assert not any(r.success for r in capped.plan_many(pairs.q_start[idx], pairs.q_goal[idx]))
+
+
+class RecordingOracle:
+    """The exact oracle, recording every candidate batch it is asked about."""
+
+    def __init__(self, scene):
+        from pc_drake.planning.planner import ExactOracle
+
+        self.exact, self.asked = ExactOracle(scene), []
+
+    def configs_free(self, x):
+        self.asked.append(np.array(x))
+        return self.exact.configs_free(x)
+
+    def paths_free(self, paths):
+        return self.exact.paths_free(paths)
+
+
+def test_global_round_leaves_the_papers_rounds_unchanged(arm4):
+    # the paper's rounds draw the same candidates, query after query, with or without the global
+    # round (which has its own random stream), so SR with it can only go up pair by pair
+    pairs = make_test_pairs(arm4, 60, seed=3)
+    idx = np.nonzero(pairs.challenging)[0][:6]
+    asked = {}
+    for n in (0, 256):
+        oracle = RecordingOracle(arm4)
+        planner = TimeFieldPlanner(arm4, StraightField(), PlannerConfig(rounds=[[4, 0.02], [4, 0.05]],
+                                                                         global_candidates=n), oracle=oracle)
+        for i in idx:
+            planner.plan(pairs.q_start[i], pairs.q_goal[i])
+        asked[n] = [a for a in oracle.asked if len(a) <= 4]  # the rounds' batches (the global one is 256)
+        assert len(asked[n]) == 2 * len(idx)  # both rounds of every query ran (a straight field rescues none)
+        if n:
+            assert len(oracle.asked) > len(asked[n])  # and the global round ran too
+    for a, b in zip(asked[0], asked[256]):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_bad_queries(arm4):

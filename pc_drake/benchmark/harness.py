@@ -203,32 +203,21 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
             raise PcDrakeError(f"{run_path} holds a run with other settings ({meta.read_text().strip()}); "
                                "use another --run-dir")
         meta.write_text(json.dumps(key))
+    # What the other methods contribute, gathered (and checked) before any planning: what earlier
+    # calls stored in the run folder for the same pairs, then the reused table's records.
+    stored = _stored_runs(run_path, n_eval, exclude=methods) if run_path is not None else {}
+    carried = (_carried_runs(previous, n_eval, exclude=methods,
+                             complete={m for m, d in stored.items() if not d.get("unavailable")})
+               if previous is not None else {})
     raw = {}
     for name in methods:
         raw[name] = _run_method(scene, name, p, time_limit=time_limit, seed=seed,
                                 run_file=run_path / f"{name}.json" if run_path else None, progress=progress,
                                 keep_paths=keep_paths, fmm_cells=fmm_cells)
-    if run_path is not None:  # merge what earlier calls measured on the same pairs
-        for f in sorted(run_path.glob("*.json")):
-            if f.stem in METHODS and f.stem not in raw:
-                data = json.loads(f.read_text())
-                if data.get("unavailable") or len(data["records"]) >= n_eval:
-                    data["records"] = data["records"][:n_eval]
-                    raw[f.stem] = data
-    if previous is not None:
-        for name, entry in previous["methods"].items():
-            if name in raw or name not in METHODS:
-                continue
-            if "unavailable" in entry:
-                raw[name] = {"method": name, "unavailable": entry["unavailable"], "records": [],
-                             "info": entry.get("info", {})}
-                continue
-            records = [r for r in entry["records"] if r["pair"] < n_eval]
-            if [r["pair"] for r in records] != list(range(n_eval)):
-                raise ConfigurationError(f"the reused table holds {len(records)} of the first {n_eval} pairs for "
-                                         f"{name}; rerun {name} instead of reusing it")
-            raw[name] = {"method": name, "records": records, "info": entry.get("info", {}),
-                         "reused_from": {"date": previous.get("date"), "git_commit": previous.get("git_commit")}}
+    for source in (stored, carried):  # real records first, then "unavailable" notes
+        raw.update({m: d for m, d in source.items() if m not in raw and not d.get("unavailable")})
+    for source in (stored, carried):
+        raw.update({m: d for m, d in source.items() if m not in raw})
     best = np.full(n_eval, np.inf)
     for data in raw.values():
         for r in data["records"][:n_eval]:
@@ -254,6 +243,42 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
     return out
 
 
+def _stored_runs(run_path: Path, n_eval: int, exclude: list[str]) -> dict:
+    """The run folder's other methods that cover the first ``n_eval`` pairs (or are unavailable)."""
+    out = {}
+    for f in sorted(run_path.glob("*.json")):
+        if f.stem in METHODS and f.stem not in exclude:
+            data = json.loads(f.read_text())
+            if data.get("unavailable") or len(data["records"]) >= n_eval:
+                data["records"] = data["records"][:n_eval]
+                out[f.stem] = data
+    return out
+
+
+def _carried_runs(previous: dict, n_eval: int, exclude: list[str], complete: set[str]) -> dict:
+    """The reused table's other methods; each must cover the first ``n_eval`` pairs unless the
+    run folder already does (``complete``). Provenance is kept through repeated reuse."""
+    source = {"date": previous.get("date"), "git_commit": previous.get("git_commit"),
+              "machine": previous.get("machine")}
+    out = {}
+    for name, entry in previous["methods"].items():
+        if name in exclude or name not in METHODS:
+            continue
+        origin = entry.get("reused_from") or source
+        if "unavailable" in entry:
+            out[name] = {"method": name, "unavailable": entry["unavailable"], "records": [],
+                         "info": entry.get("info", {}), "reused_from": origin}
+            continue
+        records = [r for r in entry.get("records", []) if r["pair"] < n_eval]
+        if [r["pair"] for r in records] != list(range(n_eval)):
+            if name in complete:
+                continue
+            raise ConfigurationError(f"the reused table holds {len(records)} of the first {n_eval} pairs for "
+                                     f"{name}; name {name} in --methods to rerun it instead of reusing it")
+        out[name] = {"method": name, "records": records, "info": entry.get("info", {}), "reused_from": origin}
+    return out
+
+
 def _load_reuse(reuse, scene, *, pairs: int, seed: int, time_limit: float, fmm_cells: int, check_grid: bool) -> dict:
     """An earlier result to carry methods over from, checked to hold the same pair set."""
     if isinstance(reuse, dict):
@@ -271,8 +296,10 @@ def _load_reuse(reuse, scene, *, pairs: int, seed: int, time_limit: float, fmm_c
     want = {"scene_hash": scene.hash, "seed": seed, "pair set": pairs, "time limit": time_limit}
     have = {"scene_hash": previous.get("scene_hash"), "seed": previous.get("seed"),
             "pair set": previous.get("pair_set", previous.get("pairs")), "time limit": previous.get("time_limit_s")}
-    if check_grid and "fmm_cells" in previous:
-        want["FMM grid"], have["FMM grid"] = fmm_cells, previous["fmm_cells"]
+    fmm = previous["methods"].get("fmm", {})
+    grid = previous.get("fmm_cells", fmm.get("info", {}).get("cells_per_joint"))
+    if check_grid and "summary" in fmm and grid is not None:  # FMM's records depend on its grid
+        want["FMM grid"], have["FMM grid"] = fmm_cells, grid
     bad = [f"{k} {have[k]} (here {v})" for k, v in want.items() if have[k] != v]
     if bad:
         raise ConfigurationError(f"--reuse: the table was measured on another pair set: {', '.join(bad)}")

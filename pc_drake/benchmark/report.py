@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 __all__ = ["write_report"]
@@ -15,7 +16,10 @@ def write_report(out, lines: list[str], rows: list[dict], *, quiet: bool = False
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "rows": rows}, indent=1))
+    for suffix, text in ((".md", "\n".join(lines) + "\n"),
+                         (".json", json.dumps({"machine": machine_info(), "rows": rows}, indent=1))):
+        tmp = out.with_suffix(suffix + ".tmp")  # whole files only: a copy beside it may read them
+        tmp.write_text(text)
+        os.replace(tmp, out.with_suffix(suffix))
     if not quiet:
         print("\n".join(lines))

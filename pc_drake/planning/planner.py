@@ -161,6 +161,8 @@ class TimeFieldPlanner:
         self.manifest = manifest or {}
         self.device = torch.device(device)
         self.rng = np.random.default_rng(self.config.seed)
+        # its own stream, so the paper's rounds draw the same candidates with or without it
+        self.global_rng = np.random.default_rng([self.config.seed, 1])
         if self.config.backend not in ("auto", "torch", "numpy"):
             raise ConfigurationError(f"backend must be 'auto', 'torch' or 'numpy', got {self.config.backend!r}")
         self._numpy_field = None
@@ -332,7 +334,7 @@ class TimeFieldPlanner:
             if detour is not None:
                 return detour
         if c.global_candidates > 0 and not out_of_time():
-            cand = self.rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
+            cand = self.global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):
                 m = len(cand)
