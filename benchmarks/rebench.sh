@@ -8,7 +8,7 @@
 # Several copies can run at once (one per core): a job is taken by one copy only (lock folder
 # under runs/rebench); each job waits until no training started by benchmarks/train_rigid.sh runs.
 # Resumable: remove the job's lock folder and rerun; finished pairs are skipped (run folders).
-# This session's refresh (NTFields / P-NTFields for the rigid scenes, pc with the global
+# The committed refresh (NTFields / P-NTFields for the rigid scenes, pc with the global
 # replanning round, RRT* on the first 20 of the rigid 100-pair sets):
 #   JOBS="$(cat benchmarks/rebench_jobs.txt)" nohup bash benchmarks/rebench.sh > runs/rebench_a.log 2>&1 &
 #   JOBS="$(cat benchmarks/rebench_jobs.txt)" nohup bash benchmarks/rebench.sh > runs/rebench_b.log 2>&1 &
