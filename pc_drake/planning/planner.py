@@ -337,14 +337,21 @@ class TimeFieldPlanner:
             cand = self.global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):
-                m = len(cand)
-                cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
-                return self._through_candidates(xs, xg, cand[np.argsort(cost)[: max(1, int(c.global_descents))]])
+                cost = self._detour_cost(xs, xg, cand)
+                best = np.argsort(cost)[: max(1, int(c.global_descents))]
+                return self._through_candidates(xs, xg, cand[best], cost[best])
         return None
 
-    def _through_candidates(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray | None:
+    def _detour_cost(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """T(s, c) + T(c, g) for each candidate ``c``."""
+        m = len(cand)
+        return self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
+
+    def _through_candidates(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray,
+                            cost: np.ndarray | None = None) -> np.ndarray | None:
         """Plan s -> c and c -> g for free candidates ``cand`` in one batch; the valid detour
-        through the candidate with the smallest T(s, c) + T(c, g), or None."""
+        through the candidate with the smallest T(s, c) + T(c, g) (``cost``, computed here if
+        not given), or None."""
         m = len(cand)
         if m == 0:
             return None
@@ -352,7 +359,8 @@ class TimeFieldPlanner:
         goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
         legs, _, conv = self._descend(starts, goals)
         usable = (conv[:m] & conv[m:]) | self.config.accept_stalled
-        cost = self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
+        if cost is None:
+            cost = self._detour_cost(xs, xg, cand)
         # Check in order of cost and stop at the first valid one (the same choice as checking
         # all, with far fewer exact path checks).
         for j in np.argsort(np.where(usable, cost, np.inf)):
