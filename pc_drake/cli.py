@@ -161,8 +161,9 @@ def _cmd_plan(args) -> int:
     scene = _scene(args)
     q_start = scene.validate_q(parse_vector(args.start, "--start"), name="--start")
     q_goal = scene.validate_q(parse_vector(args.goal, "--goal"), name="--goal")
-    planner = TimeFieldPlanner.load(scene, args.method, path=args.model,
-                                    config=PlannerConfig(adaptive=not args.no_adaptive))
+    config = PlannerConfig.paper() if args.planner == "paper" else PlannerConfig()
+    config.adaptive = not args.no_adaptive
+    planner = TimeFieldPlanner.load(scene, args.method, path=args.model, config=config)
     result = planner.plan(q_start, q_goal)
     if result.reason in ("start is in collision", "goal is in collision"):
         raise ConfigurationError(result.reason)
@@ -186,8 +187,27 @@ def _cmd_plan(args) -> int:
         state = "success" if result.success else f"FAILED ({result.reason})"
         print(f"{scene.name}: {state}; {len(result.path)} waypoints, length {result.length:.3f} {scene.joint_units}, "
               f"{result.time_s * 1e3:.1f} ms, {result.iterations} iterations, adaptive replanning "
-              f"{'used' if result.replanned else 'not needed'}")
+              f"{'used' if result.replanned else 'not needed'}" + (f"; path from the {result.stage}" if result.stage else ""))
     return 0 if result.success else 1
+
+
+@command("roadmap")
+def _cmd_roadmap(args) -> int:
+    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap, default_roadmap_path, save_roadmap
+
+    scene = _scene(args)
+    if args.nodes is not None and args.nodes < 2:
+        raise ConfigurationError("--nodes must be at least 2")
+    if args.out is not None and not str(args.out).endswith(".npz"):
+        raise PcDrakeError(f"--out must name a .npz file, got {args.out!r}")
+    config = RoadmapConfig(**({"nodes": args.nodes} if args.nodes else {}),
+                           **({"max_nodes": args.max_nodes} if args.max_nodes else {}))
+    roadmap = build_roadmap(scene, config)
+    path = save_roadmap(roadmap, args.out or default_roadmap_path(scene.name))
+    info = roadmap.info
+    print(f"wrote {path}: {info['nodes']} nodes, {info['edges']} free edges, {info['components']} components "
+          f"(largest {100 * info['largest_component_share']:.1f} % of the nodes), {info['build_s']:.0f} s")
+    return 0
 
 
 @command("train-sadf")
@@ -317,6 +337,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a training setting (repeatable; dotted for sections: model.fourier_scale=6, "
                         "data.num_pairs=200000, lambda_m=0.1); the manifest records every setting")
 
+    p = sub.add_parser("roadmap", help="build the scene's roadmap (the planner's roadmap tier; training builds it too)")
+    p.add_argument("scene")
+    p.add_argument("--nodes", type=int, help="starting node count (default 1,000 per joint; doubles while that "
+                   "merges components)")
+    p.add_argument("--max-nodes", type=int, help="node cap of the doubling (default 24,000)")
+    p.add_argument("--out", help="roadmap file (default models/<scene>/roadmap.npz)")
+
     p = sub.add_parser("plan", help="plan one query with a trained time field")
     p.add_argument("scene")
     p.add_argument("--start", nargs="+", required=True)
@@ -324,6 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="pc")
     p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
     p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
+    p.add_argument("--planner", choices=["default", "paper"], default="default",
+                   help="default: descent, adaptive rounds, roadmap route; paper: descent and the paper's three adaptive rounds only")
     p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
     p.add_argument("--html", help="meshcat HTML page with the end-effector path")
     p.add_argument("--json", action="store_true")

@@ -18,7 +18,8 @@ from pc_drake.scene import Scene
 
 SUMMARY_KEYS = {"pairs", "challenging", "sr", "csr", "length_mean", "length_over_straight", "length_over_best",
                 "time_median_ms", "time_mean_ms", "time_p95_ms", "claimed_but_rejected", "solvable", "sr_solvable",
-                "csr_solvable", "replanned", "replanned_success", "replanned_time_median_ms", "direct_time_median_ms"}
+                "csr_solvable", "replanned", "replanned_success", "replanned_time_median_ms", "direct_time_median_ms",
+                "length_over_best_median", "stages"}
 
 
 @pytest.fixture(scope="module")
@@ -263,3 +264,40 @@ def test_grid_size_only_matters_where_fmm_runs(ur5_single, arm4, tmp_path):
     with pytest.raises(Exception, match="other settings"):  # on 4 DoF the grid is part of the result
         run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "arm4",
                       progress=False, fmm_cells=20)
+
+
+def test_solvable_never_counts_the_method_being_scored(tiny):
+    res, _ = tiny
+    methods = res["methods"]
+    solved = {m: {r["pair"] for r in e["records"] if r["success"]} for m, e in methods.items()}
+    for name, entry in methods.items():
+        by_others = set().union(*(v for m, v in solved.items() if m != name))
+        s = entry["summary"]
+        assert s["solvable"] == len(by_others)
+        if by_others:
+            assert s["sr_solvable"] == pytest.approx(len(solved[name] & by_others) / len(by_others))
+    # pc reports what produced each success; the sampling planners report no stages
+    assert methods["pc"]["summary"]["stages"] is not None
+    assert sum(methods["pc"]["summary"]["stages"].values()) == len(solved["pc"])
+    assert methods["rrt_connect"]["summary"]["stages"] is None
+
+
+def test_a_single_method_has_no_solvable_pairs(arm4):
+    res = run_benchmark(arm4, ["pc_noadapt"], pairs=3, seed=11, progress=False)
+    s = res["methods"]["pc_noadapt"]["summary"]
+    assert s["solvable"] == 0 and s["sr_solvable"] is None  # nothing else solved them
+
+
+def test_records_of_a_retrained_model_are_not_reused(tmp_path, arm4):
+    first = run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=13, run_dir=tmp_path, progress=False)
+    record_file = tmp_path / "pc_noadapt.json"
+    data = json.loads(record_file.read_text())
+    assert data["info"]["model_sha256"]
+    for r in data["records"]:
+        r["time_s"] = 123.0  # what a stale run of another model would hold
+    data["info"]["model_sha256"] = "0" * 16
+    record_file.write_text(json.dumps(data))
+    again = run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=13, run_dir=tmp_path, progress=False)
+    assert all(r["time_s"] < 100 for r in again["methods"]["pc_noadapt"]["records"])  # planned anew
+    assert [r["success"] for r in again["methods"]["pc_noadapt"]["records"]] == \
+        [r["success"] for r in first["methods"]["pc_noadapt"]["records"]]

@@ -249,3 +249,38 @@ def test_parse_vector():
         parse_vector(["one"])
     with pytest.raises(ConfigurationError):
         parse_vector(None)
+
+
+def test_roadmap_command_builds_a_file_the_planner_loads(capsys, tmp_path, scene_by_name):
+    from pc_drake.data.roadmap import load_roadmap
+
+    out_file = tmp_path / "roadmap.npz"
+    code, out, err = run_cli(capsys, "roadmap", "se2_line_fixed", "--nodes", "60", "--max-nodes", "100",
+                             "--out", str(out_file))
+    assert code == 0, err
+    assert out.startswith(f"wrote {out_file}: 60 nodes")
+    assert len(load_roadmap(out_file, scene_by_name("se2_line_fixed"))) == 60
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["roadmap", "se2_line_fixed", "--nodes", "1"], "--nodes must be at least 2"),
+    (["roadmap", "se2_line_fixed", "--out", "roadmap.txt"], "--out must name a .npz file"),
+    (["roadmap", "no_such_scene"], "no_such_scene"),
+])
+def test_roadmap_bad_inputs_exit_2(capsys, argv, needle):
+    assert_clean_error(*run_cli(capsys, *argv), "roadmap", needle)
+
+
+def test_plan_with_a_roadmap_of_another_scene_version_exits_2(capsys, tmp_path):
+    import shutil
+
+    from pc_drake.paths import MODELS_DIR
+
+    # a model copied beside a roadmap built for another scene: the planner refuses it in one line
+    shutil.copy(MODELS_DIR / "se2_line_fixed" / "pc.pt", tmp_path / "pc.pt")
+    code, _, err = run_cli(capsys, "roadmap", "se2_triangle_fixed", "--nodes", "40", "--max-nodes", "60",
+                           "--out", str(tmp_path / "roadmap.npz"))
+    assert code == 0, err
+    assert_clean_error(*run_cli(capsys, "plan", "se2_line_fixed", "--model", str(tmp_path / "pc.pt"),
+                                "--start", "-0.3", "-0.3", "0", "--goal", "0.3", "0.3", "0"),
+                       "plan", "another version of scene")

@@ -75,7 +75,9 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
     if run_file is not None and run_file.is_file():
         done = json.loads(run_file.read_text())
     n = len(pairs.q_start)
-    if len(done["records"]) >= n and done.get("unavailable") is None:
+    stored_model = (done.get("info") or {}).get("model_sha256")
+    if len(done["records"]) >= n and done.get("unavailable") is None and (
+            stored_model is None or stored_model == _model_sha256(scene, name)):
         done["records"] = done["records"][:n]
         return done
     try:
@@ -85,6 +87,8 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
         if run_file is not None:
             run_file.write_text(json.dumps(out))
         return out
+    if stored_model is not None and stored_model != getattr(method, "info", {}).get("model_sha256"):
+        done["records"] = []  # the model was retrained since: its old records say nothing about it
     done["info"] = {k: v for k, v in getattr(method, "info", {}).items()}
     done.pop("unavailable", None)
     start = len(done["records"])
@@ -108,13 +112,22 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
     return done
 
 
-def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
+def _model_sha256(scene, name: str) -> str | None:
+    """The model file (and roadmap) behind a neural method, hashed; None for the other methods."""
+    from pc_drake.benchmark.methods import neural_model_sha256
+
+    return neural_model_sha256(scene, name)
+
+
+def summarize_method(records: list, pairs: _Pairs, best: np.ndarray, solvable: np.ndarray | None = None) -> dict:
     """Per-method figures; ``best`` holds the shortest verified length of each pair over all
-    methods (inf where none succeeded: those pairs count as unsolved by every method here)."""
+    methods (inf where none succeeded). ``solvable``: the pairs that some *other* method solved
+    (a method never makes a pair solvable by solving it itself); default: every pair that any
+    method solved."""
     n = len(records)
     ok = np.array([r["success"] for r in records], dtype=bool)
     ch = pairs.challenging[:n]
-    solvable = np.isfinite(best[:n])
+    solvable = np.isfinite(best[:n]) if solvable is None else np.asarray(solvable[:n], dtype=bool)
     times = np.array([r["time_s"] for r in records])
     lengths = np.array([r["length"] if r["length"] is not None else np.nan for r in records])
     straight = np.linalg.norm(pairs.q_goal[:n] - pairs.q_start[:n], axis=1)
@@ -129,12 +142,27 @@ def summarize_method(records: list, pairs: _Pairs, best: np.ndarray) -> dict:
         "length_mean": float(np.nanmean(lengths[ok])) if ok.any() else None,
         "length_over_straight": float(np.mean(lengths[ok] / np.maximum(straight[ok], 1e-9))) if ok.any() else None,
         "length_over_best": float(np.mean(lengths[ok] / best[:n][ok])) if ok.any() else None,
+        "length_over_best_median": float(np.median(lengths[ok] / best[:n][ok])) if ok.any() else None,
         "time_median_ms": float(np.median(times) * 1e3) if n else None,
         "time_mean_ms": float(times.mean() * 1e3) if n else None,
         "time_p95_ms": float(np.percentile(times, 95) * 1e3) if n else None,
         "claimed_but_rejected": claimed_bad,
         **_replanning(records, ok, times),
+        **_stages(records, ok),
     }
+
+
+def _stages(records: list, ok: np.ndarray) -> dict:
+    """Successes by what produced them (neural planners report ``info.stage``: 'descent' is the
+    field alone, the rest is what replanning rescued); None for methods without stages."""
+    stages = [(r.get("info") or {}).get("stage") for r in records]
+    if not any(st is not None for st in stages):
+        return {"stages": None}
+    counts: dict[str, int] = {}
+    for st, good in zip(stages, ok):
+        if good and st:
+            counts[st] = counts.get(st, 0) + 1
+    return {"stages": counts}
 
 
 def _replanning(records: list, ok: np.ndarray, times: np.ndarray) -> dict:
@@ -219,10 +247,13 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
     for source in (stored, carried):
         raw.update({m: d for m, d in source.items() if m not in raw})
     best = np.full(n_eval, np.inf)
-    for data in raw.values():
+    solved: dict[str, np.ndarray] = {}
+    for name, data in raw.items():
+        solved[name] = np.zeros(n_eval, dtype=bool)
         for r in data["records"][:n_eval]:
             if r["success"]:
                 best[r["pair"]] = min(best[r["pair"]], r["length"])
+                solved[name][r["pair"]] = True
     out = {"schema": SCHEMA, "scene": scene.name, "scene_hash": scene.hash, "dof": scene.dof, "pairs": n_eval,
            "pair_set": pairs, "seed": seed, "time_limit_s": time_limit, "fmm_cells": fmm_cells,
            "challenging": int(p.challenging.sum()), "units": scene.joint_units,
@@ -237,7 +268,9 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         if data.get("unavailable"):
             entry["unavailable"] = data["unavailable"]
         else:
-            entry["summary"] = summarize_method(data["records"][:n_eval], p, best)
+            others = [v for m, v in solved.items() if m != name]
+            by_others = np.any(others, axis=0) if others else np.zeros(n_eval, dtype=bool)
+            entry["summary"] = summarize_method(data["records"][:n_eval], p, best, solvable=by_others)
             entry["records"] = data["records"][:n_eval]
         out["methods"][name] = entry
     return out
@@ -322,7 +355,7 @@ def to_markdown(results: list[dict] | dict) -> str:
         lines += [f"### {res['scene']} ({res['dof']}-DoF): {which}, {res['challenging']} challenging, "
                   f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
                   "", f"| method | SR % | CSR % | SR % solvable | CSR % solvable | length ({res.get('units', 'rad')}) | length / straight | "
-                  "length / best | time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "length / best (mean, median) | time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, entry in res["methods"].items():
             if "unavailable" in entry:
                 lines.append(f"| {name} | n/a: {entry['unavailable']} |  |  |  |  |  |  |  |  |  |")
@@ -330,10 +363,14 @@ def to_markdown(results: list[dict] | dict) -> str:
             s = entry["summary"]
             lines.append(f"| {name} | {_fmt(s['sr'], True)} | {_fmt(s['csr'], True)} | {_fmt(s['sr_solvable'], True)} | "
                          f"{_fmt(s['csr_solvable'], True)} | {_fmt(s['length_mean'])} | "
-                         f"{_fmt(s['length_over_straight'])} | {_fmt(s['length_over_best'])} | "
+                         f"{_fmt(s['length_over_straight'])} | {_fmt(s['length_over_best'])}, "
+                         f"{_fmt(s.get('length_over_best_median'))} | "
                          f"{_fmt(s['time_median_ms'])} | {_fmt(s['time_mean_ms'])} | {_fmt(s['time_p95_ms'])} |")
         for name, entry in res["methods"].items():
             s = entry.get("summary", {})
+            if s.get("stages"):
+                parts = ", ".join(f"{v} by {k}" for k, v in sorted(s["stages"].items(), key=lambda kv: -kv[1]))
+                lines.append(f"{name}: of its {sum(s['stages'].values())} successes, {parts}.")
             if s.get("replanned"):
                 lines.append(f"{name}: {s['replanned']} of {s['pairs']} queries went to adaptive replanning, "
                              f"{s['replanned_success']} of them were rescued; median time "
@@ -348,8 +385,8 @@ def to_markdown(results: list[dict] | dict) -> str:
             lines.append(f"{', '.join(names)}: records carried over from the run of {when} on the same pairs.")
         lines.append("")
     head = results[0]
-    lines.append("\"Solvable\": the pairs that at least one method solved (verified); random free pairs can lie in "
-                 "different connected components of the free space, which no planner can join.")
+    lines.append("\"Solvable\" for a method: the pairs that at least one *other* method in the table solved (verified); "
+                 "random free pairs can lie in different connected components of the free space, which no planner can join.")
     complete = {"rrt_star", "rrt_connect", "lazy_prm_star", "fmm"}
     if not any("summary" in e for res in results for m, e in res["methods"].items() if m in complete):
         lines.append("No sampling or grid planner ran here, so \"solvable\" only counts what these methods solved "

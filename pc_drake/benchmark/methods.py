@@ -7,6 +7,7 @@ path check at ``path_resolution`` (and that it joins the query's start and goal)
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field
 
@@ -14,9 +15,9 @@ import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
 
-__all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable"]
+__all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable", "neural_model_sha256"]
 
-NEURAL = ["ntfields", "pntfields", "pc_noadapt", "pc"]
+NEURAL = ["ntfields", "pntfields", "pc_noadapt", "pc_paper", "pc"]
 SAMPLING = ["rrt_star", "rrt_connect", "lazy_prm_star"]
 METHODS = SAMPLING + ["fmm"] + NEURAL
 
@@ -36,10 +37,29 @@ class MethodOutput:
     info: dict = field(default_factory=dict)
 
 
+_MODEL_OF = {"ntfields": "ntfields", "pntfields": "pntfields", "pc_noadapt": "pc", "pc_paper": "pc", "pc": "pc"}
+
+
+def neural_model_sha256(scene, name: str) -> str | None:
+    """SHA-256 (16 hex digits) of the model file behind neural method ``name`` and, for the
+    planner with the roadmap tier, of the roadmap beside it; None for other methods or no file."""
+    from pc_drake.data.roadmap import default_roadmap_path
+    from pc_drake.model.io import default_model_path
+
+    if name not in _MODEL_OF or not default_model_path(scene.name, _MODEL_OF[name]).is_file():
+        return None
+    digest = hashlib.sha256(default_model_path(scene.name, _MODEL_OF[name]).read_bytes())
+    roadmap = default_roadmap_path(scene.name)
+    if name == "pc" and roadmap.is_file():
+        digest.update(roadmap.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 class NeuralMethod:
     """A trained time field (``ntfields``, ``pntfields``, ``pc``) planned one query at a time."""
 
-    def __init__(self, scene, model_method: str, adaptive: bool):
+    def __init__(self, scene, name: str, adaptive: bool, config=None):
+        model_method = _MODEL_OF[name]
         from pc_drake.model.io import default_model_path
         from pc_drake.planning import PlannerConfig, TimeFieldPlanner
 
@@ -47,8 +67,11 @@ class NeuralMethod:
         if not path.is_file():
             raise MethodUnavailable(f"no trained {model_method} model for {scene.name} ({path}); "
                                     f"train it with `pc-drake train {scene.name} --method {model_method}`")
-        self.planner = TimeFieldPlanner.load(scene, model_method, config=PlannerConfig(adaptive=adaptive))
-        self.info = {"model": str(path), "training": self.planner.manifest.get("training", {})}
+        self.planner = TimeFieldPlanner.load(scene, model_method, config=config or PlannerConfig(adaptive=adaptive))
+        self.info = {"model": str(path), "model_sha256": neural_model_sha256(scene, name),
+                     "training": self.planner.manifest.get("training", {}),
+                     "roadmap": None if self.planner.router is None else
+                     {k: self.planner.router.roadmap.info.get(k) for k in ("nodes", "edges", "build_s", "built_at")}}
         # warm-up: the first torch call pays one-time costs that no query should carry
         q = scene.sample_free(2, np.random.default_rng(0))
         self.planner.plan(q[0], q[1])
@@ -57,19 +80,22 @@ class NeuralMethod:
         t0 = time.perf_counter()
         r = self.planner.plan(q_start, q_goal)
         return MethodOutput(r.path, r.success, time.perf_counter() - t0,
-                            {"replanned": r.replanned, "reason": r.reason, "iterations": r.iterations})
+                            {"replanned": r.replanned, "reason": r.reason, "iterations": r.iterations,
+                             "stage": r.stage})
 
 
 def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int | None = None):
     """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
     if name not in METHODS:
         raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
-    if name in ("ntfields", "pntfields"):
+    if name in ("ntfields", "pntfields", "pc_noadapt"):
         return NeuralMethod(scene, name, adaptive=False)
-    if name == "pc_noadapt":
-        return NeuralMethod(scene, "pc", adaptive=False)
     if name == "pc":
-        return NeuralMethod(scene, "pc", adaptive=True)
+        return NeuralMethod(scene, name, adaptive=True)
+    if name == "pc_paper":  # the paper's planner: descent + its three adaptive rounds, no roadmap
+        from pc_drake.planning import PlannerConfig
+
+        return NeuralMethod(scene, name, adaptive=True, config=PlannerConfig.paper())
     if name in ("rrt_star", "rrt_connect"):
         from pc_drake.benchmark.ompl_planners import OmplMethod
 

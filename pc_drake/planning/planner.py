@@ -16,11 +16,13 @@ from typing import Protocol
 import numpy as np
 import torch
 
+from pc_drake.data.roadmap import Roadmap, default_roadmap_path, load_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.descent import bidirectional_descent
+from pc_drake.planning.roadmap_route import RoadmapRouter
 
-__all__ = ["PlannerConfig", "PlanResult", "TimeFieldPlanner", "CollisionOracle", "ExactOracle"]
+__all__ = ["PlannerConfig", "PlanResult", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
 
 @dataclass
@@ -64,6 +66,26 @@ class PlannerConfig:
     backward pass, several times faster for a few rows on a CPU) or 'auto' (numpy on a CPU for
     batches up to ``numpy_max_batch`` rows, torch otherwise)."""
     numpy_max_batch: int = 64
+    roadmap: bool = True
+    """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
+    when the descent and the paper's rounds found no valid path: the start and goal are joined to
+    nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
+    decides. With a roadmap loaded it replaces the global round; without one the global round runs."""
+    roadmap_first: bool = True
+    """With a roadmap loaded, route a descent that stalled before its branches met through the
+    roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
+
+    @classmethod
+    def paper(cls, **overrides) -> "PlannerConfig":
+        """The paper's planner: descent, then its three adaptive rounds (5/10/15 candidates at
+        radius 0.05/0.075/0.1), nothing else."""
+        return cls(**{"rounds": [[5, 0.05], [10, 0.075], [15, 0.1]], "global_candidates": 0, "roadmap": False,
+                      **overrides})
+
+
+STAGES = ("descent", "adaptive", "global", "roadmap")
+"""What produced a successful path: the plain descent, the paper's adaptive rounds, the global
+round, or the roadmap route (``PlanResult.stage``)."""
 
 
 @dataclass
@@ -85,6 +107,9 @@ class PlanResult:
     """Why it failed ('' on success)."""
     descent_time_s: float = 0.0
     """Of ``time_s``: the batched gradient descent alone (amortized)."""
+    stage: str = ""
+    """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
+    field's own quality, the others are what replanning rescued."""
 
     def to_dict(self) -> dict:
         out = asdict(self)
@@ -148,10 +173,11 @@ class TimeFieldPlanner:
         config: ``PlannerConfig``.
         oracle: collision oracle used inside adaptive replanning (default ``ExactOracle``).
         manifest: the model's manifest (for reports).
+        roadmap: the scene's ``Roadmap`` for the roadmap tier (None: no such tier).
     """
 
     def __init__(self, scene, model, config: PlannerConfig | None = None, *, oracle: CollisionOracle | None = None,
-                 manifest: dict | None = None, device="cpu"):
+                 manifest: dict | None = None, device="cpu", roadmap: Roadmap | None = None):
         self.scene = scene
         self.model = model.to(device).eval()
         for p in self.model.parameters():
@@ -166,6 +192,7 @@ class TimeFieldPlanner:
         if self.config.backend not in ("auto", "torch", "numpy"):
             raise ConfigurationError(f"backend must be 'auto', 'torch' or 'numpy', got {self.config.backend!r}")
         self._numpy_field = None
+        self.router = RoadmapRouter(scene, roadmap) if roadmap is not None and self.config.roadmap else None
 
     def _use_numpy(self, rows: int) -> bool:
         from pc_drake.model.time_field import TimeField
@@ -190,14 +217,27 @@ class TimeFieldPlanner:
 
     @classmethod
     def load(cls, scene, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
-             device="cpu", oracle: CollisionOracle | None = None) -> "TimeFieldPlanner":
-        """Load the shipped model ``models/<scene>/<method>.pt`` (or ``path``) for ``scene`` (name or Scene)."""
+             device="cpu", oracle: CollisionOracle | None = None,
+             roadmap: str | Path | Roadmap | None = None) -> "TimeFieldPlanner":
+        """Load the shipped model ``models/<scene>/<method>.pt`` (or ``path``) for ``scene`` (name or Scene).
+
+        The roadmap tier uses ``roadmap`` (a file or a ``Roadmap``), else ``roadmap.npz`` beside
+        the model file when it exists; a roadmap file of another scene version
+        raises ``RoadmapError``. ``config.roadmap=False`` loads none.
+        """
         from pc_drake.scene import Scene
 
         if not hasattr(scene, "plant"):
             scene = Scene.load(scene)
         model, manifest = load_time_field(path or default_model_path(scene.name, method), scene=scene, device=device)
-        return cls(scene, model, config, oracle=oracle, manifest=manifest, device=device)
+        config = config or PlannerConfig()
+        if config.roadmap and not isinstance(roadmap, Roadmap):
+            # an explicit file; else the one beside the model (training writes it there)
+            beside = Path(path).with_name("roadmap.npz") if path is not None else default_roadmap_path(scene.name)
+            file = Path(roadmap) if roadmap is not None else beside
+            roadmap = load_roadmap(file, scene) if (roadmap is not None or file.is_file()) else None
+        return cls(scene, model, config, oracle=oracle, manifest=manifest, device=device,
+                   roadmap=roadmap if config.roadmap else None)
 
     # ------------------------------------------------------------ helpers
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -269,24 +309,28 @@ class TimeFieldPlanner:
                 # A descent that stalls still yields a path (its branches joined by a straight
                 # segment); like any path it succeeds exactly when the exact check passes.
                 path, success, reason = paths[k], bool(ok[k] and (conv[k] or self.config.accept_stalled)), ""
+                stage = "descent" if success else ""
                 if not conv[k] and not success:
                     reason = "descent stalled before the branches met"
                 elif not ok[k]:
                     reason = "path collides"
                 if not success and self.config.adaptive:
                     replanned = True
-                    detour = self._adaptive(xs[k], xg[k], path, int(first[k]), int(last[k]))
+                    detour, tier = self._adaptive(xs[k], xg[k], path, int(first[k]), int(last[k]),
+                                                  stalled=not conv[k])
                     if detour is None:
                         reason += "; adaptive replanning found no valid detour"
-                    elif isinstance(self.oracle, ExactOracle) or self.scene.check_path(
+                        if self.router is not None:
+                            reason += " and the roadmap no route"
+                    elif (isinstance(self.oracle, ExactOracle) and tier != "roadmap") or self.scene.check_path(
                             self.scene.from_normalized(detour)).free:
                         # the oracle accepted it; the final verdict is always the exact check
-                        path, success, reason = detour, True, ""
+                        path, success, reason, stage = detour, True, "", tier
                     else:
                         reason += "; the exact check rejected the replanned path"
                 q_path = self.scene.from_normalized(path)
                 results[i] = PlanResult(success, q_path, self.scene.path_length(q_path), self.scene.path_length(path),
-                                        0.0, int(iters[k]), replanned, reason)
+                                        0.0, int(iters[k]), replanned, reason, stage=stage)
         elapsed = time.perf_counter() - t0
         for r in results:
             r.time_s = elapsed / n
@@ -294,10 +338,13 @@ class TimeFieldPlanner:
         return results  # type: ignore[return-value]
 
     # ---------------------------------------------------------- adaptive
-    def _adaptive(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int, last: int) -> np.ndarray | None:
-        """The paper's adaptive replanning for one colliding path (normalized units).
+    def _adaptive(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int,
+                  last: int, stalled: bool = False) -> tuple[np.ndarray | None, str]:
+        """Replanning for one failed path (normalized units): the paper's rounds, then the roadmap
+        route (or, without a roadmap, the global round). Returns (detour or None, its ``STAGES`` name).
 
-        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free).
+        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free);
+        ``stalled``: the descent stopped before its branches met.
 
         A collision-free waypoint next to the collision bounds the free prefix (start side)
         and the free suffix (goal side); around a random waypoint of those, candidates are
@@ -305,6 +352,10 @@ class TimeFieldPlanner:
         in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
         radius grows round by round until a valid detour is found.
         """
+        if stalled and self.router is not None and self.config.roadmap_first:
+            detour = self.router.route(xs, xg)
+            if detour is not None:
+                return detour, "roadmap"
         if first < 0:  # free but the descent stalled: detour near the joining gap
             first = last = len(path) - 2
         # waypoints up to the colliding segment are free; after it, the segment's own end
@@ -321,7 +372,7 @@ class TimeFieldPlanner:
 
         for count, radius in c.rounds:
             if out_of_time():
-                return None
+                return None, ""
             centres = []
             for _ in range(int(count)):
                 side = prefix if (self.rng.random() < 0.5 or len(suffix) == 0) else suffix
@@ -332,15 +383,19 @@ class TimeFieldPlanner:
             cand = np.clip(centres + d * self.rng.random((len(centres), 1)) * radius, -0.5, 0.5)
             detour = self._through_candidates(xs, xg, cand[self.oracle.configs_free(cand)])
             if detour is not None:
-                return detour
-        if c.global_candidates > 0 and not out_of_time():
+                return detour, "adaptive"
+        if out_of_time():
+            return None, ""
+        if self.router is not None:
+            return (None if stalled and c.roadmap_first else self.router.route(xs, xg)), "roadmap"
+        if c.global_candidates > 0:
             cand = self.global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):
                 cost = self._detour_cost(xs, xg, cand)
                 best = np.argsort(cost)[: max(1, int(c.global_descents))]
-                return self._through_candidates(xs, xg, cand[best], cost[best])
-        return None
+                return self._through_candidates(xs, xg, cand[best], cost[best]), "global"
+        return None, ""
 
     def _detour_cost(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """T(s, c) + T(c, g) for each candidate ``c``."""

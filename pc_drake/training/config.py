@@ -5,7 +5,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import asdict, dataclass, field
 
+from pc_drake.data.anchors import AnchorConfig
 from pc_drake.data.pairs import PairDataConfig
+from pc_drake.data.roadmap import RoadmapConfig
 from pc_drake.errors import PcDrakeError
 from pc_drake.model.time_field import TimeFieldConfig
 
@@ -69,6 +71,18 @@ class TrainConfig:
     """Seed of data order, waypoints and initialization."""
     eval_pairs: int = 100
     """Random free pairs evaluated at the end of training (SR/CSR in the manifest)."""
+    anchor_weight: float = 0.5
+    """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
+    step; 0 trains the paper's recipe (no roadmap is built)."""
+    anchor_batch: int = 1024
+    """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
+    anchor_slack: float = 0.25
+    """The anchors' lower bound is the roadmap time / (1 + slack)."""
+    anchors: AnchorConfig = field(default_factory=AnchorConfig)
+    """How anchor pairs are drawn from the roadmap."""
+    roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
+    """The scene's roadmap (built as part of training, its time taken from ``minutes``; saved
+    beside the model as ``roadmap.npz`` for the planner's roadmap tier)."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""
     model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
@@ -128,6 +142,11 @@ def _validate(c: TrainConfig) -> None:
         (c.eval_pairs > 0, "eval_pairs must be positive"), (c.data.num_pairs > 0, "data.num_pairs must be positive"),
         (0.0 < c.data.near_fraction <= 1.0, "data.near_fraction must lie in (0, 1]"),
         (c.model.width > 0, "model.width must be positive"),
+        (c.anchor_weight >= 0, "anchor_weight must not be negative"), (c.anchor_batch > 0, "anchor_batch must be positive"),
+        (c.anchor_slack >= 0, "anchor_slack must not be negative"), (c.anchors.pairs > 0, "anchors.pairs must be positive"),
+        (c.anchors.sources > 0, "anchors.sources must be positive"),
+        (c.roadmap.neighbors > 0, "roadmap.neighbors must be positive"),
+        (c.roadmap.max_nodes > 1, "roadmap.max_nodes must be above 1"),
     ]
     for ok, message in checks:
         if not ok:

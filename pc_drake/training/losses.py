@@ -9,11 +9,13 @@ The predicted speed at the start and goal (1 / |grad T| written through tau):
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 __all__ = [
     "tau_and_gradients", "eikonal_speeds", "speed_loss", "monotonic_loss", "optimal_loss",
-    "laplacian", "viscous_speed",
+    "laplacian", "viscous_speed", "anchor_loss",
 ]
 
 _EPS = 1e-8
@@ -91,3 +93,12 @@ def laplacian(grad: torch.Tensor, x: torch.Tensor, *, probes: int = 0, generator
 def viscous_speed(S, lap_tau, gamma: float):
     """P-NTFields' viscosity-regularized speed 1 / (1/S + gamma * Laplacian(tau))."""
     return 1.0 / (1.0 / S.clamp_min(_EPS) + gamma * lap_tau).clamp_min(_EPS)
+
+
+def anchor_loss(T, upper, slack: float):
+    """Mean of relu(log T - log U) + relu(log(U / (1 + slack)) - log T): T kept inside the band
+    [U / (1 + slack), U] of a roadmap travel time ``U`` (``pc_drake.data.anchors``)."""
+    if T.numel() == 0:
+        return T.sum()
+    log_t, log_u = torch.log(T.clamp_min(_EPS)), torch.log(upper.clamp_min(_EPS))
+    return (torch.relu(log_t - log_u) + torch.relu(log_u - math.log1p(slack) - log_t)).mean()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from pc_drake.data.anchors import roadmap_anchors
+from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, save_time_field
 from pc_drake.paths import REPO_ROOT
@@ -54,6 +56,19 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         settings["data"] = {**settings.get("data", {}), "source": source_name}
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or REPO_ROOT / "runs" / scene.name / method)
+    out_path = Path(out or default_model_path(scene.name, method))
+    roadmap, roadmap_info, anchors = None, None, None
+    if method == "pc" and config.anchor_weight > 0:
+        roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress)
+        if config.minutes is not None:
+            # the roadmap is part of the training budget (a reused one's build time too, so that a
+            # budget means the same with and without a roadmap on disk)
+            roadmap_info["budget_minutes"] = config.minutes
+            config.minutes = max(0.05 * config.minutes, config.minutes - roadmap_info["build_s"] / 60.0)
+        t_anchor = time.perf_counter()
+        anchors = roadmap_anchors(roadmap, config.anchors, progress=progress)
+        roadmap_info["anchors"] = len(anchors)
+        roadmap_info["anchor_s"] = time.perf_counter() - t_anchor
     data, oracle = None, None
     if speeds != "exact":
         from pc_drake.data.pairs import generate_pairs
@@ -73,7 +88,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         from pc_drake.sadf.uses import sadf_waypoint_check
 
         oracle = sadf_waypoint_check(sadf)
-    trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle)
+    trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
+                      anchors=anchors)
     resumed = trainer.load_checkpoint() if resume else False
     summary = trainer.fit()
     if data is not None:  # generated here, not by the trainer (or loaded from the cache)
@@ -81,7 +97,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     pairs = make_test_pairs(scene, config.eval_pairs)
     evaluation = {}
     for adaptive in (False, True):
-        planner = TimeFieldPlanner(scene, trainer.model, PlannerConfig(adaptive=adaptive), device=trainer.device)
+        planner = TimeFieldPlanner(scene, trainer.model, PlannerConfig(adaptive=adaptive), device=trainer.device,
+                                   roadmap=roadmap)
         stats, _ = evaluate_planner(planner, pairs)
         evaluation["adaptive" if adaptive else "no_adaptive"] = stats
     manifest = {
@@ -94,11 +111,31 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         "settings": config.to_dict(),
         "sadf": {"speeds": bool(sadf_speeds), "waypoints": bool(sadf_waypoints)},
         "speed_source": speeds,
+        "roadmap": roadmap_info,
         "evaluation": {"pairs": config.eval_pairs, "seed": 12345, **evaluation},
     }
     trainer.write_log({**summary, "evaluation": evaluation})
-    path = save_time_field(out or default_model_path(scene.name, method), trainer.model, scene=scene,
-                           method=method, manifest=manifest)
+    path = save_time_field(out_path, trainer.model, scene=scene, method=method, manifest=manifest)
     plot_training_curve(trainer.history, path.with_name(f"{path.stem}_loss.png"),
                         title=f"{method} on {scene.name}: {summary['steps']} steps, {summary['wall_time_s'] / 60:.1f} min")
     return path, manifest
+
+
+def _roadmap_for(scene, config, path: Path, progress: bool):
+    """The scene's roadmap at ``path`` when it was built with the same settings for this scene
+    version, else a new one (written to ``path``). Returns (roadmap, info for the manifest)."""
+    from dataclasses import asdict
+
+    if path.is_file():
+        try:
+            roadmap = load_roadmap(path, scene)
+            if roadmap.info.get("settings") == asdict(config.roadmap):
+                return roadmap, {"file": str(path), "reused": True, "build_s": roadmap.info.get("build_s"),
+                                 "nodes": len(roadmap), "edges": len(roadmap.edges),
+                                 "largest_component_share": roadmap.largest_component_share()}
+        except RoadmapError:
+            pass  # stale or unreadable: rebuilt below
+    roadmap = build_roadmap(scene, config.roadmap, progress=progress)
+    save_roadmap(roadmap, path)
+    return roadmap, {"file": str(path), "reused": False, "build_s": roadmap.info["build_s"], "nodes": len(roadmap),
+                     "edges": len(roadmap.edges), "largest_component_share": roadmap.largest_component_share()}

@@ -26,13 +26,15 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from pc_drake.data.anchors import AnchorData
 from pc_drake.data.pairs import PairData, generate_pairs
 from pc_drake.errors import CheckpointError, ConfigurationError
 from pc_drake.model.time_field import TimeField
 from pc_drake.planning.descent import descent_velocities
 from pc_drake.training.config import TrainConfig
 from pc_drake.training.losses import (
-    eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss, tau_and_gradients, viscous_speed,
+    anchor_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss, tau_and_gradients,
+    viscous_speed,
 )
 
 __all__ = ["Trainer", "machine_info", "git_commit"]
@@ -73,10 +75,13 @@ class Trainer:
         collision_oracle: ``(B, dof) normalized -> (B,) bool free`` for constraint waypoints
             (default: the scene's exact Drake checker).
         data: pre-computed ``PairData`` (default: generated/cached from ``config.data``).
+        anchors: roadmap travel-time anchors (``pc_drake.data.anchors``); used by ``pc`` when
+            ``config.anchor_weight > 0``.
     """
 
     def __init__(self, scene, config: TrainConfig, run_dir: str | Path, *, device=None,
-                 collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True):
+                 collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True,
+                 anchors: AnchorData | None = None):
         self.scene = scene
         self.config = config
         self.run_dir = Path(run_dir)
@@ -117,6 +122,10 @@ class Trainer:
         self.prev_block_loss: float | None = None
         self.snapshots: deque = deque(maxlen=3)
         self.constraint_stats = {"waypoints": 0, "kept": 0}
+        use_anchors = config.method == "pc" and config.anchor_weight > 0 and anchors is not None and len(anchors)
+        self.anchor_xs = torch.as_tensor(anchors.xs, device=dev) if use_anchors else None
+        self.anchor_xg = torch.as_tensor(anchors.xg, device=dev) if use_anchors else None
+        self.anchor_time = torch.as_tensor(anchors.time, device=dev) if use_anchors else None
 
     # ------------------------------------------------------------ schedule
     def lr_at(self, step: int) -> float:
@@ -180,6 +189,13 @@ class Trainer:
         T_sg, T_sw, T_wg = T[:n], T[n:2 * n], T[2 * n:]
         return monotonic_loss(T_sg, T_sw, T_wg), optimal_loss(T_sg, T_sw, T_wg)
 
+    def anchor_term(self) -> torch.Tensor:
+        """The roadmap anchors' band loss on a random batch of anchor pairs."""
+        c = self.config
+        idx = torch.randint(0, len(self.anchor_time), (c.anchor_batch,), generator=self.generator).to(self.device)
+        T = self.model.travel_time(self.anchor_xs[idx], self.anchor_xg[idx])
+        return anchor_loss(T, self.anchor_time[idx], c.anchor_slack)
+
     def train_step(self) -> dict:
         c = self.config
         for group in self.optimizer.param_groups:
@@ -187,6 +203,10 @@ class Trainer:
         idx = self._batch(c.batch_size, self.speed_weights)
         loss_speed = self.speed_term(idx)
         loss = loss_speed
+        l_a = torch.zeros((), device=self.device)
+        if self.anchor_time is not None:
+            l_a = self.anchor_term()
+            loss = loss + c.anchor_weight * l_a
         l_m = l_o = torch.zeros((), device=self.device)
         if self.constraints_on():
             l_m, l_o = self.constraint_terms()
@@ -198,7 +218,8 @@ class Trainer:
         backward.backward()
         self.optimizer.step()
         self.step += 1
-        return {"loss": loss.item(), "speed": loss_speed.item(), "monotonic": l_m.item(), "optimal": l_o.item()}
+        return {"loss": loss.item(), "speed": loss_speed.item(), "monotonic": l_m.item(), "optimal": l_o.item(),
+                "anchor": l_a.item()}
 
     # ----------------------------------------------------------- checkpoint
     @property
@@ -285,6 +306,7 @@ class Trainer:
         c = self.config
         last_ckpt = time.perf_counter()
         block: list[float] = []
+        block_parts: list[tuple[float, float]] = []
         bar = tqdm(total=self.total_steps or c.steps, initial=self.step, desc=f"{c.method} {self.scene.name}",
                    disable=not self.progress, dynamic_ncols=True)
         session_start = time.perf_counter()
@@ -305,9 +327,10 @@ class Trainer:
             stats = self.train_step()
             if not math.isfinite(stats["loss"]):
                 self._rollback("non-finite loss")
-                block = []
+                block, block_parts = [], []
                 continue
             block.append(stats["loss"])
+            block_parts.append((stats["speed"], stats["anchor"]))
             bar.update(1)
             if len(block) >= c.block_steps:
                 mean = float(np.mean(block))
@@ -316,11 +339,13 @@ class Trainer:
                     self._rollback(f"loss {mean:.3f} > {c.rollback_ratio} x {self.prev_block_loss:.3f}")
                 else:
                     self.prev_block_loss = mean
-                    self.history.append({"step": self.step, "loss": mean, "lr": self.lr_at(self.step),
+                    parts = np.mean(block_parts, axis=0)
+                    self.history.append({"step": self.step, "loss": mean, "speed_loss": float(parts[0]),
+                                         "anchor_loss": float(parts[1]), "lr": self.lr_at(self.step),
                                          "time_s": self.elapsed + time.perf_counter() - session_start})
                 bar.set_postfix(loss=f"{mean:.4f}", lr=f"{self.lr_at(self.step):.1e}",
                                 pc="on" if self.constraints_on() else "off")
-                block = []
+                block, block_parts = [], []
             self.elapsed = elapsed_at_start + time.perf_counter() - session_start
             if c.minutes is not None and self.elapsed > c.minutes * 60.0:
                 break

@@ -1,0 +1,74 @@
+"""Travel-time anchors from the roadmap: weak global supervision for the time field.
+
+The Eikonal loss only constrains the field's gradient locally, so a smooth network can satisfy
+it almost everywhere while T(s, g) across a wall stays near the straight-line time: the descent
+then runs into the wall and stalls. The roadmap's shortest paths say how long the trip really
+is. Pairs of roadmap nodes (i, j) with their roadmap travel time C_ij give two bounds on the true
+T(i, j): C_ij from above (a feasible motion, up to the edge quadrature), C_ij / (1 + slack) from
+below (the roadmap's detour over the true shortest path is assumed below ``slack``). The trainer
+penalizes T outside that band (``pc_drake.training.losses.anchor_loss``), in the spirit of
+H-NTFields' roadmap bounds (arXiv 2604.13204) beside the paper's PDE loss.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from pc_drake.data.roadmap import Roadmap
+
+__all__ = ["AnchorConfig", "AnchorData", "roadmap_anchors"]
+
+
+@dataclass
+class AnchorConfig:
+    """How anchor pairs are drawn from the roadmap."""
+
+    pairs: int = 200_000
+    """Anchor pairs (node, node, roadmap travel time)."""
+    sources: int = 400
+    """Roadmap nodes that shortest paths are computed from (Dijkstra each)."""
+    seed: int = 0
+    """Sampling seed."""
+
+
+@dataclass
+class AnchorData:
+    """Normalized node pairs ``(N, dof)`` float32 and their roadmap travel times ``(N,)`` float32."""
+
+    xs: np.ndarray
+    xg: np.ndarray
+    time: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.xs)
+
+
+def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, progress: bool = True) -> AnchorData:
+    """Pairs of connected roadmap nodes with their shortest-path travel times."""
+    config = config or AnchorConfig()
+    rng = np.random.default_rng(config.seed)
+    n = len(roadmap)
+    sources = rng.choice(n, size=min(int(config.sources), n), replace=False)
+    per_source = int(np.ceil(config.pairs / max(1, len(sources))))
+    xs, xg, tt = [], [], []
+    for src in tqdm(sources, desc="roadmap anchors", unit="source", disable=not progress):
+        times = roadmap.travel_times_from(np.array([src]))[0]
+        reach = np.nonzero(np.isfinite(times) & (np.arange(n) != src))[0]
+        if len(reach) == 0:
+            continue
+        pick = rng.choice(reach, size=min(per_source, len(reach)), replace=False)
+        xs.append(np.repeat(roadmap.x[src][None], len(pick), 0))
+        xg.append(roadmap.x[pick])
+        tt.append(times[pick])
+    if not xs:
+        dof = roadmap.x.shape[1]
+        return AnchorData(np.zeros((0, dof), np.float32), np.zeros((0, dof), np.float32), np.zeros(0, np.float32))
+    xs, xg, tt = np.concatenate(xs), np.concatenate(xg), np.concatenate(tt)
+    # half of the pairs run the other way, so neither argument of T sees only sources
+    flip = rng.random(len(xs)) < 0.5
+    xs[flip], xg[flip] = xg[flip].copy(), xs[flip].copy()
+    order = rng.permutation(len(xs))[: int(config.pairs)]
+    return AnchorData(xs[order].astype(np.float32), xg[order].astype(np.float32), tt[order].astype(np.float32))

@@ -1,0 +1,241 @@
+"""A sparse roadmap of the free space: global structure that a smooth time field misses.
+
+Nodes are uniform free configurations; each node is joined to its ``neighbors`` nearest
+nodes (L2 in the network's normalized box) by straight edges that pass the scene's exact
+Drake check at ``path_resolution``. An edge costs the travel time of the speed model along it,
+in the time field's units (normalized length / speed): Simpson's rule over 1/S at its two ends
+and its midpoint. A shortest path of the roadmap is therefore a feasible motion whose travel
+time approximates T(s, g) from above (an upper bound up to that quadrature and to the
+roadmap's coverage).
+
+Three consumers: the planner routes through it when the descent dead-ends
+(``pc_drake.planning.roadmap_route``), training draws travel-time anchors from it
+(``pc_drake.data.anchors``), and the field-fidelity metric compares the learned T with its
+shortest paths on scenes of more than four joints (``pc_drake.benchmark.fidelity``).
+
+Built once per scene and settings, with a progress bar, and saved beside the model
+(``models/<scene>/roadmap.npz``, keyed by the scene hash: a roadmap of another scene version
+is refused).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
+from tqdm.auto import tqdm
+
+from pc_drake.errors import PcDrakeError
+
+__all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
+           "default_roadmap_path"]
+
+FORMAT = "pc_drake.roadmap/1"
+_EDGE_CHUNK = 2000
+
+
+class RoadmapError(PcDrakeError):
+    """A roadmap file that cannot be used (unreadable, malformed, or for another scene)."""
+
+
+@dataclass
+class RoadmapConfig:
+    """How the roadmap is built (all lengths in the normalized box)."""
+
+    nodes: int = 0
+    """Free nodes to start with; 0 picks ``nodes_per_dof`` times the number of joints."""
+    nodes_per_dof: int = 1000
+    """Default starting node count per joint (3 joints: 3,000 nodes)."""
+    max_nodes: int = 24_000
+    """The roadmap doubles while doubling still merges its components (the share of nodes in the
+    largest component rises by more than ``merge_gain``), up to this many nodes."""
+    merge_gain: float = 0.01
+    """See ``max_nodes``; a roadmap whose largest component holds all nodes stops growing."""
+    minutes: float | None = None
+    """No further doubling starts after this many minutes of building (None: no limit)."""
+    neighbors: int = 12
+    """Each node's nearest neighbours tried as edges."""
+    seed: int = 0
+    """Sampling seed."""
+
+    def node_count(self, dof: int) -> int:
+        return int(self.nodes) if self.nodes > 0 else int(self.nodes_per_dof) * int(dof)
+
+
+def default_roadmap_path(scene_name: str) -> Path:
+    from pc_drake.paths import MODELS_DIR
+
+    return MODELS_DIR / scene_name / "roadmap.npz"
+
+
+class Roadmap:
+    """Nodes, free edges and their travel-time costs.
+
+    Args:
+        q: ``(N, dof)`` node configurations (joint units).
+        x: ``(N, dof)`` the same in the normalized box.
+        edges: ``(E, 2)`` node indices of the free edges.
+        cost: ``(E,)`` travel time of each edge (normalized units).
+        speed: ``(N,)`` speed model at each node.
+        info: how it was built (settings, timings, scene hash).
+    """
+
+    def __init__(self, q: np.ndarray, x: np.ndarray, edges: np.ndarray, cost: np.ndarray, speed: np.ndarray,
+                 info: dict):
+        self.q, self.x = np.asarray(q, float), np.asarray(x, float)
+        self.edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+        self.cost = np.asarray(cost, float)
+        self.speed = np.asarray(speed, float)
+        self.info = dict(info)
+        n = len(self.q)
+        self.graph: csr_matrix = coo_matrix((self.cost, (self.edges[:, 0], self.edges[:, 1])), shape=(n, n)).tocsr()
+        self.graph = (self.graph + self.graph.T).tocsr()  # undirected, symmetric
+        self.num_components, self.component = connected_components(self.graph, directed=False)
+        self.tree = cKDTree(self.x)
+
+    def __len__(self) -> int:
+        return len(self.q)
+
+    @property
+    def scene_hash(self) -> str:
+        return str(self.info.get("scene_hash", ""))
+
+    def largest_component_share(self) -> float:
+        """Share of the nodes in the largest connected component."""
+        return float(np.bincount(self.component).max() / max(1, len(self)))
+
+    def travel_times_from(self, sources: np.ndarray) -> np.ndarray:
+        """Shortest-path travel times from each source node to every node, ``(len(sources), N)`` (inf: unreachable)."""
+        return dijkstra(self.graph, directed=False, indices=np.asarray(sources, dtype=np.int64))
+
+
+def _edge_candidates(x: np.ndarray, k: int) -> np.ndarray:
+    """Undirected k-nearest-neighbour pairs ``(E, 2)`` with i < j, each once."""
+    _, nbrs = cKDTree(x).query(x, k=min(k + 1, len(x)))
+    rows = np.repeat(np.arange(len(x)), nbrs.shape[1] - 1)
+    pairs = np.stack([rows, nbrs[:, 1:].ravel()], axis=1)
+    pairs = np.sort(pairs, axis=1)
+    return np.unique(pairs, axis=0)
+
+
+def edge_travel_time(x_a: np.ndarray, x_b: np.ndarray, inv_a: np.ndarray, inv_mid: np.ndarray,
+                     inv_b: np.ndarray) -> np.ndarray:
+    """Simpson's rule for the travel time of straight edges: |b - a| (1/S_a + 4/S_mid + 1/S_b) / 6."""
+    return np.linalg.norm(x_b - x_a, axis=1) * (inv_a + 4.0 * inv_mid + inv_b) / 6.0
+
+
+def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool = True) -> Roadmap:
+    """Sample free nodes, check the k-nearest edges exactly, cost them with the speed model; double
+    the nodes while that still merges components (see ``RoadmapConfig.max_nodes``)."""
+    config = config or RoadmapConfig()
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(config.seed)
+    n = min(config.node_count(scene.dof), int(config.max_nodes))
+    q = scene.sample_free(n, rng)
+    tried = np.zeros(0, dtype=np.int64)  # edge keys i * max_nodes + j (i < j) already checked
+    edges = np.zeros((0, 2), dtype=np.int64)
+    key_base = np.int64(max(int(config.max_nodes), n) + 1)
+    growth = []
+    while True:
+        x = scene.to_normalized(q)
+        cand = _edge_candidates(x, int(config.neighbors))
+        keys = cand[:, 0] * key_base + cand[:, 1]
+        new = cand[~np.isin(keys, tried)]
+        free = ~_segments_collide(scene, q, new, progress, f"roadmap edges {scene.name} ({len(q)} nodes)")
+        tried = np.union1d(tried, new[:, 0] * key_base + new[:, 1])
+        edges = np.concatenate([edges, new[free]])
+        share = _largest_share(len(q), edges)
+        growth.append({"nodes": int(len(q)), "edges": int(len(edges)), "largest_component_share": share,
+                       "seconds": time.perf_counter() - t0})
+        gained = len(growth) < 2 or share - growth[-2]["largest_component_share"] > config.merge_gain
+        out_of_time = config.minutes is not None and time.perf_counter() - t0 > 60.0 * config.minutes
+        if share >= 1.0 or not gained or 2 * len(q) > config.max_nodes or out_of_time:
+            break
+        q = np.concatenate([q, scene.sample_free(len(q), rng)])
+    t_edges = time.perf_counter() - t0
+    n = len(q)
+    x = scene.to_normalized(q)
+    mid = 0.5 * (q[edges[:, 0]] + q[edges[:, 1]])
+    speeds = _speeds_with_progress(scene, np.concatenate([q, mid]), progress)
+    node_speed, mid_speed = speeds[:n], speeds[n:]
+    cost = edge_travel_time(x[edges[:, 0]], x[edges[:, 1]], 1.0 / node_speed[edges[:, 0]], 1.0 / mid_speed,
+                            1.0 / node_speed[edges[:, 1]])
+    info = {"format": FORMAT, "scene": scene.name, "scene_hash": scene.hash, "settings": asdict(config),
+            "nodes": int(n), "edges_tried": int(len(tried)), "edges": int(len(edges)), "growth": growth,
+            "edge_check_s": t_edges, "build_s": time.perf_counter() - t0,
+            "built_at": time.strftime("%Y-%m-%d %H:%M:%S")}
+    roadmap = Roadmap(q, x, edges, cost, node_speed, info)
+    roadmap.info["components"] = int(roadmap.num_components)
+    roadmap.info["largest_component_share"] = roadmap.largest_component_share()
+    return roadmap
+
+
+def _segments_collide(scene, q: np.ndarray, pairs: np.ndarray, progress: bool, desc: str) -> np.ndarray:
+    collides = np.zeros(len(pairs), dtype=bool)
+    bar = tqdm(total=len(pairs), desc=desc, unit="edge", disable=not progress)
+    for start in range(0, len(pairs), _EDGE_CHUNK):
+        part = pairs[start:start + _EDGE_CHUNK]
+        collides[start:start + len(part)] = scene.segment_collides(q[part[:, 0]], q[part[:, 1]])
+        bar.update(len(part))
+    bar.close()
+    return collides
+
+
+def _largest_share(n: int, edges: np.ndarray) -> float:
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return float(np.bincount(labels).max() / max(1, n))
+
+
+def _speeds_with_progress(scene, q: np.ndarray, progress: bool, chunk: int = 5000) -> np.ndarray:
+    out = []
+    bar = tqdm(total=len(q), desc=f"roadmap speeds {scene.name}", unit="cfg", disable=not progress)
+    for start in range(0, len(q), chunk):
+        out.append(np.asarray(scene.speed(q[start:start + chunk]), float))
+        bar.update(len(out[-1]))
+    bar.close()
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def save_roadmap(roadmap: Roadmap, path: str | Path) -> Path:
+    """Write ``roadmap`` to ``path`` (.npz) atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.{time.time_ns()}.tmp.npz")
+    np.savez_compressed(tmp, q=roadmap.q.astype(np.float32), edges=roadmap.edges.astype(np.int32),
+                        cost=roadmap.cost.astype(np.float32), speed=roadmap.speed.astype(np.float32),
+                        info=np.frombuffer(json.dumps(roadmap.info).encode(), dtype=np.uint8))
+    tmp.replace(path)
+    return path
+
+
+def load_roadmap(path: str | Path, scene) -> Roadmap:
+    """Read a roadmap written by ``save_roadmap`` for ``scene``; ``RoadmapError`` on anything wrong."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            q = np.asarray(data["q"], float)
+            edges = np.asarray(data["edges"], np.int64)
+            cost = np.asarray(data["cost"], float)
+            speed = np.asarray(data["speed"], float)
+            info = json.loads(bytes(data["info"]).decode())
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is the same one-line error
+        raise RoadmapError(f"cannot read roadmap {path}: {type(exc).__name__}: {str(exc).splitlines()[0][:160] if str(exc) else ''}") from None
+    if not isinstance(info, dict) or info.get("format") != FORMAT:
+        raise RoadmapError(f"{path} is not a pc_drake roadmap")
+    if info.get("scene_hash") != scene.hash:
+        raise RoadmapError(f"roadmap {path} was built for another version of scene {scene.name!r} "
+                           f"(hash {info.get('scene_hash')} != {scene.hash}); rebuild it with `pc-drake roadmap {scene.name}`")
+    n = len(q)
+    ok = (q.ndim == 2 and q.shape[1] == scene.dof and edges.ndim == 2 and edges.shape[1] == 2
+          and len(cost) == len(edges) and len(speed) == n and (len(edges) == 0 or (edges.min() >= 0 and edges.max() < n))
+          and np.all(np.isfinite(cost)) and np.all(cost > 0))
+    if not ok:
+        raise RoadmapError(f"roadmap {path} is malformed (shapes or indices do not match scene {scene.name!r})")
+    return Roadmap(q, scene.to_normalized(q), edges, cost, speed, info)

@@ -1,0 +1,137 @@
+"""Route a query through the scene's roadmap when the descent dead-ends.
+
+The start and the goal are joined to their nearest roadmap nodes by straight segments that pass
+the exact check; the cheapest route (travel time) runs over the roadmap's verified edges; the
+route is then shortened greedily: from each waypoint, the farthest later waypoint whose straight
+segment is free (checked coarse to fine, exactly) is the next one. Every segment of the result
+has passed the exact Drake check at ``path_resolution``; the planner checks the whole path once
+more before it reports success.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from pc_drake.data.roadmap import Roadmap
+
+__all__ = ["RoadmapRouter", "RouteConfig"]
+
+
+@dataclass
+class RouteConfig:
+    """How a query is joined to the roadmap and how its route is shortened."""
+
+    attach: int = 16
+    """Nearest nodes tried as attachments of the start and of the goal."""
+    attach_wide: int = 64
+    """Tried next when none of the nearest ``attach`` is reachable by a free segment."""
+    shortcut: bool = True
+    """Shorten the route greedily with free straight segments."""
+    partial_shortcuts: int = 24
+    """Then this many random partial shortcuts (a point on one segment to a point on a later one,
+    kept when free and shorter), as OMPL's path simplifier does."""
+    seed: int = 0
+    """Seed of the partial shortcuts."""
+
+
+class RoadmapRouter:
+    """Plans over a ``Roadmap`` for a scene (normalized coordinates in, normalized path out).
+
+    Args:
+        scene: the ``Scene`` the roadmap was built for.
+        roadmap: its ``Roadmap``.
+        config: ``RouteConfig``.
+    """
+
+    def __init__(self, scene, roadmap: Roadmap, config: RouteConfig | None = None):
+        self.scene, self.roadmap = scene, roadmap
+        self.config = config or RouteConfig()
+        n = len(roadmap)
+        base = roadmap.graph.tocoo()
+        self._rows, self._cols, self._vals = base.row, base.col, base.data
+        self._n = n
+        self.rng = np.random.default_rng(self.config.seed)
+
+    def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Roadmap nodes joined to ``x`` by a free straight segment, and the segments' travel times."""
+        rm, scene = self.roadmap, self.scene
+        for k in (self.config.attach, self.config.attach_wide):
+            k = min(int(k), len(rm))
+            dist, idx = rm.tree.query(x, k=k)
+            idx, dist = np.atleast_1d(idx), np.atleast_1d(dist)
+            q = scene.from_normalized(x)
+            collides = scene.segment_collides(np.repeat(q[None], len(idx), 0), rm.q[idx])
+            if (~collides).any():
+                nodes = idx[~collides]
+                # travel time at the node's speed (the query's own clearance is not computed)
+                return nodes, np.maximum(dist[~collides], 1e-9) / rm.speed[nodes]
+            if k >= len(rm):
+                break
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+
+    def route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
+        """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None."""
+        xs, xg = np.asarray(xs, float), np.asarray(xg, float)
+        ns, cs = self._attachments(xs)
+        ng, cg = self._attachments(xg)
+        if len(ns) == 0 or len(ng) == 0:
+            return None
+        rm = self.roadmap
+        comp_s, comp_g = set(rm.component[ns].tolist()), set(rm.component[ng].tolist())
+        if not comp_s & comp_g:
+            return None  # start and goal reach different components: no route exists here
+        s, g, n = self._n, self._n + 1, self._n + 2
+        rows = np.concatenate([self._rows, np.full(len(ns), s), ns, np.full(len(ng), g), ng])
+        cols = np.concatenate([self._cols, ns, np.full(len(ns), s), ng, np.full(len(ng), g)])
+        vals = np.concatenate([self._vals, cs, cs, cg, cg])
+        graph = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
+        dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
+        if not np.isfinite(dist[g]):
+            return None
+        chain = [g]
+        while chain[-1] != s:
+            chain.append(int(pred[chain[-1]]))
+        chain = chain[::-1][1:-1]  # roadmap nodes only
+        path = np.concatenate([xs[None], rm.x[chain], xg[None]])
+        if self.config.shortcut:
+            path = self.shorten(path)
+        return self.partial_shortcuts(path, self.config.partial_shortcuts)
+
+    def shorten(self, path: np.ndarray) -> np.ndarray:
+        """Greedy shortcutting of a free path: from each kept waypoint, jump to the farthest later
+        waypoint whose straight segment passes the exact check (checked coarse to fine)."""
+        scene = self.scene
+        q = scene.from_normalized(path)
+        keep, i, last = [0], 0, len(path) - 1
+        while i < last:
+            targets = np.arange(last, i + 1, -1)  # farthest first; i + 1 is free by construction
+            if len(targets):
+                free = scene.paths_free([np.stack([q[i], q[j]]) for j in targets])
+                j = int(targets[np.argmax(free)]) if free.any() else i + 1
+            else:
+                j = i + 1
+            keep.append(j)
+            i = j
+        return path[keep]
+
+    def partial_shortcuts(self, path: np.ndarray, attempts: int) -> np.ndarray:
+        """Random partial shortcuts of a free path: join a point on segment i to a point on segment
+        j > i by a straight segment when it passes the exact check (coarse to fine); each success
+        shortens the path (the triangle inequality)."""
+        scene = self.scene
+        for _ in range(int(attempts)):
+            if len(path) < 3:
+                break
+            i, j = np.sort(self.rng.choice(len(path) - 1, size=2, replace=False))
+            if j == i:
+                continue
+            ta, tb = self.rng.random(2)
+            a = path[i] + ta * (path[i + 1] - path[i])
+            b = path[j] + tb * (path[j + 1] - path[j])
+            if scene.paths_free([scene.from_normalized(np.stack([a, b]))])[0]:
+                path = np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]])
+        return path

@@ -1,0 +1,167 @@
+"""Roadmap (ground truth), its route (planner tier), its anchors (training) and the fidelity metric.
+
+Fast paths are tested against independent slow ones: every roadmap edge against the dense exact
+check, Simpson's edge cost against a fine quadrature of 1/S, scipy's Dijkstra against a plain
+Python one, routes against ``Scene.check_path``.
+"""
+
+import heapq
+
+import numpy as np
+import pytest
+import torch
+
+from pc_drake.benchmark.fidelity import _compare, fmm_fidelity, roadmap_fidelity
+from pc_drake.data.anchors import AnchorConfig, roadmap_anchors
+from pc_drake.data.roadmap import RoadmapConfig, RoadmapError, build_roadmap, load_roadmap, save_roadmap
+from pc_drake.model import TimeField, TimeFieldConfig
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.planning.roadmap_route import RoadmapRouter
+from pc_drake.training.losses import anchor_loss
+
+SCENE = "se2_line_cluttered"
+
+
+@pytest.fixture(scope="module")
+def cluttered(scene_by_name):
+    return scene_by_name(SCENE)
+
+
+@pytest.fixture(scope="module")
+def roadmap(cluttered):
+    return build_roadmap(cluttered, RoadmapConfig(nodes=400, max_nodes=800, seed=1), progress=False)
+
+
+def test_every_edge_passes_the_dense_exact_check(cluttered, roadmap):
+    assert len(roadmap.edges) > 400
+    rng = np.random.default_rng(0)
+    for e in rng.choice(len(roadmap.edges), size=60, replace=False):
+        a, b = roadmap.edges[e]
+        assert cluttered.check_path(np.stack([roadmap.q[a], roadmap.q[b]])).free
+    assert np.all(roadmap.cost > 0)
+    assert np.all(cluttered.is_free(roadmap.q))
+
+
+def test_edge_cost_matches_a_fine_quadrature_of_the_speed_model(cluttered, roadmap):
+    rng = np.random.default_rng(1)
+    for e in rng.choice(len(roadmap.edges), size=8, replace=False):
+        a, b = roadmap.edges[e]
+        t = np.linspace(0.0, 1.0, 201)[:, None]
+        q = roadmap.q[a] + t * (roadmap.q[b] - roadmap.q[a])
+        inv = 1.0 / cluttered.speed(q, workers=1)
+        length = np.linalg.norm(roadmap.x[b] - roadmap.x[a])
+        fine = length * np.trapezoid(inv, dx=1.0 / 200)
+        # three speed samples against 201: close for short edges, and 1/S is bounded by d_max/d_min
+        assert roadmap.cost[e] == pytest.approx(fine, rel=0.35)
+        assert length <= roadmap.cost[e] <= length * cluttered.d_max / cluttered.d_min + 1e-9
+
+
+def _python_dijkstra(roadmap, source):
+    adj = {}
+    for (u, v), w in zip(roadmap.edges, roadmap.cost):
+        adj.setdefault(int(u), []).append((int(v), float(w)))
+        adj.setdefault(int(v), []).append((int(u), float(w)))
+    dist = {source: 0.0}
+    heap = [(0.0, source)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if d > dist.get(u, np.inf):
+            continue
+        for v, w in adj.get(u, []):
+            if d + w < dist.get(v, np.inf):
+                dist[v] = d + w
+                heapq.heappush(heap, (d + w, v))
+    return dist
+
+
+def test_anchors_are_shortest_roadmap_times(roadmap):
+    anchors = roadmap_anchors(roadmap, AnchorConfig(pairs=300, sources=5, seed=2), progress=False)
+    assert len(anchors) == 300
+    index = {tuple(np.round(x, 6)): i for i, x in enumerate(roadmap.x.astype(np.float32))}
+    checked = 0
+    for k in range(0, 300, 37):
+        s, g = index[tuple(np.round(anchors.xs[k], 6))], index[tuple(np.round(anchors.xg[k], 6))]
+        expected = _python_dijkstra(roadmap, s)[g]
+        assert anchors.time[k] == pytest.approx(expected, rel=1e-4)
+        checked += 1
+    assert checked >= 8
+    # roadmap times bound the straight-line time from above (speed <= 1)
+    assert np.all(anchors.time >= np.linalg.norm(anchors.xg - anchors.xs, axis=1) - 1e-5)
+
+
+def test_anchor_loss_is_zero_inside_the_band_and_pushes_towards_it():
+    upper = torch.tensor([1.0, 1.0, 1.0])
+    T = torch.tensor([0.9, 2.0, 0.5], requires_grad=True)
+    loss = anchor_loss(T, upper, slack=0.25)  # band [0.8, 1.0]
+    loss.backward()
+    assert T.grad[0] == 0.0
+    assert T.grad[1] > 0 and T.grad[2] < 0  # too long is pulled down, too short pushed up
+    inside = anchor_loss(torch.tensor([0.8, 1.0]), torch.tensor([1.0, 1.0]), slack=0.25)
+    assert float(inside) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_save_load_and_bad_files(tmp_path, cluttered, roadmap, scene_by_name):
+    path = save_roadmap(roadmap, tmp_path / "roadmap.npz")
+    back = load_roadmap(path, cluttered)
+    np.testing.assert_allclose(back.q, roadmap.q, atol=1e-6)
+    np.testing.assert_array_equal(back.edges, roadmap.edges)
+    assert back.num_components == roadmap.num_components
+    with pytest.raises(RoadmapError, match="another version of scene"):
+        load_roadmap(path, scene_by_name("se2_line_fixed"))
+    truncated = tmp_path / "truncated.npz"
+    truncated.write_bytes(path.read_bytes()[:200])
+    with pytest.raises(RoadmapError, match="cannot read roadmap"):
+        load_roadmap(truncated, cluttered)
+    empty = tmp_path / "empty.npz"
+    empty.write_bytes(b"")
+    with pytest.raises(RoadmapError):
+        load_roadmap(empty, cluttered)
+
+
+def test_route_is_free_joins_the_query_and_shortcuts_shorten(cluttered, roadmap):
+    router = RoadmapRouter(cluttered, roadmap)
+    pairs = make_test_pairs(cluttered, 30, seed=4)
+    found = 0
+    for qs, qg in zip(pairs.q_start[:12], pairs.q_goal[:12]):
+        xs, xg = cluttered.to_normalized(qs), cluttered.to_normalized(qg)
+        path = router.route(xs, xg)
+        if path is None:
+            continue
+        found += 1
+        assert np.allclose(path[0], xs) and np.allclose(path[-1], xg)
+        assert cluttered.check_path(cluttered.from_normalized(path)).free
+    assert found >= 10  # the map is one connected component
+
+
+def test_planner_roadmap_tier_rescues_a_field_that_knows_nothing(cluttered, roadmap):
+    torch.manual_seed(0)
+    untrained = TimeField(TimeFieldConfig(dof=3, width=16, encoder_blocks=1, generator_blocks=1, fourier_features=4))
+    pairs = make_test_pairs(cluttered, 40, seed=5)
+    idx = np.nonzero(pairs.challenging)[0][:8]
+    paper = TimeFieldPlanner(cluttered, untrained, PlannerConfig.paper(max_iters=60), roadmap=roadmap)
+    assert paper.router is None  # the paper's planner has no roadmap tier
+    hier = TimeFieldPlanner(cluttered, untrained, PlannerConfig(max_iters=60), roadmap=roadmap)
+    paper_ok = sum(r.success for r in paper.plan_many(pairs.q_start[idx], pairs.q_goal[idx]))
+    results = hier.plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+    assert sum(r.success for r in results) > paper_ok
+    assert any(r.stage == "roadmap" for r in results)
+    for r, i in zip(results, idx):
+        if r.success:
+            assert r.stage in ("descent", "adaptive", "roadmap")
+            assert cluttered.check_path(r.path).free
+            assert np.allclose(r.path[0], pairs.q_start[i]) and np.allclose(r.path[-1], pairs.q_goal[i])
+        else:
+            assert r.stage == ""
+
+
+def test_fidelity_compare_and_runs(cluttered, roadmap):
+    ref = np.array([1.0, 2.0, 3.0, 4.0, np.inf])
+    assert _compare(ref.copy(), ref) == (0.0, 1.0)
+    rel, rho = _compare(2 * np.array([1.0, 2.0, 3.0, 4.0, 9.0]), ref)
+    assert rel == pytest.approx(1.0) and rho == pytest.approx(1.0)  # right order, wrong scale
+    torch.manual_seed(0)
+    net = TimeField(TimeFieldConfig(dof=3, width=16, encoder_blocks=1, generator_blocks=1, fourier_features=4))
+    res = roadmap_fidelity(roadmap, net, starts=3)
+    assert res["starts"] == 3 and -1.0 <= res["spearman_median"] <= 1.0
+    fmm = fmm_fidelity(cluttered, net, starts=2, cells=16, progress=False)
+    assert fmm["starts"] == 2 and fmm["rel_error_median"] >= 0
