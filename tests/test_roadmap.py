@@ -165,3 +165,14 @@ def test_fidelity_compare_and_runs(cluttered, roadmap):
     assert res["starts"] == 3 and -1.0 <= res["spearman_median"] <= 1.0
     fmm = fmm_fidelity(cluttered, net, starts=2, cells=16, progress=False)
     assert fmm["starts"] == 2 and fmm["rel_error_median"] >= 0
+
+
+def test_detour_share_draws_the_pairs_across_walls(roadmap):
+    def mean_detour(anchors):
+        straight = np.linalg.norm(anchors.xg - anchors.xs, axis=1)
+        return float(np.mean(anchors.time / straight))
+
+    uniform = roadmap_anchors(roadmap, AnchorConfig(pairs=2000, sources=20, seed=3, detour_share=0.0), progress=False)
+    detour = roadmap_anchors(roadmap, AnchorConfig(pairs=2000, sources=20, seed=3, detour_share=1.0), progress=False)
+    assert len(detour) == 2000
+    assert mean_detour(detour) > mean_detour(uniform)

@@ -47,3 +47,26 @@ def test_shipped_sadf_loads_and_agrees_with_drake(path, scene_by_name):
     pred = field.distance(q)
     assert np.abs(pred - exact).mean() < 0.06  # shipped: 1.3-3 cm held-out MAE (benchmarks/sadf_eval.py)
     assert np.mean((pred >= scene.d_min) == (exact >= scene.d_min)) > 0.9
+
+
+SHIPPED_ROADMAPS = sorted(MODELS_DIR.glob("*/roadmap.npz"))
+
+
+def test_every_scene_with_a_pc_model_ships_a_roadmap():
+    scenes = {p.parent.name for p in SHIPPED if p.stem == "pc"}
+    assert scenes == {p.parent.name for p in SHIPPED_ROADMAPS}
+
+
+@pytest.mark.parametrize("path", SHIPPED_ROADMAPS, ids=[p.parent.name for p in SHIPPED_ROADMAPS])
+def test_shipped_roadmap_matches_its_scene(path, scene_by_name):
+    from pc_drake.data.roadmap import load_roadmap
+
+    scene = scene_by_name(path.parent.name)
+    roadmap = load_roadmap(path, scene)  # raises on a scene-hash mismatch
+    assert path.stat().st_size < 5_000_000
+    rng = np.random.default_rng(0)
+    nodes = rng.choice(len(roadmap), size=50, replace=False)
+    assert np.all(scene.is_free(roadmap.q[nodes]))
+    for e in rng.choice(len(roadmap.edges), size=5, replace=False):  # edges pass the dense exact check
+        assert scene.check_path(roadmap.q[roadmap.edges[e]]).free
+    assert roadmap.largest_component_share() > 0.9

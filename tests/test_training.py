@@ -112,3 +112,52 @@ def test_planner_on_a_tiny_trained_field(arm4, tiny_data, tmp_path):
     # easy pairs (straight segment free) are solved when the descent converges along it
     easy = [r for r, c in zip(results, pairs.challenging) if not c]
     assert easy
+
+
+def _band_violation(model, anchors, slack):
+    from pc_drake.training.losses import anchor_loss
+
+    with torch.no_grad():
+        T = model.travel_time(torch.as_tensor(anchors.xs), torch.as_tensor(anchors.xg))
+        return float(anchor_loss(T, torch.as_tensor(anchors.time), slack))
+
+
+def test_roadmap_anchors_pull_the_field_into_their_band(arm4, tiny_data, tmp_path):
+    from pc_drake.data.anchors import AnchorConfig, roadmap_anchors
+    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap
+
+    roadmap = build_roadmap(arm4, RoadmapConfig(nodes=300, max_nodes=400, seed=2), progress=False)
+    train_set = roadmap_anchors(roadmap, AnchorConfig(pairs=4000, sources=40, seed=0), progress=False)
+    held_out = roadmap_anchors(roadmap, AnchorConfig(pairs=1000, sources=40, seed=1), progress=False)
+    violation = {}
+    for weight in (0.0, 2.0):
+        config = train_config_for(arm4, "pc", {**TINY, "steps": 80, "anchor_weight": weight})
+        trainer = Trainer(arm4, config, tmp_path / f"w{weight}", data=tiny_data, progress=False, anchors=train_set)
+        assert (trainer.anchor_time is None) == (weight == 0.0)
+        trainer.fit()
+        violation[weight] = _band_violation(trainer.model, held_out, config.anchor_slack)
+        anchor_parts = [h["anchor_loss"] for h in trainer.history if "anchor_loss" in h]
+        assert (max(anchor_parts) == 0.0) == (weight == 0.0)
+    assert violation[2.0] < 0.7 * violation[0.0]
+
+
+def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_module):
+    from pc_drake.data.roadmap import load_roadmap
+    from pc_drake.training.run import train
+
+    settings = {**TINY, "eval_pairs": 3, "roadmap": {"nodes": 120, "max_nodes": 200},
+                "anchors": {"pairs": 2000, "sources": 10}}
+    path, manifest = train(arm4, "pc", steps=20, out=tmp_path / "m" / "pc.pt", run_dir=tmp_path / "run",
+                           overrides=settings, progress=False)
+    roadmap = load_roadmap(path.with_name("roadmap.npz"), arm4)
+    assert len(roadmap) == 120 and manifest["roadmap"]["nodes"] == 120 and not manifest["roadmap"]["reused"]
+    assert 0 < manifest["roadmap"]["anchors"] <= 2000  # pairs of connected nodes only
+    planner = TimeFieldPlanner.load(arm4, path=path)  # the roadmap beside the model is found
+    assert planner.router is not None and len(planner.router.roadmap) == 120
+    # a second training with the same settings reuses it; the paper's recipe builds none
+    _, again = train(arm4, "pc", steps=5, out=tmp_path / "m" / "pc.pt", run_dir=tmp_path / "run2",
+                     overrides=settings, progress=False)
+    assert again["roadmap"]["reused"]
+    _, paper = train(arm4, "pc", steps=5, out=tmp_path / "p" / "pc.pt", run_dir=tmp_path / "run3",
+                     overrides={**settings, "anchor_weight": 0.0, "build_roadmap": False}, progress=False)
+    assert paper["roadmap"] is None and not (tmp_path / "p" / "roadmap.npz").exists()

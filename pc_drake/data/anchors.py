@@ -30,6 +30,10 @@ class AnchorConfig:
     """Anchor pairs (node, node, roadmap travel time)."""
     sources: int = 400
     """Roadmap nodes that shortest paths are computed from (Dijkstra each)."""
+    detour_share: float = 0.5
+    """Share of the pairs drawn in proportion to their detour (roadmap time over straight-line
+    length, minus 1): the pairs across walls, where a field fitted to the Eikonal loss alone is
+    most wrong; the rest are drawn uniformly among the reachable nodes."""
     seed: int = 0
     """Sampling seed."""
 
@@ -59,7 +63,14 @@ def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, pro
         reach = np.nonzero(np.isfinite(times) & (np.arange(n) != src))[0]
         if len(reach) == 0:
             continue
-        pick = rng.choice(reach, size=min(per_source, len(reach)), replace=False)
+        k = min(per_source, len(reach))
+        n_detour = int(round(config.detour_share * k))
+        straight = np.linalg.norm(roadmap.x[reach] - roadmap.x[src], axis=1)
+        detour = np.maximum(times[reach] / np.maximum(straight, 1e-9) - 1.0, 0.0)
+        weighted = (rng.choice(reach, size=n_detour, replace=False, p=detour / detour.sum())
+                    if n_detour and detour.sum() > 0 and np.count_nonzero(detour) >= n_detour else reach[:0])
+        rest = np.setdiff1d(reach, weighted)
+        pick = np.concatenate([weighted, rng.choice(rest, size=min(k - len(weighted), len(rest)), replace=False)])
         xs.append(np.repeat(roadmap.x[src][None], len(pick), 0))
         xg.append(roadmap.x[pick])
         tt.append(times[pick])

@@ -80,9 +80,12 @@ class TrainConfig:
     """The anchors' lower bound is the roadmap time / (1 + slack)."""
     anchors: AnchorConfig = field(default_factory=AnchorConfig)
     """How anchor pairs are drawn from the roadmap."""
+    build_roadmap: bool = True
+    """pc: build (or reuse) the scene's roadmap first and save it beside the model as
+    ``roadmap.npz``, for the planner's roadmap tier; its time is taken from ``minutes``.
+    The anchors need it, so ``anchor_weight > 0`` builds it regardless."""
     roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
-    """The scene's roadmap (built as part of training, its time taken from ``minutes``; saved
-    beside the model as ``roadmap.npz`` for the planner's roadmap tier)."""
+    """How the roadmap is built."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""
     model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
@@ -145,6 +148,7 @@ def _validate(c: TrainConfig) -> None:
         (c.anchor_weight >= 0, "anchor_weight must not be negative"), (c.anchor_batch > 0, "anchor_batch must be positive"),
         (c.anchor_slack >= 0, "anchor_slack must not be negative"), (c.anchors.pairs > 0, "anchors.pairs must be positive"),
         (c.anchors.sources > 0, "anchors.sources must be positive"),
+        (0.0 <= c.anchors.detour_share <= 1.0, "anchors.detour_share must lie in [0, 1]"),
         (c.roadmap.neighbors > 0, "roadmap.neighbors must be positive"),
         (c.roadmap.max_nodes > 1, "roadmap.max_nodes must be above 1"),
     ]
