@@ -114,7 +114,10 @@ def fmm_fidelity(scene, model, *, starts: int = 10, cells: int | None = None, se
             T_ref = skfmm.travel_time(np.ma.MaskedArray(phi, mask=~free), np.where(free, speed, 1.0), dx=1.0 / cells)
         except ValueError:  # an isolated cell
             continue
-        T_ref = np.ma.filled(T_ref, np.inf)[tuple(free_idx.T)]
+        # the zero contour lies half a cell from the start's centre: add that half cell's time
+        T_ref = np.ma.filled(T_ref, np.inf) + 0.5 / cells / speed[tuple(free_idx[k])]
+        T_ref = T_ref[tuple(free_idx.T)]
+        T_ref[k] = np.inf  # the start itself: T = 0 by construction
         T = learned_times(model, np.repeat(centres[k][None], len(centres), 0), centres)
         rel, rho = _compare(T, T_ref)
         rows.append({"start": centres[k].tolist(), "reachable": int(np.isfinite(T_ref).sum()), "rel_error": rel,

@@ -112,6 +112,13 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
     return done
 
 
+def same_model(a: str, b: str) -> bool:
+    """Whether two benchmark methods plan with the same trained model (pc, pc_paper, pc_noadapt)."""
+    from pc_drake.benchmark.methods import model_of
+
+    return model_of(a) is not None and model_of(a) == model_of(b)
+
+
 def _model_sha256(scene, name: str) -> str | None:
     """The model file (and roadmap) behind a neural method, hashed; None for the other methods."""
     from pc_drake.benchmark.methods import neural_model_sha256
@@ -268,7 +275,8 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         if data.get("unavailable"):
             entry["unavailable"] = data["unavailable"]
         else:
-            others = [v for m, v in solved.items() if m != name]
+            # a method never makes a pair solvable for itself, nor do other planners of its own model
+            others = [v for m, v in solved.items() if m != name and not same_model(m, name)]
             by_others = np.any(others, axis=0) if others else np.zeros(n_eval, dtype=bool)
             entry["summary"] = summarize_method(data["records"][:n_eval], p, best, solvable=by_others)
             entry["records"] = data["records"][:n_eval]
@@ -385,7 +393,8 @@ def to_markdown(results: list[dict] | dict) -> str:
             lines.append(f"{', '.join(names)}: records carried over from the run of {when} on the same pairs.")
         lines.append("")
     head = results[0]
-    lines.append("\"Solvable\" for a method: the pairs that at least one *other* method in the table solved (verified); "
+    lines.append("\"Solvable\" for a method: the pairs that at least one *other* method in the table solved (verified; "
+                 "the planners of one model, pc / pc_paper / pc_noadapt, do not count for each other); "
                  "random free pairs can lie in different connected components of the free space, which no planner can join.")
     complete = {"rrt_star", "rrt_connect", "lazy_prm_star", "fmm"}
     if not any("summary" in e for res in results for m, e in res["methods"].items() if m in complete):

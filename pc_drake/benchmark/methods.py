@@ -15,7 +15,8 @@ import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
 
-__all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable", "neural_model_sha256"]
+__all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable", "neural_model_sha256",
+           "model_of"]
 
 NEURAL = ["ntfields", "pntfields", "pc_noadapt", "pc_paper", "pc"]
 SAMPLING = ["rrt_star", "rrt_connect", "lazy_prm_star"]
@@ -40,17 +41,33 @@ class MethodOutput:
 _MODEL_OF = {"ntfields": "ntfields", "pntfields": "pntfields", "pc_noadapt": "pc", "pc_paper": "pc", "pc": "pc"}
 
 
+def model_of(name: str) -> str | None:
+    """The trained model behind benchmark method ``name`` ('pc' for pc, pc_paper, pc_noadapt), or None."""
+    return _MODEL_OF.get(name)
+
+
+def _planner_config(name: str):
+    from pc_drake.planning import PlannerConfig
+
+    return {"pc": PlannerConfig(), "pc_paper": PlannerConfig.paper()}.get(name, PlannerConfig(adaptive=False))
+
+
 def neural_model_sha256(scene, name: str) -> str | None:
-    """SHA-256 (16 hex digits) of the model file behind neural method ``name`` and, for the
-    planner with the roadmap tier, of the roadmap beside it; None for other methods or no file."""
+    """SHA-256 (16 hex digits) of what decides neural method ``name``'s answers: its model file, its
+    planner settings and, for the planner with the roadmap tier, the roadmap beside the model;
+    None for other methods or no file."""
+    from dataclasses import asdict
+
     from pc_drake.data.roadmap import default_roadmap_path
     from pc_drake.model.io import default_model_path
 
     if name not in _MODEL_OF or not default_model_path(scene.name, _MODEL_OF[name]).is_file():
         return None
     digest = hashlib.sha256(default_model_path(scene.name, _MODEL_OF[name]).read_bytes())
+    config = _planner_config(name)
+    digest.update(repr(sorted(asdict(config).items())).encode())
     roadmap = default_roadmap_path(scene.name)
-    if name == "pc" and roadmap.is_file():
+    if config.adaptive and config.roadmap and roadmap.is_file():
         digest.update(roadmap.read_bytes())
     return digest.hexdigest()[:16]
 
@@ -58,16 +75,21 @@ def neural_model_sha256(scene, name: str) -> str | None:
 class NeuralMethod:
     """A trained time field (``ntfields``, ``pntfields``, ``pc``) planned one query at a time."""
 
-    def __init__(self, scene, name: str, adaptive: bool, config=None):
+    def __init__(self, scene, name: str):
         model_method = _MODEL_OF[name]
         from pc_drake.model.io import default_model_path
-        from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+        from pc_drake.planning import TimeFieldPlanner
 
         path = default_model_path(scene.name, model_method)
         if not path.is_file():
             raise MethodUnavailable(f"no trained {model_method} model for {scene.name} ({path}); "
                                     f"train it with `pc-drake train {scene.name} --method {model_method}`")
-        self.planner = TimeFieldPlanner.load(scene, model_method, config=config or PlannerConfig(adaptive=adaptive))
+        from pc_drake.data.roadmap import RoadmapError
+
+        try:
+            self.planner = TimeFieldPlanner.load(scene, model_method, config=_planner_config(name))
+        except RoadmapError as exc:
+            raise MethodUnavailable(str(exc)) from None
         self.info = {"model": str(path), "model_sha256": neural_model_sha256(scene, name),
                      "training": self.planner.manifest.get("training", {}),
                      "roadmap": None if self.planner.router is None else
@@ -88,14 +110,8 @@ def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm
     """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
     if name not in METHODS:
         raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
-    if name in ("ntfields", "pntfields", "pc_noadapt"):
-        return NeuralMethod(scene, name, adaptive=False)
-    if name == "pc":
-        return NeuralMethod(scene, name, adaptive=True)
-    if name == "pc_paper":  # the paper's planner: descent + its three adaptive rounds, no roadmap
-        from pc_drake.planning import PlannerConfig
-
-        return NeuralMethod(scene, name, adaptive=True, config=PlannerConfig.paper())
+    if name in _MODEL_OF:  # pc_paper: the paper's planner (descent + its three adaptive rounds)
+        return NeuralMethod(scene, name)
     if name in ("rrt_star", "rrt_connect"):
         from pc_drake.benchmark.ompl_planners import OmplMethod
 

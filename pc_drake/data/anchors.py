@@ -31,9 +31,10 @@ class AnchorConfig:
     sources: int = 400
     """Roadmap nodes that shortest paths are computed from (Dijkstra each)."""
     detour_share: float = 0.5
-    """Share of the pairs drawn in proportion to their detour (roadmap time over straight-line
-    length, minus 1): the pairs across walls, where a field fitted to the Eikonal loss alone is
-    most wrong; the rest are drawn uniformly among the reachable nodes."""
+    """Share of the pairs drawn in proportion to their detour: the roadmap time over the straight
+    segment's time estimated from the two ends' speeds, minus 1. Pairs across walls score high
+    (fast ends, long way round), pairs in a slow narrow region do not; this is where a field fitted
+    to the Eikonal loss alone is most wrong. The rest are drawn uniformly among the reachable nodes."""
     seed: int = 0
     """Sampling seed."""
 
@@ -66,7 +67,8 @@ def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, pro
         k = min(per_source, len(reach))
         n_detour = int(round(config.detour_share * k))
         straight = np.linalg.norm(roadmap.x[reach] - roadmap.x[src], axis=1)
-        detour = np.maximum(times[reach] / np.maximum(straight, 1e-9) - 1.0, 0.0)
+        straight_time = straight * 0.5 * (1.0 / roadmap.speed[reach] + 1.0 / roadmap.speed[src])
+        detour = np.maximum(times[reach] / np.maximum(straight_time, 1e-12) - 1.0, 0.0)
         weighted = (rng.choice(reach, size=n_detour, replace=False, p=detour / detour.sum())
                     if n_detour and detour.sum() > 0 and np.count_nonzero(detour) >= n_detour else reach[:0])
         rest = np.setdiff1d(reach, weighted)

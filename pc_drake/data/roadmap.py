@@ -67,6 +67,18 @@ class RoadmapConfig:
     def node_count(self, dof: int) -> int:
         return int(self.nodes) if self.nodes > 0 else int(self.nodes_per_dof) * int(dof)
 
+    def validate(self) -> None:
+        """Raise ``RoadmapError`` (one line) on settings that cannot build a roadmap."""
+        checks = [(self.nodes == 0 or self.nodes >= 2, "roadmap nodes must be 0 (default) or at least 2"),
+                  (self.nodes_per_dof >= 1, "roadmap nodes_per_dof must be at least 1"),
+                  (self.max_nodes >= 2, "roadmap max_nodes must be at least 2"),
+                  (self.neighbors >= 1, "roadmap neighbors must be at least 1"),
+                  (self.merge_gain >= 0, "roadmap merge_gain must not be negative"),
+                  (self.minutes is None or float(self.minutes) > 0, "roadmap minutes must be positive")]
+        for ok, message in checks:
+            if not ok:
+                raise RoadmapError(message)
+
 
 def default_roadmap_path(scene_name: str) -> Path:
     from pc_drake.paths import MODELS_DIR
@@ -117,7 +129,10 @@ class Roadmap:
 
 def _edge_candidates(x: np.ndarray, k: int) -> np.ndarray:
     """Undirected k-nearest-neighbour pairs ``(E, 2)`` with i < j, each once."""
+    if len(x) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
     _, nbrs = cKDTree(x).query(x, k=min(k + 1, len(x)))
+    nbrs = np.atleast_2d(nbrs)
     rows = np.repeat(np.arange(len(x)), nbrs.shape[1] - 1)
     pairs = np.stack([rows, nbrs[:, 1:].ravel()], axis=1)
     pairs = np.sort(pairs, axis=1)
@@ -134,6 +149,7 @@ def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool 
     """Sample free nodes, check the k-nearest edges exactly, cost them with the speed model; double
     the nodes while that still merges components (see ``RoadmapConfig.max_nodes``)."""
     config = config or RoadmapConfig()
+    config.validate()
     t0 = time.perf_counter()
     rng = np.random.default_rng(config.seed)
     n = min(config.node_count(scene.dof), int(config.max_nodes))
@@ -154,7 +170,7 @@ def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool 
         growth.append({"nodes": int(len(q)), "edges": int(len(edges)), "largest_component_share": share,
                        "seconds": time.perf_counter() - t0})
         gained = len(growth) < 2 or share - growth[-2]["largest_component_share"] > config.merge_gain
-        out_of_time = config.minutes is not None and time.perf_counter() - t0 > 60.0 * config.minutes
+        out_of_time = config.minutes is not None and time.perf_counter() - t0 > 60.0 * float(config.minutes)
         if share >= 1.0 or not gained or 2 * len(q) > config.max_nodes or out_of_time:
             break
         q = np.concatenate([q, scene.sample_free(len(q), rng)])
@@ -208,8 +224,9 @@ def save_roadmap(roadmap: Roadmap, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.{time.time_ns()}.tmp.npz")
-    np.savez_compressed(tmp, q=roadmap.q.astype(np.float32), edges=roadmap.edges.astype(np.int32),
-                        cost=roadmap.cost.astype(np.float32), speed=roadmap.speed.astype(np.float32),
+    # node positions in full precision: they are the configurations whose edges were checked
+    np.savez_compressed(tmp, q=roadmap.q.astype(np.float64), edges=roadmap.edges.astype(np.int32),
+                        cost=roadmap.cost.astype(np.float64), speed=roadmap.speed.astype(np.float32),
                         info=np.frombuffer(json.dumps(roadmap.info).encode(), dtype=np.uint8))
     tmp.replace(path)
     return path
@@ -233,7 +250,8 @@ def load_roadmap(path: str | Path, scene) -> Roadmap:
         raise RoadmapError(f"roadmap {path} was built for another version of scene {scene.name!r} "
                            f"(hash {info.get('scene_hash')} != {scene.hash}); rebuild it with `pc-drake roadmap {scene.name}`")
     n = len(q)
-    ok = (q.ndim == 2 and q.shape[1] == scene.dof and edges.ndim == 2 and edges.shape[1] == 2
+    ok = (q.ndim == 2 and n >= 1 and q.shape[1] == scene.dof and edges.ndim == 2 and edges.shape[1] == 2
+          and (len(edges) == 0 or (np.all(edges[:, 0] < edges[:, 1]) and len(np.unique(edges, axis=0)) == len(edges)))
           and len(cost) == len(edges) and len(speed) == n and (len(edges) == 0 or (edges.min() >= 0 and edges.max() < n))
           and np.all(np.isfinite(cost)) and np.all(cost > 0))
     if not ok:

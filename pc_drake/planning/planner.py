@@ -16,11 +16,11 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from pc_drake.data.roadmap import Roadmap, default_roadmap_path, load_roadmap
+from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, load_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.descent import bidirectional_descent
-from pc_drake.planning.roadmap_route import RoadmapRouter
+from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 
 __all__ = ["PlannerConfig", "PlanResult", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
@@ -70,7 +70,8 @@ class PlannerConfig:
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
     when the descent and the paper's rounds found no valid path: the start and goal are joined to
     nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
-    decides. With a roadmap loaded it replaces the global round; without one the global round runs."""
+    decides. With a roadmap loaded it comes before the global round, which then runs only when the
+    start or the goal found no free segment to the roadmap; without one the global round runs."""
     roadmap_first: bool = True
     """With a roadmap loaded, route a descent that stalled before its branches met through the
     roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
@@ -192,7 +193,11 @@ class TimeFieldPlanner:
         if self.config.backend not in ("auto", "torch", "numpy"):
             raise ConfigurationError(f"backend must be 'auto', 'torch' or 'numpy', got {self.config.backend!r}")
         self._numpy_field = None
-        self.router = RoadmapRouter(scene, roadmap) if roadmap is not None and self.config.roadmap else None
+        if roadmap is not None and roadmap.scene_hash != scene.hash:
+            raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "
+                               f"!= {scene.hash} of {scene.name!r})")
+        self.router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
+                       if roadmap is not None and self.config.roadmap else None)
 
     def _use_numpy(self, rows: int) -> bool:
         from pc_drake.model.time_field import TimeField
@@ -231,13 +236,14 @@ class TimeFieldPlanner:
             scene = Scene.load(scene)
         model, manifest = load_time_field(path or default_model_path(scene.name, method), scene=scene, device=device)
         config = config or PlannerConfig()
-        if config.roadmap and not isinstance(roadmap, Roadmap):
+        wanted = config.roadmap and config.adaptive  # the tier only runs in adaptive replanning
+        if wanted and not isinstance(roadmap, Roadmap):
             # an explicit file; else the one beside the model (training writes it there)
             beside = Path(path).with_name("roadmap.npz") if path is not None else default_roadmap_path(scene.name)
             file = Path(roadmap) if roadmap is not None else beside
             roadmap = load_roadmap(file, scene) if (roadmap is not None or file.is_file()) else None
         return cls(scene, model, config, oracle=oracle, manifest=manifest, device=device,
-                   roadmap=roadmap if config.roadmap else None)
+                   roadmap=roadmap if wanted else None)
 
     # ------------------------------------------------------------ helpers
     def _tensor(self, x: np.ndarray) -> torch.Tensor:
@@ -321,8 +327,8 @@ class TimeFieldPlanner:
                     if detour is None:
                         reason += "; adaptive replanning found no valid detour"
                         if self.router is not None:
-                            reason += " and the roadmap no route"
-                    elif (isinstance(self.oracle, ExactOracle) and tier != "roadmap") or self.scene.check_path(
+                            reason += " (roadmap tier included)"
+                    elif isinstance(self.oracle, ExactOracle) or tier == "roadmap" or self.scene.check_path(
                             self.scene.from_normalized(detour)).free:
                         # the oracle accepted it; the final verdict is always the exact check
                         path, success, reason, stage = detour, True, "", tier
@@ -352,8 +358,16 @@ class TimeFieldPlanner:
         in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
         radius grows round by round until a valid detour is found.
         """
-        if stalled and self.router is not None and self.config.roadmap_first:
-            detour = self.router.route(xs, xg)
+        c = self.config
+        limit = c.adaptive_time_limit
+        started = time.perf_counter()
+
+        def out_of_time() -> bool:
+            return limit is not None and time.perf_counter() - started > limit
+
+        routed = False  # the roadmap was asked (and had no verified route)
+        if stalled and self.router is not None and c.roadmap_first and not out_of_time():
+            detour, routed = self._route(xs, xg), True
             if detour is not None:
                 return detour, "roadmap"
         if first < 0:  # free but the descent stalled: detour near the joining gap
@@ -363,13 +377,6 @@ class TimeFieldPlanner:
         prefix = path[: max(1, first + 1)]
         suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
         dof = len(xs)
-        c = self.config
-        limit = c.adaptive_time_limit
-        started = time.perf_counter()
-
-        def out_of_time() -> bool:
-            return limit is not None and time.perf_counter() - started > limit
-
         for count, radius in c.rounds:
             if out_of_time():
                 return None, ""
@@ -386,9 +393,14 @@ class TimeFieldPlanner:
                 return detour, "adaptive"
         if out_of_time():
             return None, ""
-        if self.router is not None:
-            return (None if stalled and c.roadmap_first else self.router.route(xs, xg)), "roadmap"
-        if c.global_candidates > 0:
+        if self.router is not None and not routed:
+            detour = self._route(xs, xg)
+            if detour is not None:
+                return detour, "roadmap"
+        # the global round: without a roadmap, or as its backstop when the start or the goal found no
+        # free attachment (not when the roadmap puts them in different components)
+        backstop = self.router is None or self.router.last_failure == "attach"
+        if c.global_candidates > 0 and backstop and not out_of_time():
             cand = self.global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):
@@ -396,6 +408,13 @@ class TimeFieldPlanner:
                 best = np.argsort(cost)[: max(1, int(c.global_descents))]
                 return self._through_candidates(xs, xg, cand[best], cost[best]), "global"
         return None, ""
+
+    def _route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
+        """The roadmap route, only when the whole path passes the exact check (else None)."""
+        detour = self.router.route(xs, xg)
+        if detour is None or not self.scene.check_path(self.scene.from_normalized(detour)).free:
+            return None
+        return detour
 
     def _detour_cost(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """T(s, c) + T(c, g) for each candidate ``c``."""

@@ -10,6 +10,7 @@ more before it reports success.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,34 +55,40 @@ class RoadmapRouter:
         base = roadmap.graph.tocoo()
         self._rows, self._cols, self._vals = base.row, base.col, base.data
         self._n = n
-        self.rng = np.random.default_rng(self.config.seed)
+        self.last_failure = ""
+        """Why the last ``route`` returned None: 'attach' (no free segment from the start or the goal
+        to the roadmap), 'components' (they reach different components), '' (it found a route)."""
 
     def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Roadmap nodes joined to ``x`` by a free straight segment, and the segments' travel times."""
         rm, scene = self.roadmap, self.scene
+        done = 0
         for k in (self.config.attach, self.config.attach_wide):
             k = min(int(k), len(rm))
+            if k <= done:
+                break
             dist, idx = rm.tree.query(x, k=k)
-            idx, dist = np.atleast_1d(idx), np.atleast_1d(dist)
+            idx, dist = np.atleast_1d(idx)[done:], np.atleast_1d(dist)[done:]  # the nearer ones failed already
+            done = k
             q = scene.from_normalized(x)
             collides = scene.segment_collides(np.repeat(q[None], len(idx), 0), rm.q[idx])
             if (~collides).any():
                 nodes = idx[~collides]
                 # travel time at the node's speed (the query's own clearance is not computed)
                 return nodes, np.maximum(dist[~collides], 1e-9) / rm.speed[nodes]
-            if k >= len(rm):
-                break
         return np.zeros(0, dtype=np.int64), np.zeros(0)
 
     def route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
         """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None."""
         xs, xg = np.asarray(xs, float), np.asarray(xg, float)
+        self.last_failure = "attach"
         ns, cs = self._attachments(xs)
-        ng, cg = self._attachments(xg)
+        ng, cg = self._attachments(xg) if len(ns) else (ns, cs)
         if len(ns) == 0 or len(ng) == 0:
             return None
         rm = self.roadmap
         comp_s, comp_g = set(rm.component[ns].tolist()), set(rm.component[ng].tolist())
+        self.last_failure = "components"
         if not comp_s & comp_g:
             return None  # start and goal reach different components: no route exists here
         s, g, n = self._n, self._n + 1, self._n + 2
@@ -92,6 +99,7 @@ class RoadmapRouter:
         dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
         if not np.isfinite(dist[g]):
             return None
+        self.last_failure = ""
         chain = [g]
         while chain[-1] != s:
             chain.append(int(pred[chain[-1]]))
@@ -99,7 +107,10 @@ class RoadmapRouter:
         path = np.concatenate([xs[None], rm.x[chain], xg[None]])
         if self.config.shortcut:
             path = self.shorten(path)
-        return self.partial_shortcuts(path, self.config.partial_shortcuts)
+        # seeded by the query itself: its shortcuts do not depend on the queries routed before it
+        key = int.from_bytes(hashlib.sha256(xs.tobytes() + xg.tobytes()).digest()[:8], "little")
+        return self.partial_shortcuts(path, self.config.partial_shortcuts,
+                                      np.random.default_rng([int(self.config.seed), key]))
 
     def shorten(self, path: np.ndarray) -> np.ndarray:
         """Greedy shortcutting of a free path: from each kept waypoint, jump to the farthest later
@@ -108,30 +119,32 @@ class RoadmapRouter:
         q = scene.from_normalized(path)
         keep, i, last = [0], 0, len(path) - 1
         while i < last:
-            targets = np.arange(last, i + 1, -1)  # farthest first; i + 1 is free by construction
-            if len(targets):
-                free = scene.paths_free([np.stack([q[i], q[j]]) for j in targets])
-                j = int(targets[np.argmax(free)]) if free.any() else i + 1
-            else:
-                j = i + 1
+            j = i + 1  # free by construction
+            targets = np.arange(last, i + 1, -1)  # farthest first, a few at a time
+            for a in range(0, len(targets), 4):
+                chunk = targets[a:a + 4]
+                free = scene.paths_free([np.stack([q[i], q[t]]) for t in chunk])
+                if free.any():
+                    j = int(chunk[np.argmax(free)])
+                    break
             keep.append(j)
             i = j
         return path[keep]
 
-    def partial_shortcuts(self, path: np.ndarray, attempts: int) -> np.ndarray:
-        """Random partial shortcuts of a free path: join a point on segment i to a point on segment
-        j > i by a straight segment when it passes the exact check (coarse to fine); each success
-        shortens the path (the triangle inequality)."""
+    def partial_shortcuts(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
+        """Random partial shortcuts of a free path: replace the stretch from a point ``a`` on segment
+        i to a point ``b`` on segment j > i by the straight segment a-b, when the new window
+        path[i] -> a -> b -> path[j + 1] passes the exact check as a whole (its pieces are sampled
+        anew, not at the old segments' samples); each success shortens the path."""
         scene = self.scene
         for _ in range(int(attempts)):
             if len(path) < 3:
                 break
-            i, j = np.sort(self.rng.choice(len(path) - 1, size=2, replace=False))
-            if j == i:
-                continue
-            ta, tb = self.rng.random(2)
+            i, j = np.sort(rng.choice(len(path) - 1, size=2, replace=False))
+            ta, tb = rng.random(2)
             a = path[i] + ta * (path[i + 1] - path[i])
             b = path[j] + tb * (path[j + 1] - path[j])
-            if scene.paths_free([scene.from_normalized(np.stack([a, b]))])[0]:
+            window = np.stack([path[i], a, b, path[j + 1]])
+            if scene.paths_free([scene.from_normalized(window)])[0]:
                 path = np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]])
         return path

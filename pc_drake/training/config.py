@@ -73,7 +73,8 @@ class TrainConfig:
     """Random free pairs evaluated at the end of training (SR/CSR in the manifest)."""
     anchor_weight: float = 0.5
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
-    step; 0 trains the paper's recipe (no roadmap is built)."""
+    step; 0 trains the paper's losses (set ``build_roadmap`` false too for the paper's recipe as
+    it was, with no roadmap). Anchors are used with the exact speeds only (``--speeds exact``)."""
     anchor_batch: int = 1024
     """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
     anchor_slack: float = 0.25
@@ -110,8 +111,14 @@ def _apply(obj, overrides: dict, where: str):
     return obj
 
 
+_OPTIONAL_FLOATS = ("minutes",)
+"""Settings whose default is None but whose values are numbers (``minutes``, ``roadmap.minutes``)."""
+
+
 def _coerce(current, value, where: str):
     """YAML reads ``1e-3`` as a string: convert values to the type of the default."""
+    if current is None and value is not None and where.rsplit(".", 1)[-1] in _OPTIONAL_FLOATS:
+        current = 0.0  # coerce like a float setting
     if value is None or current is None or isinstance(current, str):
         return value
     try:
@@ -149,12 +156,17 @@ def _validate(c: TrainConfig) -> None:
         (c.anchor_slack >= 0, "anchor_slack must not be negative"), (c.anchors.pairs > 0, "anchors.pairs must be positive"),
         (c.anchors.sources > 0, "anchors.sources must be positive"),
         (0.0 <= c.anchors.detour_share <= 1.0, "anchors.detour_share must lie in [0, 1]"),
-        (c.roadmap.neighbors > 0, "roadmap.neighbors must be positive"),
-        (c.roadmap.max_nodes > 1, "roadmap.max_nodes must be above 1"),
+
     ]
     for ok, message in checks:
         if not ok:
             raise PcDrakeError(f"training settings: {message}")
+    from pc_drake.data.roadmap import RoadmapError
+
+    try:
+        c.roadmap.validate()
+    except RoadmapError as exc:
+        raise PcDrakeError(f"training settings: {exc}") from None
 
 
 def train_config_for(scene, method: str = "pc", overrides: dict | None = None) -> TrainConfig:

@@ -58,18 +58,21 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     run_dir = Path(run_dir or REPO_ROOT / "runs" / scene.name / method)
     out_path = Path(out or default_model_path(scene.name, method))
     roadmap, roadmap_info, anchors = None, None, None
+    if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
+        config.anchor_weight = 0.0
     if method == "pc" and (config.build_roadmap or config.anchor_weight > 0):
         roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress)
-        if config.minutes is not None:
-            # the roadmap is part of the training budget (a reused one's build time too, so that a
-            # budget means the same with and without a roadmap on disk)
-            roadmap_info["budget_minutes"] = config.minutes
-            config.minutes = max(0.05 * config.minutes, config.minutes - roadmap_info["build_s"] / 60.0)
         if config.anchor_weight > 0:
             t_anchor = time.perf_counter()
             anchors = roadmap_anchors(roadmap, config.anchors, progress=progress)
             roadmap_info["anchors"] = len(anchors)
             roadmap_info["anchor_s"] = time.perf_counter() - t_anchor
+        if config.minutes is not None:
+            # the roadmap and the anchors are part of the training budget (a reused roadmap's build
+            # time too, so that a budget means the same with and without a roadmap on disk)
+            spent = (roadmap_info.get("build_s") or 0.0) + roadmap_info.get("anchor_s", 0.0)
+            roadmap_info["budget_minutes"] = config.minutes
+            config.minutes = max(0.05 * config.minutes, config.minutes - spent / 60.0)
     data, oracle = None, None
     if speeds != "exact":
         from pc_drake.data.pairs import generate_pairs

@@ -258,6 +258,13 @@ class Trainer:
         if state.get("scene_hash") != self.scene.hash:
             raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
                                   f"!= {self.scene.hash})")
+        old_weight = state["config"].get("anchor_weight", 0.0)  # checkpoints from before the anchors: none
+        same_objective = old_weight == self.config.anchor_weight and (old_weight == 0 or all(
+            state["config"].get(k) == getattr(self.config, k) for k in ("anchor_slack", "anchor_batch")))
+        if not same_objective:
+            raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
+                                  f"{old_weight}, not {self.config.anchor_weight}); resume with the same "
+                                  "settings or use another --run-dir")
         if state["config"]["method"] != self.config.method:
             raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
                                   f"not {self.config.method!r}")
