@@ -9,7 +9,7 @@ Reported: median relative error and median Spearman rank correlation over the st
 Results: ``benchmarks/results/field_fidelity.{md,json}`` (rows merged by scene and model).
 
     OMP_NUM_THREADS=1 python benchmarks/field_fidelity.py                     # every scene
-    python benchmarks/field_fidelity.py se2_house_piano --model anchors=runs/anchors/se2_house_piano/pc.pt
+    python benchmarks/field_fidelity.py se2_house_piano --model se2_house_piano:anchors=runs/anchors/se2_house_piano/pc.pt
 """
 
 from __future__ import annotations
@@ -39,20 +39,24 @@ def _fmt(v, digits=3):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("scenes", nargs="*", help="default: every built-in scene")
-    parser.add_argument("--model", action="append", default=[], metavar="LABEL=PATH",
-                        help="evaluate this model file too (its label in the table)")
+    parser.add_argument("--model", action="append", default=[], metavar="SCENE:LABEL=PATH",
+                        help="evaluate this model file of SCENE too (LABEL in the table)")
     parser.add_argument("--starts", type=int, default=10)
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    extra = dict(item.split("=", 1) for item in args.model)
+    extra: dict[str, dict[str, str]] = {}
+    for item in args.model:
+        where, path = item.split("=", 1)
+        scene_name, label = where.split(":", 1)
+        extra.setdefault(scene_name, {})[label] = path
     mine = {}
     for name in args.scenes or list_scenes():
         scene = Scene.load(name)
         roadmap_file = default_roadmap_path(name)
         roadmap = load_roadmap(roadmap_file, scene) if roadmap_file.is_file() else None
         models = {m: default_model_path(name, m) for m in METHODS if default_model_path(name, m).is_file()}
-        models.update({label: Path(p) for label, p in extra.items()})
+        models.update({label: Path(p) for label, p in extra.get(name, {}).items()})
         for label, path in models.items():
             model, manifest = load_time_field(path, scene=scene)
             row = {"scene": name, "model": label, "file": str(path), "dof": scene.dof,

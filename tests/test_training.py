@@ -145,7 +145,7 @@ def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_m
     from pc_drake.data.roadmap import load_roadmap
     from pc_drake.training.run import train
 
-    settings = {**TINY, "eval_pairs": 3, "roadmap": {"nodes": 120, "max_nodes": 200},
+    settings = {**TINY, "eval_pairs": 3, "anchor_weight": 0.5, "roadmap": {"nodes": 120, "max_nodes": 200},
                 "anchors": {"pairs": 2000, "sources": 10}}
     path, manifest = train(arm4, "pc", steps=20, out=tmp_path / "m" / "pc.pt", run_dir=tmp_path / "run",
                            overrides=settings, progress=False)

@@ -71,10 +71,12 @@ class TrainConfig:
     """Seed of data order, waypoints and initialization."""
     eval_pairs: int = 100
     """Random free pairs evaluated at the end of training (SR/CSR in the manifest)."""
-    anchor_weight: float = 0.5
+    anchor_weight: float = 0.0
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
-    step; 0 trains the paper's losses (set ``build_roadmap`` false too for the paper's recipe as
-    it was, with no roadmap). Anchors are used with the exact speeds only (``--speeds exact``)."""
+    step (0: the paper's losses). Opt-in (e.g. 0.5): measured on the piano and the cluttered line
+    map, anchors make the field far more right globally (FMM relative error 0.48 -> 0.15 on the
+    piano) but did not raise the plain descent's SR at a 10-minute budget
+    (``docs/global_structure.md``). Used with the exact speeds only (``--speeds exact``)."""
     anchor_batch: int = 1024
     """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
     anchor_slack: float = 0.25
