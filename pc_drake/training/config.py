@@ -79,8 +79,10 @@ class TrainConfig:
     (``docs/global_structure.md``). Used with the exact speeds only (``--speeds exact``)."""
     anchor_batch: int = 1024
     """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
-    anchor_slack: float = 0.25
-    """The anchors' lower bound is the roadmap time / (1 + slack)."""
+    anchor_slack: float = 0.4
+    """The anchors' lower bound is the roadmap time / (1 + slack). It must exceed the roadmap's
+    stretch over the true travel time: measured against FMM, the shipped 3,000-node roadmaps of the
+    2D maps are 1.07-1.36x longer (median per start), so 0.25 would push T above the truth there."""
     anchors: AnchorConfig = field(default_factory=AnchorConfig)
     """How anchor pairs are drawn from the roadmap."""
     build_roadmap: bool = True
