@@ -15,7 +15,8 @@ harness's exact Drake check (``verify``). Variants:
 - ``roadmap_after``: after the rounds, the route through the scene's roadmap
   (``models/<scene>/roadmap.npz``) instead of the global round;
 - ``roadmap``: the shipped default: ``roadmap_after``, but a descent that stalled goes to the
-  roadmap before the rounds.
+  roadmap before the rounds;
+- ``roadmap_before_rounds``: every failed descent goes to the roadmap first, the rounds after it.
 
 ``--model LABEL=PATH`` plans with another model file (and the ``roadmap.npz`` beside it) instead
 of the shipped one; rows are keyed by scene, model label and variant, so two models of a scene
@@ -57,6 +58,7 @@ VARIANTS = {
     "global16_2048": {"global_candidates": 2048, "global_descents": 16, "roadmap": False},
     "roadmap_after": {"roadmap_first": False},
     "roadmap": {},
+    "roadmap_before_rounds": {"roadmap_before_rounds": True},
 }
 
 

@@ -75,6 +75,10 @@ class PlannerConfig:
     roadmap_first: bool = True
     """With a roadmap loaded, route a descent that stalled before its branches met through the
     roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
+    roadmap_before_rounds: bool = False
+    """Also route a descent whose path collides through the roadmap before the paper's rounds (the
+    rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
+    follow the roadmap instead of the field."""
 
     @classmethod
     def paper(cls, **overrides) -> "PlannerConfig":
@@ -366,7 +370,8 @@ class TimeFieldPlanner:
             return limit is not None and time.perf_counter() - started > limit
 
         routed = False  # the roadmap was asked (and had no verified route)
-        if stalled and self.router is not None and c.roadmap_first and not out_of_time():
+        first_tier = (stalled and c.roadmap_first) or c.roadmap_before_rounds
+        if first_tier and self.router is not None and not out_of_time():
             detour, routed = self._route(xs, xg), True
             if detour is not None:
                 return detour, "roadmap"
