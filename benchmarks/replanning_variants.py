@@ -93,6 +93,8 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=200, help="the first N of the 1,000-pair set")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--model", metavar="LABEL=PATH", help="plan with this model file instead of the shipped one")
+    parser.add_argument("--out", default=OUT.name, help="results file stem under benchmarks/results/ "
+                        "(default replanning_variants)")
     args = parser.parse_args()
     model = tuple(args.model.split("=", 1)) if args.model else ("shipped", None)
     torch.set_num_threads(args.threads)
@@ -102,7 +104,8 @@ def main() -> None:
         pairs = make_test_pairs(scene, 1000, seed=12345)
         for name in args.variants:
             mine[(scene_name, model[0], name)] = run_variant(scene, name, pairs, args.pairs, model)
-            path = OUT.with_suffix(".json")
+            out = OUT.with_name(args.out)
+            path = out.with_suffix(".json")
             rows = {(r["scene"], r.get("model", "shipped"), r["variant"]): r
                     for r in (json.loads(path.read_text())["rows"] if path.is_file() else [])}
             rows.update(mine)
@@ -123,7 +126,7 @@ def main() -> None:
                       "seed 12345); every success verified by the exact Drake path check; one torch thread. "
                       "Variants: " + "; ".join(f"{k} = {v or 'shipped default'}" for k, v in VARIANTS.items()) + "."]
             last = scene_name == args.scenes[-1] and name == args.variants[-1]
-            write_report(OUT, lines, list(rows.values()), quiet=not last)
+            write_report(out, lines, list(rows.values()), quiet=not last)
 
 
 if __name__ == "__main__":
