@@ -100,7 +100,8 @@ def main() -> None:
               "exact Drake path check. \"Solvable\" for pc: the pairs that RRT-Connect (10 s rigid, 5 s manipulators) or "
               "another method of the table solved (not pc's own planners: pc_noadapt / pc_paper), count in brackets. "
               f"\"Before\": the same table at commit {args.before} (pc with the paper's rounds and the global round, "
-              "no roadmap). Times were taken with another benchmark on the second core. "
+              "no roadmap). pc's times were taken with two to four jobs sharing the two cores (up to 2.7x an idle "
+              "machine's): the side-by-side latency on an idle machine is `benchmarks/results/tier_latency.md`. "
               "`python benchmarks/global_summary.py`."]
     write_report(RESULTS / "global_summary", lines, rows)
 
