@@ -49,7 +49,7 @@ from pc_drake.training.trainer import git_commit
 OUT = Path(__file__).resolve().parent / "results" / "replanning_variants"
 VARIANTS = {
     "descent": {"adaptive": False},
-    "paper_planner": {"rounds": [[5, 0.05], [10, 0.075], [15, 0.1]], "global_candidates": 0, "roadmap": False},
+    "paper_planner": {k: getattr(PlannerConfig.paper(), k) for k in ("rounds", "global_candidates", "roadmap")},
     "paper": {"global_candidates": 0, "roadmap": False},
     "stalled": {"global_candidates": 0, "accept_stalled": True, "roadmap": False},
     "global16": {"global_candidates": 512, "global_descents": 16, "roadmap": False},
