@@ -6,7 +6,7 @@ prints it and exits with status 2 instead of showing a traceback.
 
 from __future__ import annotations
 
-__all__ = ["PcDrakeError", "SceneError", "ConfigurationError", "CheckpointError"]
+__all__ = ["PcDrakeError", "SceneError", "ConfigurationError", "CheckpointError", "first_line"]
 
 
 class PcDrakeError(ValueError):
@@ -23,3 +23,13 @@ class ConfigurationError(PcDrakeError):
 
 class CheckpointError(PcDrakeError):
     """A missing, corrupt or mismatched model file."""
+
+
+def first_line(exc: BaseException, limit: int = 300) -> str:
+    """The first line of an exception's message (its type name when the message is empty),
+    whitespace collapsed: what a one-line error quotes of a lower-level failure."""
+    import re
+
+    text = str(exc).strip()
+    text = re.sub(r"\s+", " ", text.splitlines()[0]) if text else type(exc).__name__
+    return text[:limit]

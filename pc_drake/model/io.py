@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import torch
 
-from pc_drake.errors import CheckpointError
+from pc_drake.errors import CheckpointError, first_line
+from pc_drake.files import atomic_path, load_tensors, read_json_object, write_json_atomic
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
 from pc_drake.paths import MODELS_DIR
 
@@ -28,12 +28,11 @@ def save_time_field(path: str | Path, model: TimeField, *, scene, method: str, m
     state = {k: v.detach().to("cpu", torch.float32) for k, v in model.state_dict().items()}
     payload = {"format": FORMAT, "scene": scene.name, "scene_hash": scene.hash, "method": method,
                "model_config": model.config.to_dict(), "state_dict": state}
-    tmp = path.with_suffix(".tmp")
-    torch.save(payload, tmp)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
     full = {"scene": scene.name, "scene_hash": scene.hash, "method": method,
             "model_config": model.config.to_dict(), "parameters": model.num_parameters(), **manifest}
-    path.with_suffix(".json").write_text(json.dumps(full, indent=2, default=str))
+    write_json_atomic(path.with_suffix(".json"), full, indent=2, default=str)
     return path
 
 
@@ -44,13 +43,9 @@ def load_time_field(path: str | Path, *, scene=None, device="cpu") -> tuple[Time
         CheckpointError: the file is missing, not a time-field model, or for another scene.
     """
     path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"model file not found: {path}")
-    try:
-        payload = torch.load(path, map_location=device, weights_only=True)
-    except Exception as exc:
-        raise CheckpointError(f"cannot read model file {path}: {str(exc).splitlines()[0][:200]}") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT or "scene_hash" not in payload:
+    payload = load_tensors(path, CheckpointError, "model file", map_location=device)
+    fields = {"scene_hash": str, "method": str, "model_config": dict, "state_dict": dict}
+    if payload.get("format") != FORMAT or not all(isinstance(payload.get(k), t) for k, t in fields.items()):
         raise CheckpointError(f"{path} is not a pc_drake time-field model")
     if scene is not None and payload["scene_hash"] != scene.hash:
         raise CheckpointError(
@@ -61,13 +56,10 @@ def load_time_field(path: str | Path, *, scene=None, device="cpu") -> tuple[Time
         model = TimeField(TimeFieldConfig(**payload["model_config"]))
         model.load_state_dict(payload["state_dict"])
     except Exception as exc:
-        raise CheckpointError(f"{path}: weights do not fit the network ({str(exc).splitlines()[0][:200]})") from None
-    if not all(bool(torch.isfinite(t).all()) for t in payload["state_dict"].values()):
+        raise CheckpointError(f"{path}: weights do not fit the network ({first_line(exc, 200)})") from None
+    if not all(isinstance(t, torch.Tensor) and bool(torch.isfinite(t).all()) for t in payload["state_dict"].values()):
         raise CheckpointError(f"{path}: the weights contain NaN or infinity")
     model.to(device).eval()
     manifest_path = path.with_suffix(".json")
-    try:
-        manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else {}
-    except (OSError, ValueError):
-        raise CheckpointError(f"{manifest_path}: the manifest is not valid JSON") from None
+    manifest = read_json_object(manifest_path, CheckpointError, "model manifest") if manifest_path.exists() else {}
     return model, {"method": payload["method"], **manifest}

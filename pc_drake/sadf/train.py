@@ -14,7 +14,6 @@ samples whose clearance is below 2 d_max, jittered.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -23,7 +22,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from pc_drake.errors import CheckpointError, ConfigurationError
+from pc_drake.errors import CheckpointError, ConfigurationError, first_line
+from pc_drake.files import atomic_path, load_tensors, write_json_atomic
 from pc_drake.paths import MODELS_DIR
 from pc_drake.sadf.field import ArticulatedSADF
 from pc_drake.sadf.model import SADFConfig, SADFNet
@@ -272,12 +272,16 @@ def evaluate_sadf(scene, field_, rng, *, n: int = 1000, influence: float = 0.3) 
 
 
 def save_sadf(path, net: SADFNet, shapes, manifest: dict) -> Path:
+    """Write the SADF (``.pt``: tensors and plain data only) and its manifest (``.json``), each
+    whole or not at all."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({"format": FORMAT, "config": net.config.to_dict(), "state": net.state_dict(),
-                "shapes": [{"name": s.name, "dense": s.dense, "sparse": s.sparse} for s in shapes],
-                "scene_hash": manifest["scene_hash"]}, path)
-    path.with_suffix(".json").write_text(json.dumps(manifest, indent=1))
+    payload = {"format": FORMAT, "config": net.config.to_dict(), "state": net.state_dict(),
+               "shapes": [{"name": s.name, "dense": torch.as_tensor(np.asarray(s.dense)),
+                           "sparse": torch.as_tensor(np.asarray(s.sparse))} for s in shapes],
+               "scene_hash": manifest["scene_hash"]}
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
+    write_json_atomic(path.with_suffix(".json"), manifest, indent=1)
     return path
 
 
@@ -288,18 +292,20 @@ def load_sadf(scene, path=None, *, device="cpu") -> ArticulatedSADF:
     path = Path(path or default_sadf_path(scene.name))
     if not path.is_file():
         raise CheckpointError(f"no SADF model {path}; train one with `pc-drake train-sadf {scene.name}`")
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:
-        raise CheckpointError(f"cannot read SADF model {path}: {str(exc).splitlines()[0][:200]}") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
+    data = load_tensors(path, CheckpointError, "SADF model")
+    fields = {"config": dict, "state": dict, "shapes": list, "scene_hash": str}
+    if data.get("format") != FORMAT or not all(isinstance(data.get(k), t) for k, t in fields.items()):
         raise CheckpointError(f"{path} is not a pc_drake SADF model")
     if data["scene_hash"] != scene.hash:
         raise CheckpointError(f"SADF model {path} was trained for another environment (scene hash "
                               f"{data['scene_hash']} != {scene.hash})")
-    net = SADFNet(SADFConfig(**data["config"]))
-    net.load_state_dict(data["state"])
-    shapes = [LinkShape(s["name"], np.asarray(s["dense"]), np.asarray(s["sparse"])) for s in data["shapes"]]
+    try:
+        net = SADFNet(SADFConfig(**data["config"]))
+        net.load_state_dict(data["state"])
+        shapes = [LinkShape(str(s["name"]), np.asarray(s["dense"], dtype=float), np.asarray(s["sparse"], dtype=float))
+                  for s in data["shapes"]]
+    except Exception as exc:  # noqa: BLE001 - damaged contents: wrong keys, shapes or tensors
+        raise CheckpointError(f"{path}: the SADF model's contents are damaged ({first_line(exc, 160)})") from None
     if not shapes:
-        raise ConfigurationError(f"{path} holds no link shapes")
+        raise CheckpointError(f"{path} holds no link shapes")
     return ArticulatedSADF(scene, net, shapes, device=device)

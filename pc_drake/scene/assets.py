@@ -21,7 +21,7 @@ from pathlib import Path
 from pc_drake.errors import SceneError
 from pc_drake.paths import MODELS_DIR, cache_dir
 
-__all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map"]
+__all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map", "original_asset"]
 
 _ERD = "example-robot-data"
 _CONVERSION = "v2"  # bump when the conversion changes, so old caches are rebuilt
@@ -114,3 +114,23 @@ def configure_package_map(parser, *, example_robot_data: bool = True) -> None:
         package_map.Add("pc_drake", str(MODELS_DIR))
     if example_robot_data and not package_map.Contains(_ERD):
         package_map.Add(_ERD, str(converted_example_robot_data()))
+
+
+def original_asset(path: str | Path) -> Path:
+    """The example-robot-data file that a file of the converted cache was made from (an ``.obj``
+    from its ``.stl``, a ``.gltf`` from its ``.dae``); any other path is returned as it is.
+
+    A scene's hash covers the originals, so it does not depend on the converter's output format.
+    """
+    path = Path(path)
+    root = Path(os.environ.get("PC_DRAKE_CACHE", Path.home() / ".cache" / "pc_drake")) / "example-robot-data"
+    try:
+        rel = path.resolve().relative_to(root.resolve())
+    except ValueError:
+        return path
+    src = example_robot_data_root().joinpath(*rel.parts[1:])  # parts[0] is "<version>-<conversion>"
+    sources = {".obj": (".stl", ".STL"), ".gltf": (".dae", ".DAE")}.get(path.suffix.lower(), ())
+    for candidate in [src.with_suffix(s) for s in sources] + [src]:
+        if candidate.is_file():
+            return candidate
+    return path

@@ -266,22 +266,60 @@ class Scene:
 
     @property
     def hash(self) -> str:
-        """SHA-256 of the scene file and every model file its directives load (16 hex digits)."""
+        """SHA-256 (16 hex digits) of everything a trained model depends on: the scene file, every
+        model file its directives load, the SRDF, every mesh of the collision geometry the plant
+        loaded (for converted example-robot-data meshes, the original file) and the manifold mesh.
+        A file that cannot be read is a ``SceneError``, never skipped."""
         if self._hash is None:
             digest = hashlib.sha256(self.config.text.encode())
-            urls = _file_urls(self.config.directives) + ([self.config.robot.srdf] if self.config.robot.srdf else [])
-            for url in urls:
-                try:
-                    path = Path(self._parser.package_map().ResolveUrl(url)) if "://" in url else Path(url)
-                    if url == self.config.robot.srdf:
-                        path = self._srdf_path()
-                    digest.update(path.read_bytes())
-                except Exception:
-                    digest.update(url.encode())
+            files = [self._resolve_file(url) for url in _file_urls(self.config.directives)]
+            if self.config.robot.srdf:
+                files.append(self._srdf_path())
+            for path in files:
+                digest.update(self._read_for_hash(path))
+            for blob in sorted(hashlib.sha256(b).hexdigest() for b in self._collision_mesh_bytes()):
+                digest.update(blob.encode())
             if self.surface is not None:
-                digest.update(self._manifold_path().read_bytes())
+                digest.update(self._read_for_hash(self._manifold_path()))
             self._hash = digest.hexdigest()[:16]
         return self._hash
+
+    def _resolve_file(self, url: str) -> Path:
+        if "://" not in url:
+            return Path(url)
+        try:
+            return Path(self._parser.package_map().ResolveUrl(url))
+        except Exception as exc:  # noqa: BLE001 - Drake's unknown-package error
+            raise SceneError(f"{self.config.path}: cannot resolve {url}: {_first_line(exc)}") from None
+
+    def _read_for_hash(self, path: Path) -> bytes:
+        try:
+            return Path(path).read_bytes()
+        except OSError as exc:
+            raise SceneError(f"{self.config.path}: cannot read {path} to hash the scene: {_first_line(exc)}") from None
+
+    def _collision_mesh_bytes(self) -> list[bytes]:
+        """The contents of every mesh file behind the plant's collision (proximity) geometry."""
+        from pydrake.geometry import Convex, Mesh, Role
+
+        from pc_drake.scene.assets import original_asset
+
+        inspector = self.diagram.scene_graph().model_inspector()
+        out, seen = [], set()
+        for gid in inspector.GetAllGeometryIds(Role.kProximity):
+            shape = inspector.GetShape(gid)
+            if not isinstance(shape, (Mesh, Convex)):
+                continue
+            source = shape.source()
+            if not source.is_path():  # a mesh held in memory: its own contents
+                contents = source.in_memory().mesh_file.contents()
+                out.append(contents if isinstance(contents, bytes) else str(contents).encode("utf-8", "surrogateescape"))
+                continue
+            path = original_asset(source.path())
+            if path not in seen:
+                seen.add(path)
+                out.append(self._read_for_hash(path))
+        return out
 
     # ------------------------------------------------------------- validation
     def validate_q(self, q, *, name: str = "configuration", check_limits: bool = True) -> np.ndarray:

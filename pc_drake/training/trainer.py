@@ -12,7 +12,6 @@ Runs resume from checkpoints written every few minutes (``run_dir/checkpoint.pt`
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import platform
@@ -28,7 +27,8 @@ from tqdm.auto import tqdm
 
 from pc_drake.data.anchors import AnchorData
 from pc_drake.data.pairs import PairData, generate_pairs
-from pc_drake.errors import CheckpointError, ConfigurationError
+from pc_drake.errors import CheckpointError, ConfigurationError, first_line
+from pc_drake.files import atomic_path, load_tensors, write_json_atomic
 from pc_drake.model.time_field import TimeField
 from pc_drake.planning.descent import descent_velocities
 from pc_drake.training.config import TrainConfig
@@ -90,7 +90,7 @@ class Trainer:
             self.device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
             torch.empty(1, device=self.device)
         except (RuntimeError, AssertionError) as exc:
-            raise ConfigurationError(f"device {device!r} is not usable here: {str(exc).splitlines()[0][:120]}") from None
+            raise ConfigurationError(f"device {device!r} is not usable here: {first_line(exc, 120)}") from None
         self.progress = progress
         torch.set_num_threads(config.threads)
         self.oracle = collision_oracle or (lambda x: scene.is_free(scene.from_normalized(x)))
@@ -239,21 +239,20 @@ class Trainer:
         }
 
     def save_checkpoint(self) -> None:
-        tmp = self.checkpoint_path.with_suffix(".tmp")
-        torch.save(self.state(), tmp)
-        tmp.replace(self.checkpoint_path)
+        with atomic_path(self.checkpoint_path) as tmp:
+            torch.save(self.state(), tmp)
 
     def load_checkpoint(self) -> bool:
         """Resume from ``run_dir/checkpoint.pt``; False if there is none."""
         path = self.checkpoint_path
         if not path.exists():
             return False
-        try:
-            # on the CPU: RNG states must stay CPU tensors; load_state_dict moves the weights
-            state = torch.load(path, map_location="cpu", weights_only=False)
-        except Exception as exc:
-            raise CheckpointError(f"cannot read checkpoint {path}: {str(exc).splitlines()[0][:200]}") from None
-        if not isinstance(state, dict) or state.get("format") != "pc_drake.checkpoint/1":
+        # on the CPU: RNG states must stay CPU tensors; load_state_dict moves the weights
+        state = load_tensors(path, CheckpointError, "checkpoint")
+        fields = {"config": dict, "model": dict, "optimizer": dict, "step": int, "elapsed": (int, float),
+                  "generator": torch.Tensor, "torch_rng": torch.Tensor, "history": list, "rollbacks": int}
+        if state.get("format") != "pc_drake.checkpoint/1" or not all(
+                isinstance(state.get(k), t) for k, t in fields.items()) or "method" not in state["config"]:
             raise CheckpointError(f"{path} is not a pc_drake training checkpoint")
         if state.get("scene_hash") != self.scene.hash:
             raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
@@ -268,16 +267,19 @@ class Trainer:
         if state["config"]["method"] != self.config.method:
             raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
                                   f"not {self.config.method!r}")
-        self.model.load_state_dict(state["model"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        try:
+            self.model.load_state_dict(state["model"])
+            self.optimizer.load_state_dict(state["optimizer"])
+            self.generator.set_state(state["generator"])
+            torch.set_rng_state(state["torch_rng"])
+        except Exception as exc:  # noqa: BLE001 - tensors of another network or a damaged file
+            raise CheckpointError(f"checkpoint {path} does not fit this run ({first_line(exc, 160)})") from None
         self.step, self.elapsed = state["step"], state["elapsed"]
         # in steps mode the (possibly new) --steps wins; a wall-clock run keeps its fixed total
-        self.total_steps = state["total_steps"] if self.config.minutes is not None else self.config.steps
-        self.generator.set_state(state["generator"])
-        torch.set_rng_state(state["torch_rng"])
+        self.total_steps = state.get("total_steps") if self.config.minutes is not None else self.config.steps
         self.history, self.rollbacks = state["history"], state["rollbacks"]
-        self.prev_block_loss = state["prev_block_loss"]
-        self.constraint_stats = state["constraint_stats"]
+        self.prev_block_loss = state.get("prev_block_loss")
+        self.constraint_stats = state.get("constraint_stats") or {"waypoints": 0, "kept": 0}
         return True
 
     # ------------------------------------------------------------------ run
@@ -376,4 +378,4 @@ class Trainer:
         self.history.append({"step": self.step, "rollback_to": step, "reason": reason})
 
     def write_log(self, summary: dict) -> None:
-        (self.run_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+        write_json_atomic(self.run_dir / "summary.json", summary, indent=2, default=str)
