@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
+from pc_drake.files import write_json_atomic, write_text_atomic
 
 __all__ = ["main", "parse_vector", "COMMANDS"]
 
@@ -283,15 +284,11 @@ def _cmd_bench(args) -> int:
     run_dir = args.run_dir or f"runs/bench/{args.scene}-n{args.pairs}-s{args.seed}-t{args.time_limit:g}"
     result = run_benchmark(args.scene, methods, pairs=args.pairs, seed=args.seed, time_limit=args.time_limit,
                            run_dir=run_dir, first=args.first, reuse=args.reuse)
-    from pathlib import Path
-
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=1))
+        write_json_atomic(args.json, result, indent=1)
     text = to_markdown(result)
     if args.markdown:
-        Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.markdown).write_text(text)
+        write_text_atomic(args.markdown, text)
     if args.plot:
         plot_results(result, args.plot)
     print(text)

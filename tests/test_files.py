@@ -177,3 +177,39 @@ def test_a_changed_mesh_makes_the_shipped_model_stale(tmp_path, monkeypatch):
     with pytest.raises(CheckpointError, match="retrain") as info:
         load_time_field(default_model_path("se2_triangle_fixed", "pc"), scene=scaled)
     assert "\n" not in str(info.value)
+
+
+def test_a_damaged_bench_record_is_planned_again_and_damaged_settings_are_one_line(arm4, tmp_path):
+    from pc_drake.benchmark import run_benchmark
+
+    first = run_benchmark(arm4, ["pc_noadapt"], pairs=3, seed=3, run_dir=tmp_path, progress=False)
+    record = tmp_path / "pc_noadapt.json"
+    record.write_text(record.read_text()[:40])  # killed mid-write by an older writer
+    with pytest.warns(UserWarning, match="benchmark run record"):
+        again = run_benchmark(arm4, ["pc_noadapt"], pairs=3, seed=3, run_dir=tmp_path, progress=False)
+    assert again["methods"]["pc_noadapt"]["summary"]["sr"] == first["methods"]["pc_noadapt"]["summary"]["sr"]
+    (tmp_path / "meta.json").write_text("{\"scene\": \"arm4")
+    with pytest.raises(PcDrakeError, match="meta.json is not readable JSON"):
+        run_benchmark(arm4, ["pc_noadapt"], pairs=3, seed=3, run_dir=tmp_path, progress=False)
+
+
+def test_damaged_grid_and_pair_caches_are_rebuilt(arm4, tmp_path, monkeypatch):
+    from pc_drake.benchmark.fmm import FMMMethod
+    from pc_drake.data import PairDataConfig, generate_pairs
+
+    monkeypatch.setenv("PC_DRAKE_CACHE", str(tmp_path))
+    config = PairDataConfig(num_pairs=300, seed=5)
+    data = generate_pairs(arm4, config, progress=False)
+    (cache,) = (tmp_path / "pairs").glob("*.npz")
+    cache.write_bytes(cache.read_bytes()[:100])
+    with pytest.warns(UserWarning, match="training-data cache"):
+        again = generate_pairs(arm4, config, progress=False)
+    np.testing.assert_array_equal(again.xs, data.xs)
+    with np.load(cache) as stored:  # rebuilt whole
+        np.testing.assert_array_equal(stored["xs"], data.xs)
+    FMMMethod(arm4, cells=8)
+    (grid,) = (tmp_path / "fmm").glob("*.npy")
+    grid.write_bytes(grid.read_bytes()[:90])
+    with pytest.warns(UserWarning, match="FMM grid cache"):
+        FMMMethod(arm4, cells=8)
+    assert np.load(grid).shape == (8,) * arm4.dof

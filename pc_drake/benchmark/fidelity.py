@@ -17,7 +17,6 @@ medians over the starts.
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import torch
@@ -26,6 +25,7 @@ from tqdm.auto import tqdm
 
 from pc_drake.data.roadmap import Roadmap
 from pc_drake.paths import cache_dir
+from pc_drake.files import atomic_path, read_cache
 
 __all__ = ["FidelityResult", "fmm_fidelity", "roadmap_fidelity", "learned_times", "grid_speeds", "MAX_FMM_DOF"]
 
@@ -64,14 +64,17 @@ def grid_speeds(scene, cells: int, *, progress: bool = True) -> tuple[np.ndarray
     each of shape ``(cells,) * dof``; cached under ``~/.cache/pc_drake/fidelity``."""
     path = cache_dir("fidelity") / f"{scene.name}-{scene.hash}-{int(cells)}.npz"
     shape = (int(cells),) * scene.dof
-    if path.is_file():
-        try:
-            with np.load(path) as data:
-                free, speed = data["free"], data["speed"]
-            if free.shape == shape and speed.shape == shape:
-                return free, speed
-        except Exception:  # noqa: BLE001 - a truncated cache is rebuilt
-            pass
+
+    def reader(p):
+        with np.load(p, allow_pickle=False) as data:
+            free, speed = data["free"], data["speed"]
+        if free.shape != shape or speed.shape != shape:
+            raise ValueError(f"grid of shape {free.shape}, not {shape}")
+        return free, speed
+
+    cached = read_cache(path, reader, "fidelity grid cache")
+    if cached is not None:
+        return cached
     idx = np.stack(np.unravel_index(np.arange(int(np.prod(shape))), shape), axis=1)
     x = (idx + 0.5) / cells - 0.5
     q = scene.from_normalized(x)
@@ -88,9 +91,8 @@ def grid_speeds(scene, cells: int, *, progress: bool = True) -> tuple[np.ndarray
         bar.update(len(part))
     bar.close()
     free, speed = free.reshape(shape), speed.reshape(shape)
-    tmp = path.with_name(f".{path.stem}.{time.time_ns()}.tmp.npz")
-    np.savez_compressed(tmp, free=free, speed=speed)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, free=free, speed=speed)
     return free, speed
 
 

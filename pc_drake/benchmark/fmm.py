@@ -22,6 +22,7 @@ import numpy as np
 
 from pc_drake.benchmark.methods import MethodOutput, MethodUnavailable
 from pc_drake.paths import cache_dir
+from pc_drake.files import atomic_path, read_cache
 
 __all__ = ["FMMMethod", "MAX_DOF", "default_fmm_cells"]
 
@@ -62,9 +63,17 @@ class FMMMethod:
 
     def _free_grid(self) -> np.ndarray:
         path = cache_dir() / "fmm" / f"{self.scene.name}-{self.scene.hash}-{self.cells}.npy"
-        if path.is_file():
-            return np.load(path)
         shape = (self.cells,) * self.scene.dof
+
+        def reader(p):
+            grid = np.load(p, allow_pickle=False)
+            if grid.shape != shape or grid.dtype != bool:
+                raise ValueError(f"grid of shape {grid.shape}, not {shape}")
+            return grid
+
+        cached = read_cache(path, reader, "FMM grid cache")
+        if cached is not None:
+            return cached
         free = np.zeros(int(np.prod(shape)), dtype=bool)
         chunk = 200_000
         from tqdm import tqdm
@@ -73,8 +82,8 @@ class FMMMethod:
             idx = np.stack(np.unravel_index(np.arange(start, min(free.size, start + chunk)), shape), axis=1)
             free[start:start + len(idx)] = self.scene.is_free(self._centres(idx))
         free = free.reshape(shape)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.save(path, free)
+        with atomic_path(path) as tmp:
+            np.save(tmp, free)
         return free
 
     @staticmethod

@@ -31,6 +31,7 @@ import numpy as np
 
 from pc_drake.benchmark.methods import METHODS, MethodUnavailable, make_method
 from pc_drake.errors import ConfigurationError, PcDrakeError
+from pc_drake.files import read_cache, read_json_object, write_json_atomic
 
 __all__ = ["run_benchmark", "summarize_method", "to_markdown", "plot_results", "SCHEMA"]
 
@@ -71,9 +72,7 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
                 progress: bool, keep_paths: bool, fmm_cells: int) -> dict:
     from tqdm import tqdm
 
-    done = {"method": name, "records": [], "info": {}}
-    if run_file is not None and run_file.is_file():
-        done = json.loads(run_file.read_text())
+    done = (_read_run_record(run_file) if run_file is not None else None) or {"method": name, "records": [], "info": {}}
     n = len(pairs.q_start)
     stored_model = (done.get("info") or {}).get("model_sha256")
     if len(done["records"]) >= n and done.get("unavailable") is None and (
@@ -85,7 +84,7 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
     except MethodUnavailable as exc:
         out = {"method": name, "unavailable": str(exc), "records": [], "info": {}}
         if run_file is not None:
-            run_file.write_text(json.dumps(out))
+            write_json_atomic(run_file, out)
         return out
     if stored_model is not None and stored_model != getattr(method, "info", {}).get("model_sha256"):
         done["records"] = []  # the model was retrained since: its old records say nothing about it
@@ -103,13 +102,28 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
         if keep_paths:
             done["records"][-1]["path"] = np.asarray(out.path).tolist()
         if run_file is not None and (len(done["records"]) % SAVE_EVERY == 0 or i == n - 1):
-            run_file.write_text(json.dumps(done))
+            write_json_atomic(run_file, done)
         bar.set_postfix(sr=f"{np.mean([r['success'] for r in done['records']]):.0%}")
     if run_file is not None:
-        run_file.write_text(json.dumps(done))
+        write_json_atomic(run_file, done)
     del method
     gc.collect()  # OMPL's objects go before the interpreter shuts down
     return done
+
+
+def _read_run_record(path: Path) -> dict | None:
+    """A method's stored records (``run_dir/<method>.json``), or None: absent, or damaged (a
+    warning; the method is planned again)."""
+
+    def reader(p: Path) -> dict:
+        data = json.loads(p.read_text())
+        if not (isinstance(data, dict) and isinstance(data.get("records"), list)
+                and all(isinstance(r, dict) and "success" in r for r in data["records"])):
+            raise ValueError("not a benchmark run record")
+        data.setdefault("info", {})
+        return data
+
+    return read_cache(path, reader, "benchmark run record")
 
 
 def same_model(a: str, b: str) -> bool:
@@ -231,13 +245,13 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         meta = run_path / "meta.json"
         key = {"scene": scene.name, "scene_hash": scene.hash, "seed": seed, "pairs": pairs, "time_limit": time_limit,
                "fmm_cells": fmm_cells}
-        old = json.loads(meta.read_text()) if meta.is_file() else key
+        old = read_json_object(meta, PcDrakeError, "benchmark run settings") if meta.is_file() else key
         if scene.dof > FMM_MAX_DOF:  # no FMM grid on this scene: its size cannot change a result
             old = {**old, "fmm_cells": fmm_cells}
         if old != key:
-            raise PcDrakeError(f"{run_path} holds a run with other settings ({meta.read_text().strip()}); "
+            raise PcDrakeError(f"{run_path} holds a run with other settings ({json.dumps(old)}); "
                                "use another --run-dir")
-        meta.write_text(json.dumps(key))
+        write_json_atomic(meta, key)
     # What the other methods contribute, gathered (and checked) before any planning: what earlier
     # calls stored in the run folder for the same pairs, then the reused table's records.
     stored = _stored_runs(run_path, n_eval, exclude=methods) if run_path is not None else {}
@@ -289,8 +303,8 @@ def _stored_runs(run_path: Path, n_eval: int, exclude: list[str]) -> dict:
     out = {}
     for f in sorted(run_path.glob("*.json")):
         if f.stem in METHODS and f.stem not in exclude:
-            data = json.loads(f.read_text())
-            if data.get("unavailable") or len(data["records"]) >= n_eval:
+            data = _read_run_record(f)
+            if data is not None and (data.get("unavailable") or len(data["records"]) >= n_eval):
                 data["records"] = data["records"][:n_eval]
                 out[f.stem] = data
     return out

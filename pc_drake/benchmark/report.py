@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
+
+from pc_drake.files import write_text_atomic
 
 __all__ = ["write_report"]
 
@@ -18,8 +19,6 @@ def write_report(out, lines: list[str], rows: list[dict], *, quiet: bool = False
     out.parent.mkdir(parents=True, exist_ok=True)
     for suffix, text in ((".md", "\n".join(lines) + "\n"),
                          (".json", json.dumps({"machine": machine_info(), "rows": rows}, indent=1))):
-        tmp = out.with_suffix(suffix + ".tmp")  # whole files only: a copy beside it may read them
-        tmp.write_text(text)
-        os.replace(tmp, out.with_suffix(suffix))
+        write_text_atomic(out.with_suffix(suffix), text)  # whole files only: a copy beside it may read them
     if not quiet:
         print("\n".join(lines))

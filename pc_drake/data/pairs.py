@@ -14,11 +14,13 @@ import hashlib
 import json
 from dataclasses import asdict, dataclass
 from typing import Callable
+from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from pc_drake.errors import SceneError
+from pc_drake.files import atomic_path, read_cache
 from pc_drake.paths import cache_dir
 
 __all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source"]
@@ -70,13 +72,21 @@ def _speeds(source, scene, x: np.ndarray, bar) -> np.ndarray:
     return np.concatenate(out)
 
 
+def _read_pairs(path: Path) -> "PairData":
+    with np.load(path, allow_pickle=False) as data:
+        out = PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"])
+    if not (out.xs.shape == out.xg.shape and out.xs.ndim == 2 and len(out.speed_s) == len(out.speed_g) == len(out.xs)):
+        raise ValueError("arrays of inconsistent shapes")
+    return out
+
+
 def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cache: bool = True,
                    progress: bool = True) -> PairData:
     """Sample pairs and their speeds (cached under ``~/.cache/pc_drake/pairs``)."""
     path = cache_dir("pairs") / f"{scene.name}-{config.key(scene.hash)}.npz"
-    if use_cache and path.exists():
-        with np.load(path) as data:
-            return PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"])
+    cached = read_cache(path, _read_pairs, "training-data cache") if use_cache else None
+    if cached is not None:
+        return cached
     source = speed_source or exact_speed_source(scene)
     rng = np.random.default_rng(config.seed)
     n, dof = config.num_pairs, scene.dof
@@ -120,7 +130,6 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
     bar.close()
     data = PairData(xs.astype(np.float32), xg.astype(np.float32), ss.astype(np.float32), sg.astype(np.float32))
     if use_cache:
-        tmp = path.with_suffix(".tmp.npz")
-        np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g)
-        tmp.replace(path)
+        with atomic_path(path) as tmp:  # a unique name: concurrent writers each finish
+            np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g)
     return data

@@ -31,7 +31,8 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 from tqdm.auto import tqdm
 
-from pc_drake.errors import PcDrakeError
+from pc_drake.errors import PcDrakeError, first_line
+from pc_drake.files import atomic_path
 
 __all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
            "default_roadmap_path"]
@@ -222,13 +223,11 @@ def _speeds_with_progress(scene, q: np.ndarray, progress: bool, chunk: int = 500
 def save_roadmap(roadmap: Roadmap, path: str | Path) -> Path:
     """Write ``roadmap`` to ``path`` (.npz) atomically."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{time.time_ns()}.tmp.npz")
     # node positions in full precision: they are the configurations whose edges were checked
-    np.savez_compressed(tmp, q=roadmap.q.astype(np.float64), edges=roadmap.edges.astype(np.int32),
-                        cost=roadmap.cost.astype(np.float64), speed=roadmap.speed.astype(np.float32),
-                        info=np.frombuffer(json.dumps(roadmap.info).encode(), dtype=np.uint8))
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        np.savez_compressed(tmp, q=roadmap.q.astype(np.float64), edges=roadmap.edges.astype(np.int32),
+                            cost=roadmap.cost.astype(np.float64), speed=roadmap.speed.astype(np.float32),
+                            info=np.frombuffer(json.dumps(roadmap.info).encode(), dtype=np.uint8))
     return path
 
 
@@ -243,7 +242,7 @@ def load_roadmap(path: str | Path, scene) -> Roadmap:
             speed = np.asarray(data["speed"], float)
             info = json.loads(bytes(data["info"]).decode())
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same one-line error
-        raise RoadmapError(f"cannot read roadmap {path}: {type(exc).__name__}: {str(exc).splitlines()[0][:160] if str(exc) else ''}") from None
+        raise RoadmapError(f"cannot read roadmap {path}: {type(exc).__name__}: {first_line(exc, 160)}") from None
     if not isinstance(info, dict) or info.get("format") != FORMAT:
         raise RoadmapError(f"{path} is not a pc_drake roadmap")
     if info.get("scene_hash") != scene.hash:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_drake.errors import PcDrakeError
 from pc_drake.scene.viewer import draw_ghost, end_effector_points, make_meshcat, save_html
 
 __all__ = ["make_meshcat", "end_effector_points", "draw_ghost", "draw_execution", "record_execution", "save_html"]

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from pc_drake.errors import CheckpointError, ConfigurationError, first_line
+from pc_drake.errors import CheckpointError, first_line
 from pc_drake.files import atomic_path, load_tensors, write_json_atomic
 from pc_drake.paths import MODELS_DIR
 from pc_drake.sadf.field import ArticulatedSADF

@@ -19,6 +19,7 @@ import shutil
 from pathlib import Path
 
 from pc_drake.errors import SceneError
+from pc_drake.files import write_text_atomic
 from pc_drake.paths import MODELS_DIR, cache_dir
 
 __all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map", "original_asset"]
@@ -98,7 +99,7 @@ def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
             tmp = (dst / rel).with_suffix(f".{os.getpid()}.tmp")
             shutil.copyfile(path, tmp)
             tmp.replace(dst / rel)
-    stamp.write_text(version)
+    write_text_atomic(stamp, version)
     return dst_root
 
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pc_drake.files import write_text_atomic
+
 __all__ = ["make_meshcat", "SceneViewer", "draw_ghost", "end_effector_points", "save_html"]
 
 
@@ -143,8 +145,7 @@ def save_html(meshcat, path: str | Path) -> Path:
 
     path = Path(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(meshcat.StaticHtml())
+        write_text_atomic(path, meshcat.StaticHtml())
     except OSError as exc:
         raise PcDrakeError(f"cannot write {path}: {exc.strerror or exc}") from None
     return path
