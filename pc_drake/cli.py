@@ -315,9 +315,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train a time field (pc, ntfields or pntfields)")
     p.add_argument("scene")
     p.add_argument("--method", default="pc", choices=["pc", "ntfields", "pntfields"])
-    p.add_argument("--minutes", type=float, help="wall-clock budget")
+    p.add_argument("--minutes", type=float, help="wall-clock budget of the roadmap and the fitting (data "
+                   "generation comes on top); with --resume the total, the time already trained included")
     p.add_argument("--steps", type=int, help="optimizer steps (upper bound with --minutes)")
-    p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint")
+    p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint (a checkpoint "
+                   "is written every 2 minutes, and at least ten times within a --minutes budget)")
     p.add_argument("--batch-size", type=int)
     p.add_argument("--pairs", type=int, help="number of training pairs")
     p.add_argument("--seed", type=int)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from dataclasses import asdict, dataclass
 from typing import Callable
 from pathlib import Path
@@ -64,15 +65,7 @@ def exact_speed_source(scene) -> Callable[[np.ndarray], np.ndarray]:
     return lambda q: scene.speed(q)
 
 
-def _speeds(source, scene, x: np.ndarray, bar) -> np.ndarray:
-    out = []
-    for chunk in np.array_split(x, max(1, int(np.ceil(len(x) / _CHUNK)))):
-        out.append(source(scene.from_normalized(chunk)))
-        bar.update(len(chunk))
-    return np.concatenate(out)
-
-
-def _read_pairs(path: Path) -> "PairData":
+def _read_pairs(path: Path) -> PairData:
     with np.load(path, allow_pickle=False) as data:
         out = PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"])
     if not (out.xs.shape == out.xg.shape and out.xs.ndim == 2 and len(out.speed_s) == len(out.speed_g) == len(out.xs)):
@@ -80,39 +73,88 @@ def _read_pairs(path: Path) -> "PairData":
     return out
 
 
+class _Chunks:
+    """Finished chunks of speed queries saved under ``folder`` (each file whole), so a killed
+    generation resumes where it stopped; without a folder nothing is saved."""
+
+    def __init__(self, folder: Path | None):
+        self.folder = folder
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+
+    def get(self, name: str, compute: Callable[[], dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        if self.folder is None:
+            return compute()
+        path = self.folder / f"{name}.npz"
+
+        def reader(p: Path) -> dict[str, np.ndarray]:
+            with np.load(p, allow_pickle=False) as data:
+                return {k: data[k] for k in data.files}
+
+        stored = read_cache(path, reader, "training-data chunk")
+        if stored is not None:
+            return stored
+        out = compute()
+        try:
+            with atomic_path(path) as tmp:
+                np.savez(tmp, **out)
+        except OSError:  # a concurrent generation of the same data finished and removed the folder
+            pass
+        return out
+
+
+def _speeds(source, scene, x: np.ndarray, bar) -> np.ndarray:
+    out = []
+    for chunk in np.array_split(x, max(1, int(np.ceil(len(x) / _CHUNK)))):
+        out.append(source(scene.from_normalized(chunk)))
+        bar.update(len(chunk))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
 def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cache: bool = True,
                    progress: bool = True) -> PairData:
-    """Sample pairs and their speeds (cached under ``~/.cache/pc_drake/pairs``)."""
+    """Sample pairs and their speeds (cached under ``~/.cache/pc_drake/pairs``).
+
+    The speed queries run in chunks of 20,000 configurations, each chunk drawn from its own seed
+    and saved as it finishes (beside the cache, in ``<key>.partial/``): a generation that is
+    killed resumes at its first unfinished chunk and gives the same data as one that was not.
+    """
     path = cache_dir("pairs") / f"{scene.name}-{config.key(scene.hash)}.npz"
     cached = read_cache(path, _read_pairs, "training-data cache") if use_cache else None
     if cached is not None:
         return cached
+    chunks = _Chunks(path.with_suffix(".partial") if use_cache else None)
     source = speed_source or exact_speed_source(scene)
-    rng = np.random.default_rng(config.seed)
     n, dof = config.num_pairs, scene.dof
     s_low, s_high = scene.speed_range()
     n_near = int(round(config.near_fraction * n))
     bar = tqdm(total=None, desc=f"speeds {scene.name}", unit="cfg", disable=not progress, smoothing=0.1)
-    near_x, near_s = [], []
-    have = 0
-    for _ in range(1000):
-        if have >= n_near:
-            break
-        cand = rng.random((max(_CHUNK, 2 * (n_near - have)), dof)) - 0.5
+
+    def near_chunk(k: int) -> dict[str, np.ndarray]:
+        cand = np.random.default_rng([config.seed, 1, k]).random((_CHUNK, dof)) - 0.5
         sp = _speeds(source, scene, cand, bar)
         keep = (sp > s_low + 1e-6) & (sp < s_high - 1e-6)
-        near_x.append(cand[keep])
-        near_s.append(sp[keep])
-        have += int(keep.sum())
+        return {"x": cand[keep], "s": sp[keep]}
+
+    near_x, near_s, have = [], [], 0
+    max_chunks = max(1000, int(np.ceil(50 * n_near / _CHUNK)))
+    for k in range(max_chunks):
+        if have >= n_near:
+            break
+        part = chunks.get(f"near_{k:05d}", lambda k=k: near_chunk(k))
+        near_x.append(part["x"])
+        near_s.append(part["s"])
+        have += len(part["x"])
     if have < n_near:
         raise SceneError(f"scene {scene.name!r}: too few configurations lie between d_min and d_max from the "
                          f"obstacles ({have} of {n_near} wanted); lower data.near_fraction")
     xs_near = np.concatenate(near_x)[:n_near] if near_x else np.zeros((0, dof))
-    ss_near = np.concatenate(near_s)[:n_near]
-    xs_uni = rng.random((n - n_near, dof)) - 0.5
-    ss_uni = _speeds(source, scene, xs_uni, bar) if len(xs_uni) else np.zeros(0)
+    ss_near = np.concatenate(near_s)[:n_near] if near_s else np.zeros(0)
+    xs_uni = np.random.default_rng([config.seed, 2]).random((n - n_near, dof)) - 0.5
+    ss_uni = _chunked_speeds(chunks, "uniform", source, scene, xs_uni, bar)
     xs = np.concatenate([xs_near, xs_uni])
     ss = np.concatenate([ss_near, ss_uni])
+    rng = np.random.default_rng([config.seed, 3])
     order = rng.permutation(n)
     xs, ss = xs[order], ss[order]
     # goals: s + unit direction * U(0,1) * diagonal, resampled until inside the box
@@ -126,10 +168,20 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
         ok = np.all(np.abs(cand) <= 0.5, axis=1)
         xg[todo[ok]] = cand[ok]
         todo = todo[~ok]
-    sg = _speeds(source, scene, xg, bar)
+    sg = _chunked_speeds(chunks, "goal", source, scene, xg, bar)
     bar.close()
     data = PairData(xs.astype(np.float32), xg.astype(np.float32), ss.astype(np.float32), sg.astype(np.float32))
     if use_cache:
         with atomic_path(path) as tmp:  # a unique name: concurrent writers each finish
             np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g)
+        shutil.rmtree(chunks.folder, ignore_errors=True)
     return data
+
+
+def _chunked_speeds(chunks: _Chunks, name: str, source, scene, x: np.ndarray, bar) -> np.ndarray:
+    """Speeds at ``x`` computed (or resumed) chunk by chunk."""
+    out = []
+    for k, start in enumerate(range(0, len(x), _CHUNK)):
+        part = x[start:start + _CHUNK]
+        out.append(chunks.get(f"{name}_{k:05d}", lambda part=part: {"s": _speeds(source, scene, part, bar)})["s"])
+    return np.concatenate(out) if out else np.zeros(0)

@@ -238,6 +238,15 @@ class Trainer:
             "constraint_stats": self.constraint_stats, "data_seconds": self.data_seconds,
         }
 
+    @property
+    def checkpoint_interval_s(self) -> float:
+        """Seconds between checkpoints: ``checkpoint_minutes``, and at most a tenth of a wall-clock
+        budget (not under 10 s), so a short run killed midway loses at most a tenth of it."""
+        interval = 60.0 * float(self.config.checkpoint_minutes)
+        if self.config.minutes is not None:
+            interval = min(interval, max(10.0, 6.0 * float(self.config.minutes)))
+        return interval
+
     def save_checkpoint(self) -> None:
         with atomic_path(self.checkpoint_path) as tmp:
             torch.save(self.state(), tmp)
@@ -360,7 +369,7 @@ class Trainer:
                 break
             if stop_at is not None and self.step >= stop_at:
                 break
-            if time.perf_counter() - last_ckpt > c.checkpoint_minutes * 60.0:
+            if time.perf_counter() - last_ckpt > self.checkpoint_interval_s:
                 self.save_checkpoint()
                 last_ckpt = time.perf_counter()
         bar.close()
