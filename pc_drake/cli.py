@@ -16,6 +16,9 @@ import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.files import write_json_atomic, write_text_atomic
+from pc_drake.settings import COUNT, NON_NEGATIVE_INT, POSITIVE, cli_type
+
+_COUNT, _SEED, _NON_NEGATIVE_INT, _POSITIVE = cli_type(COUNT), cli_type(NON_NEGATIVE_INT), cli_type(NON_NEGATIVE_INT), cli_type(POSITIVE)
 
 __all__ = ["main", "parse_vector", "COMMANDS"]
 
@@ -70,7 +73,11 @@ def _cmd_scenes(args) -> int:
 
 @command("check")
 def _cmd_check(args) -> int:
+    from pc_drake.training.config import METHODS as TRAINING_METHODS, train_config_for
+
     scene = _scene(args)
+    for method in TRAINING_METHODS:  # the scene file's training: section, as `train` would read it
+        train_config_for(scene, method)
     q = scene.validate_q(parse_vector(args.q), name="--q")
     clear = scene.clearance(q)
     result = {
@@ -219,9 +226,7 @@ def _cmd_train_sadf(args) -> int:
     config = SADFTrainConfig()
     for key in ("configs", "steps", "minutes", "threads", "seed"):
         value = getattr(args, key)
-        if value is not None:
-            if value <= 0 and key != "seed":
-                raise ConfigurationError(f"--{key} must be positive")
+        if value is not None:  # checked by argparse (pc_drake.settings)
             setattr(config, key, value)
     if args.out is not None and not str(args.out).endswith(".pt"):
         raise ConfigurationError(f"--out must name a .pt file, got {args.out!r}")
@@ -315,18 +320,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train a time field (pc, ntfields or pntfields)")
     p.add_argument("scene")
     p.add_argument("--method", default="pc", choices=["pc", "ntfields", "pntfields"])
-    p.add_argument("--minutes", type=float, help="wall-clock budget of the roadmap and the fitting (data "
+    p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
                    "generation comes on top); with --resume the total, the time already trained included")
-    p.add_argument("--steps", type=int, help="optimizer steps (upper bound with --minutes)")
+    p.add_argument("--steps", type=_COUNT, help="optimizer steps (upper bound with --minutes)")
     p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint (a checkpoint "
                    "is written every 2 minutes, and at least ten times within a --minutes budget)")
-    p.add_argument("--batch-size", type=int)
-    p.add_argument("--pairs", type=int, help="number of training pairs")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--batch-size", type=_COUNT)
+    p.add_argument("--pairs", type=_COUNT, help="number of training pairs")
+    p.add_argument("--seed", type=_SEED)
     p.add_argument("--out", help="model file (default models/<scene>/<method>.pt)")
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
-    p.add_argument("--threads", type=int, help="CPU threads for torch (default 2)")
+    p.add_argument("--threads", type=_COUNT, help="CPU threads for torch (default 2)")
     p.add_argument("--speeds", choices=["exact", "points", "sadf"], default="exact",
                    help="distance behind the training speeds: Drake's exact clearance (default), the "
                         "environment's exact distance at 32 surface points per link, or the learned SADF")
@@ -338,9 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("roadmap", help="build the scene's roadmap (the planner's roadmap tier; training builds it too)")
     p.add_argument("scene")
-    p.add_argument("--nodes", type=int, help="starting node count (default 1,000 per joint; doubles while that "
+    p.add_argument("--nodes", type=_NON_NEGATIVE_INT, help="starting node count (default 1,000 per joint; doubles while that "
                    "merges components)")
-    p.add_argument("--max-nodes", type=int, help="node cap of the doubling (default 24,000)")
+    p.add_argument("--max-nodes", type=_COUNT, help="node cap of the doubling (default 24,000)")
     p.add_argument("--out", help="roadmap file (default models/<scene>/roadmap.npz)")
 
     p = sub.add_parser("plan", help="plan one query with a trained time field")
@@ -358,11 +363,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("train-sadf", help="train the scene's shape-aware distance field (learned clearance)")
     p.add_argument("scene")
-    p.add_argument("--configs", type=int, help="training configurations (default 12000)")
-    p.add_argument("--steps", type=int)
-    p.add_argument("--minutes", type=float)
-    p.add_argument("--threads", type=int)
-    p.add_argument("--seed", type=int)
+    p.add_argument("--configs", type=_COUNT, help="training configurations (default 12000)")
+    p.add_argument("--steps", type=_COUNT)
+    p.add_argument("--minutes", type=_POSITIVE)
+    p.add_argument("--threads", type=_COUNT)
+    p.add_argument("--seed", type=_SEED)
     p.add_argument("--out", help="model file (default models/<scene>/sadf.pt)")
 
     p = sub.add_parser("demo", help="plan, time, simulate and record a tour of goals (shipped model)")
@@ -380,16 +385,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene")
     p.add_argument("--methods", nargs="+", help="comma/space separated, default all: rrt_star rrt_connect "
                    "lazy_prm_star fmm ntfields pntfields pc_noadapt pc")
-    p.add_argument("--pairs", type=int, default=100)
-    p.add_argument("--seed", type=int, default=12345)
-    p.add_argument("--time-limit", type=float, default=5.0, help="seconds per query for the sampling planners")
-    p.add_argument("--first", type=int, help="plan only the first K of the --pairs pairs (for slow methods: "
+    p.add_argument("--pairs", type=_COUNT, default=100)
+    p.add_argument("--seed", type=_SEED, default=12345)
+    p.add_argument("--time-limit", type=_POSITIVE, default=5.0, help="seconds per query for the sampling planners")
+    p.add_argument("--first", type=_COUNT, help="plan only the first K of the --pairs pairs (for slow methods: "
                    "RRT* spends its whole time limit on every query)")
     p.add_argument("--reuse", metavar="TABLE.json", help="carry the other methods over from an earlier --json result "
                    "of the same scene, pairs, seed and time limit (add or rerun one method alone)")
     p.add_argument("--run-dir", help="where per-method records go (resume/merge); default "
                    "runs/bench/<scene>-n<pairs>-s<seed>-t<limit>")
-    p.add_argument("--threads", type=int, default=1, help="torch threads of the neural planners (default 1, so "
+    p.add_argument("--threads", type=_COUNT, default=1, help="torch threads of the neural planners (default 1, so "
                    "that two benchmark processes can share two cores)")
     p.add_argument("--json")
     p.add_argument("--markdown")
@@ -409,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     # "-0.1,0.2" would read as an option: a leading space keeps it a value (parse_vector strips it)
-    argv = [" " + a if re.match(r"^-\.?\d", a) else a for a in argv]
+    argv = [" " + a if re.match(r"^-(\.?\d|inf|infinity|nan)", a, re.I) else a for a in argv]
     args = parser.parse_args(argv)
     try:
         return COMMANDS[args.command](args)

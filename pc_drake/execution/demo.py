@@ -11,6 +11,7 @@ import numpy as np
 from pc_drake.execution.playback import record_execution, save_html
 from pc_drake.execution.simulation import ExecutionReport, SimulationConfig, build_execution
 from pc_drake.execution.timing import TimingConfig
+from pc_drake.errors import SceneError
 from pc_drake.execution.tours import load_tour
 
 __all__ = ["DemoResult", "run_demo", "DEFAULT_SCENE"]
@@ -54,7 +55,13 @@ def run_demo(scene=DEFAULT_SCENE, *, goals=None, q_start=None, html: str | Path 
     planner = TimeFieldPlanner.load(scene, method, path=model)
     tour = None
     if goals is None or q_start is None:
-        tour = load_tour(scene)
+        try:
+            tour = load_tour(scene)
+        except SceneError:
+            if goals is None:
+                raise
+            raise SceneError(f"scene {scene.name!r} has no demo tour to take the start from; pass --start "
+                             "(q_start) with the goals") from None
     goals = tour.goals if goals is None else np.atleast_2d(scene.validate_q(goals, name="goal"))
     q_start = tour.q_start if q_start is None else scene.validate_q(q_start, name="start")
     if meshcat is None and html is not None:

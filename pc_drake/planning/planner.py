@@ -18,6 +18,7 @@ import torch
 
 from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, load_roadmap
 from pc_drake.errors import ConfigurationError
+from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, POSITIVE, check, check_fields
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.descent import bidirectional_descent
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
@@ -79,6 +80,24 @@ class PlannerConfig:
     """Also route a descent whose path collides through the roadmap before the paper's rounds (the
     rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
     follow the roadmap instead of the field."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ``ConfigurationError`` (one line) on a setting no planner can use."""
+        check_fields(self, {"alpha": POSITIVE, "tol": POSITIVE, "max_iters": COUNT, "patience": COUNT,
+                            "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
+                            "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
+                            "numpy_max_batch": COUNT}, "PlannerConfig.")
+        try:
+            rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]
+        except (TypeError, ValueError):
+            rounds = None
+        if rounds is None:
+            raise ConfigurationError(f"PlannerConfig.rounds must be [candidates >= 1, radius > 0] pairs, got {self.rounds!r}")
+        if self.backend not in ("auto", "torch", "numpy"):
+            raise ConfigurationError(f"PlannerConfig.backend must be 'auto', 'torch' or 'numpy', got {self.backend!r}")
 
     @classmethod
     def paper(cls, **overrides) -> "PlannerConfig":
@@ -188,14 +207,13 @@ class TimeFieldPlanner:
         for p in self.model.parameters():
             p.requires_grad_(False)
         self.config = config or PlannerConfig()
+        self.config.validate()  # also when a setting was changed after construction
         self.oracle = oracle or ExactOracle(scene)
         self.manifest = manifest or {}
         self.device = torch.device(device)
         self.rng = np.random.default_rng(self.config.seed)
         # its own stream, so the paper's rounds draw the same candidates with or without it
         self.global_rng = np.random.default_rng([self.config.seed, 1])
-        if self.config.backend not in ("auto", "torch", "numpy"):
-            raise ConfigurationError(f"backend must be 'auto', 'torch' or 'numpy', got {self.config.backend!r}")
         self._numpy_field = None
         if roadmap is not None and roadmap.scene_hash != scene.hash:
             raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "

@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from pc_drake.errors import CheckpointError, first_line
 from pc_drake.files import atomic_path, load_tensors, write_json_atomic
+from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, check_fields
 from pc_drake.paths import MODELS_DIR
 from pc_drake.sadf.field import ArticulatedSADF
 from pc_drake.sadf.model import SADFConfig, SADFNet
@@ -54,6 +55,13 @@ class SADFTrainConfig:
     threads: int = 2
     seed: int = 0
     model: SADFConfig = field(default_factory=SADFConfig)
+
+    def validate(self) -> None:
+        """Raise ``ConfigurationError`` (one line) on a setting no training can use."""
+        check_fields(self, {"configs": COUNT, "point_configs": NON_NEGATIVE_INT, "influence": POSITIVE, "steps": COUNT,
+                            "minutes": OPTIONAL_POSITIVE, "batch": COUNT, "lr": POSITIVE, "lambda_d": NON_NEGATIVE,
+                            "near_weight": NON_NEGATIVE, "encoder_steps": NON_NEGATIVE_INT, "eval_configs": COUNT,
+                            "threads": COUNT, "seed": NON_NEGATIVE_INT}, "SADF settings: ")
 
 
 def default_sadf_path(scene_name: str) -> Path:
@@ -175,6 +183,7 @@ def train_sadf(scene, config: SADFTrainConfig | None = None, *, out: str | Path 
     from pc_drake.training.trainer import git_commit, machine_info
 
     config = config or SADFTrainConfig()
+    config.validate()
     torch.set_num_threads(config.threads)
     rng = np.random.default_rng(config.seed)
     t_start = time.perf_counter()

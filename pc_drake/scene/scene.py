@@ -24,6 +24,7 @@ import numpy as np
 
 from pc_drake.errors import ConfigurationError, SceneError
 from pc_drake.paths import SYSTEMS_DIR
+from pc_drake.settings import NON_NEGATIVE_INT, check
 from pc_drake.scene.assets import configure_package_map
 from pc_drake.scene.config import SceneConfig, dump_directives, load_scene_config
 
@@ -325,9 +326,12 @@ class Scene:
     def validate_q(self, q, *, name: str = "configuration", check_limits: bool = True) -> np.ndarray:
         """Return ``q`` as a float array ``(dof,)`` or ``(B, dof)`` or raise ``ConfigurationError``."""
         try:
-            arr = np.asarray(q, dtype=float)
+            raw = np.asarray(q)
+            if raw.dtype.kind not in "biuf":  # complex, strings, objects: no silent cast to float
+                raise TypeError
+            arr = raw.astype(float)
         except (TypeError, ValueError):
-            raise ConfigurationError(f"{name} must be numbers, got {q!r}") from None
+            raise ConfigurationError(f"{name} must be real numbers, got {str(q)[:80]!r}") from None
         if arr.ndim not in (1, 2) or arr.shape[-1] != self.dof:
             raise ConfigurationError(f"{name} must have {self.dof} values for scene {self.name!r}, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
@@ -476,10 +480,14 @@ class Scene:
 
     def sample_uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` configurations uniform in the planning box, shape ``(n, dof)``."""
+        check("number of configurations", n, NON_NEGATIVE_INT)
         return self.q_min + rng.random((n, self.dof)) * self.q_span
 
     def sample_free(self, n: int, rng: np.random.Generator, *, max_tries: int = 200) -> np.ndarray:
         """``n`` free configurations, uniform over the free part of the planning box."""
+        check("number of configurations", n, NON_NEGATIVE_INT)
+        if n == 0:
+            return np.zeros((0, self.dof))
         out: list[np.ndarray] = []
         have = 0
         for _ in range(max_tries):
@@ -493,6 +501,7 @@ class Scene:
 
     def sample_pairs(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """``n`` random (start, goal) pairs of free configurations, each ``(n, dof)``."""
+        check("number of pairs", n, NON_NEGATIVE_INT)
         both = self.sample_free(2 * n, rng)
         return both[:n], both[n:]
 

@@ -8,8 +8,10 @@ from dataclasses import asdict, dataclass, field
 from pc_drake.data.anchors import AnchorConfig
 from pc_drake.data.pairs import PairDataConfig
 from pc_drake.data.roadmap import RoadmapConfig
-from pc_drake.errors import PcDrakeError
+from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.model.time_field import TimeFieldConfig
+from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE,
+                               check_fields)
 
 __all__ = ["TrainConfig", "METHODS", "train_config_for"]
 
@@ -140,31 +142,30 @@ def _coerce(current, value, where: str):
             if isinstance(value, bool):
                 raise ValueError
             return float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise PcDrakeError(f"{where}: expected a {type(current).__name__}, got {value!r}") from None
     return value
 
 
-def _validate(c: TrainConfig) -> None:
-    checks = [
-        (c.steps > 0, "steps must be positive"), (c.batch_size > 0, "batch_size must be positive"),
-        (c.minutes is None or c.minutes > 0, "minutes must be positive"), (c.lr > 0, "lr must be positive"),
-        (c.block_steps > 0, "block_steps must be positive"), (c.threads > 0, "threads must be positive"),
-        (c.constraint_batch > 0, "constraint_batch must be positive"),
-        (c.waypoint_max_steps > 0, "waypoint_max_steps must be positive"),
-        (0.0 <= c.constraint_start <= 1.0, "constraint_start must lie in [0, 1]"),
-        (c.eval_pairs > 0, "eval_pairs must be positive"), (c.data.num_pairs > 0, "data.num_pairs must be positive"),
-        (0.0 < c.data.near_fraction <= 1.0, "data.near_fraction must lie in (0, 1]"),
-        (c.model.width > 0, "model.width must be positive"),
-        (c.anchor_weight >= 0, "anchor_weight must not be negative"), (c.anchor_batch > 0, "anchor_batch must be positive"),
-        (c.anchor_slack >= 0, "anchor_slack must not be negative"), (c.anchors.pairs > 0, "anchors.pairs must be positive"),
-        (c.anchors.sources > 0, "anchors.sources must be positive"),
-        (0.0 <= c.anchors.detour_share <= 1.0, "anchors.detour_share must lie in [0, 1]"),
+_RULES = {
+    "steps": COUNT, "batch_size": COUNT, "minutes": OPTIONAL_POSITIVE, "lr": POSITIVE, "lr_min": NON_NEGATIVE,
+    "weight_decay": NON_NEGATIVE, "warmup_steps": NON_NEGATIVE_INT, "lambda_m": NON_NEGATIVE, "lambda_o": NON_NEGATIVE,
+    "block_steps": COUNT, "threads": COUNT, "constraint_batch": COUNT, "waypoint_max_steps": COUNT,
+    "constraint_start": FRACTION, "eval_pairs": COUNT, "rollback_ratio": POSITIVE, "checkpoint_minutes": POSITIVE,
+    "seed": NON_NEGATIVE_INT, "data.num_pairs": COUNT, "data.seed": NON_NEGATIVE_INT, "model.width": COUNT,
+    "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
+    "anchors.sources": COUNT, "anchors.detour_share": FRACTION,
+}
+"""What each numeric training setting must be (``pc_drake.settings``)."""
 
-    ]
-    for ok, message in checks:
-        if not ok:
-            raise PcDrakeError(f"training settings: {message}")
+
+def _validate(c: TrainConfig) -> None:
+    try:
+        check_fields(c, _RULES)
+    except ConfigurationError as exc:
+        raise PcDrakeError(f"training settings: {exc}") from None
+    if not 0.0 < c.data.near_fraction <= 1.0:
+        raise PcDrakeError(f"training settings: data.near_fraction must lie in (0, 1], got {c.data.near_fraction!r}")
     from pc_drake.data.roadmap import RoadmapError
 
     try:
