@@ -73,6 +73,7 @@ def _cmd_scenes(args) -> int:
 
 @command("check")
 def _cmd_check(args) -> int:
+    from pc_drake.scene.margin import margin_guarantee
     from pc_drake.training.config import METHODS as TRAINING_METHODS, train_config_for
 
     scene = _scene(args)
@@ -89,6 +90,7 @@ def _cmd_check(args) -> int:
         "self_clearance_m": float(clear.self[0]),
         "d_min_m": scene.d_min,
         "speed": float(scene.speed(q)[0]),
+        "margin": margin_guarantee(scene).to_dict(),
     }
     if args.json:
         print(json.dumps(result, indent=2))

@@ -526,7 +526,11 @@ class Scene:
         return np.concatenate(pieces), np.concatenate(segs)
 
     def check_path(self, path, resolution: float | None = None) -> PathCheck:
-        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``)."""
+        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``).
+
+        Every sample must be free (no self-contact, ``d_min`` from the environment); between samples
+        the clearance is at least ``pc_drake.scene.margin.margin_guarantee(scene).clearance``.
+        """
         path = self.validate_q(np.atleast_2d(path), name="path", check_limits=False)
         samples, segs = self.densify(path, resolution)
         free = self.is_free(samples)
