@@ -130,3 +130,20 @@ def test_killed_benchmark_keeps_its_saved_records(env, tmp_path):
     resumed = run_benchmark("arm4_crafted", ["pc_noadapt"], pairs=60, seed=4, run_dir=run_dir, progress=False)
     records = resumed["methods"]["pc_noadapt"]["records"]
     assert len(records) == 60 and records[: len(kept)] == kept  # the saved records were kept, not re-planned
+
+
+def test_two_processes_writing_the_same_cache_both_finish(arm4, env, tmp_path, monkeypatch):
+    """The pair cache (and everything written through pc_drake.files) uses a unique temporary name:
+    two generations of the same data at once both finish, and the cache is whole."""
+    from pc_drake.data import PairDataConfig, generate_pairs
+
+    code = ("from pc_drake.scene import Scene; from pc_drake.data import PairDataConfig, generate_pairs; "
+            "generate_pairs(Scene.load('arm4_crafted'), PairDataConfig(num_pairs=20000, seed=21), progress=False)")
+    procs = [_start(code, env) for _ in range(2)]
+    for proc in procs:
+        assert proc.wait(timeout=300) == 0, proc.stderr.read().decode()[-2000:]
+    monkeypatch.setenv("PC_DRAKE_CACHE", env["PC_DRAKE_CACHE"])
+    data = generate_pairs(arm4, PairDataConfig(num_pairs=20000, seed=21), progress=False,
+                          speed_source=lambda q: pytest.fail("the cache was not whole"))
+    assert len(data) == 20000
+    assert [p.name for p in (tmp_path / "cache" / "pairs").iterdir() if p.name.startswith(".")] == []
