@@ -211,11 +211,13 @@ def _cmd_roadmap(args) -> int:
     if args.out is not None and not str(args.out).endswith(".npz"):
         raise PcDrakeError(f"--out must name a .npz file, got {args.out!r}")
     config = RoadmapConfig(**({"nodes": args.nodes} if args.nodes else {}),
-                           **({"max_nodes": args.max_nodes} if args.max_nodes else {}))
+                           **({"max_nodes": args.max_nodes} if args.max_nodes else {}), minutes=args.minutes)
     roadmap = build_roadmap(scene, config)
     path = save_roadmap(roadmap, args.out or default_roadmap_path(scene.name))
     info = roadmap.info
-    print(f"wrote {path}: {info['nodes']} nodes, {info['edges']} free edges, {info['components']} components "
+    unchecked = f" ({info['unchecked_edges']} not checked yet: the planner checks them when used)" if info[
+        "unchecked_edges"] else ""
+    print(f"wrote {path}: {info['nodes']} nodes, {info['edges']} edges{unchecked}, {info['components']} components "
           f"(largest {100 * info['largest_component_share']:.1f} % of the nodes), {info['build_s']:.0f} s")
     return 0
 
@@ -348,6 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nodes", type=_NON_NEGATIVE_INT, help="starting node count (default 1,000 per joint; doubles while that "
                    "merges components)")
     p.add_argument("--max-nodes", type=_COUNT, help="node cap of the doubling (default 24,000)")
+    p.add_argument("--minutes", type=_POSITIVE, help="budget of the edge checks (default none); the edges left "
+                   "unchecked are checked by the planner when a route first uses them")
     p.add_argument("--out", help="roadmap file (default models/<scene>/roadmap.npz)")
 
     p = sub.add_parser("plan", help="plan one query with a trained time field")

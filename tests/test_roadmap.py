@@ -176,3 +176,64 @@ def test_detour_share_draws_the_pairs_across_walls(roadmap):
     detour = roadmap_anchors(roadmap, AnchorConfig(pairs=2000, sources=20, seed=3, detour_share=1.0), progress=False)
     assert len(detour) == 2000
     assert mean_detour(detour) > mean_detour(uniform)
+
+
+@pytest.fixture(scope="module")
+def lazy_roadmap(cluttered):
+    """The same recipe with an edge-check budget too small to check them all (checked in chunks of
+    200, so that the budget cuts the first stage on any machine)."""
+    import pc_drake.data.roadmap as module
+
+    chunk, module._EDGE_CHUNK = module._EDGE_CHUNK, 200
+    try:
+        return build_roadmap(cluttered, RoadmapConfig(nodes=400, max_nodes=800, seed=1, minutes=0.0015),
+                             progress=False)
+    finally:
+        module._EDGE_CHUNK = chunk
+
+
+def test_a_budget_leaves_edges_unchecked_and_stops_growing(lazy_roadmap, tmp_path, cluttered):
+    rm = lazy_roadmap
+    assert 0 < rm.checked.sum() < len(rm.edges) and len(rm) == 400  # cut short in the first stage
+    assert rm.info["unchecked_edges"] == int((~rm.checked).sum())
+    back = load_roadmap(save_roadmap(rm, tmp_path / "lazy.npz"), cluttered)
+    np.testing.assert_array_equal(back.checked, rm.checked)
+    verified = rm.verified()
+    assert len(verified.edges) == rm.checked.sum() and verified.fully_checked
+    anchors = roadmap_anchors(rm, AnchorConfig(pairs=300, sources=10), progress=False)
+    again = roadmap_anchors(verified, AnchorConfig(pairs=300, sources=10), progress=False)
+    np.testing.assert_array_equal(anchors.time, again.time)  # bounds only from checked edges
+
+
+def test_lazy_routes_check_their_edges_and_pass_the_exact_check(cluttered, lazy_roadmap, roadmap):
+    """Routes over unchecked edges check them, drop those that collide, and still pass the full exact
+    check; they find about as many routes as the eagerly checked roadmap of the same nodes."""
+    lazy, eager = RoadmapRouter(cluttered, lazy_roadmap), RoadmapRouter(cluttered, roadmap)
+    pairs = make_test_pairs(cluttered, 30, seed=5)
+    found = {"lazy": 0, "eager": 0}
+    for qs, qg in zip(pairs.q_start, pairs.q_goal):
+        xs, xg = cluttered.to_normalized(qs), cluttered.to_normalized(qg)
+        for label, router in (("lazy", lazy), ("eager", eager)):
+            path = router.route(xs, xg)
+            if path is not None:
+                found[label] += 1
+                assert cluttered.check_path(cluttered.from_normalized(path)).free
+    assert lazy.lazy_checks > 0 and eager.lazy_checks == 0
+    assert lazy.lazy_blocked > 0  # some unchecked edges collided and were dropped
+    dropped = ~lazy._alive
+    assert not lazy._checked[dropped].any()
+    for e in np.nonzero(dropped)[0][:10]:  # every dropped edge really collides
+        a, b = lazy_roadmap.edges[e]
+        assert not cluttered.check_path(np.stack([lazy_roadmap.q[a], lazy_roadmap.q[b]])).free
+    assert found["lazy"] >= found["eager"] - 3 and found["lazy"] >= 20
+
+
+def test_training_reuses_a_roadmap_only_when_it_serves(monkeypatch):
+    from pc_drake.training.run import _serves
+
+    recipe = {"nodes": 0, "nodes_per_dof": 1000, "max_nodes": 24000, "merge_gain": 0.01, "neighbors": 12, "seed": 0}
+    full, budget = {**recipe, "minutes": None}, {**recipe, "minutes": 3.0}
+    assert _serves(full, True, budget) and _serves(full, True, full)
+    assert not _serves(budget, False, full)  # a budgeted roadmap does not serve an unbudgeted training
+    assert _serves({**recipe, "minutes": 5.0}, False, budget) and not _serves({**recipe, "minutes": 1.0}, False, budget)
+    assert not _serves({**full, "neighbors": 8}, True, full)

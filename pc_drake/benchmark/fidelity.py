@@ -128,7 +128,9 @@ def fmm_fidelity(scene, model, *, starts: int = 10, cells: int | None = None, se
 
 
 def roadmap_fidelity(roadmap: Roadmap, model, *, starts: int = 10, seed: int = 777) -> FidelityResult:
-    """Learned T(s, .) against the roadmap's shortest-path travel times from ``starts`` random nodes."""
+    """Learned T(s, .) against the roadmap's shortest-path travel times from ``starts`` random nodes
+    (over its checked edges)."""
+    roadmap = roadmap.verified()
     rng = np.random.default_rng(seed)
     big = np.bincount(roadmap.component).argmax()
     pool = np.nonzero(roadmap.component == big)[0]

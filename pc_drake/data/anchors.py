@@ -53,6 +53,7 @@ class AnchorData:
 
 def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, progress: bool = True) -> AnchorData:
     """Pairs of connected roadmap nodes with their shortest-path travel times."""
+    roadmap = roadmap.verified()  # upper bounds only from edges that passed the exact check
     config = config or AnchorConfig()
     rng = np.random.default_rng(config.seed)
     n = len(roadmap)

@@ -13,6 +13,11 @@ Three consumers: the planner routes through it when the descent dead-ends
 (``pc_drake.data.anchors``), and the field-fidelity metric compares the learned T with its
 shortest paths on scenes of more than four joints (``pc_drake.benchmark.fidelity``).
 
+With a time budget (``RoadmapConfig.minutes``), the edges not checked when it runs out are kept
+as *unchecked*: the planner checks them when a route first uses them (as Lazy PRM does) and drops
+those that collide, so the build time is bounded on scenes whose checks are slow; anchors and the
+fidelity metric use the checked edges only (``Roadmap.verified``).
+
 Built once per scene and settings, with a progress bar, and saved beside the model
 (``models/<scene>/roadmap.npz``, keyed by the scene hash: a roadmap of another scene version
 is refused).
@@ -59,7 +64,8 @@ class RoadmapConfig:
     merge_gain: float = 0.01
     """See ``max_nodes``; a roadmap whose largest component holds all nodes stops growing."""
     minutes: float | None = None
-    """No further doubling starts after this many minutes of building (None: no limit)."""
+    """Budget of the edge checks (None: no limit): when it runs out, the edges not yet checked are
+    kept unchecked (the planner checks them when a route uses them) and no doubling starts."""
     neighbors: int = 12
     """Each node's nearest neighbours tried as edges."""
     seed: int = 0
@@ -93,19 +99,23 @@ class Roadmap:
     Args:
         q: ``(N, dof)`` node configurations (joint units).
         x: ``(N, dof)`` the same in the normalized box.
-        edges: ``(E, 2)`` node indices of the free edges.
+        edges: ``(E, 2)`` node indices of the edges (free, or not checked yet).
         cost: ``(E,)`` travel time of each edge (normalized units).
         speed: ``(N,)`` speed model at each node.
         info: how it was built (settings, timings, scene hash).
+        checked: ``(E,)`` whether each edge passed the exact check (default: all did); an unchecked
+            edge may collide.
     """
 
     def __init__(self, q: np.ndarray, x: np.ndarray, edges: np.ndarray, cost: np.ndarray, speed: np.ndarray,
-                 info: dict):
+                 info: dict, checked: np.ndarray | None = None):
         self.q, self.x = np.asarray(q, float), np.asarray(x, float)
         self.edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         self.cost = np.asarray(cost, float)
         self.speed = np.asarray(speed, float)
         self.info = dict(info)
+        self.checked = (np.ones(len(self.edges), dtype=bool) if checked is None
+                        else np.asarray(checked, dtype=bool).reshape(-1))
         n = len(self.q)
         self.graph: csr_matrix = coo_matrix((self.cost, (self.edges[:, 0], self.edges[:, 1])), shape=(n, n)).tocsr()
         self.graph = (self.graph + self.graph.T).tocsr()  # undirected, symmetric
@@ -122,6 +132,18 @@ class Roadmap:
     def largest_component_share(self) -> float:
         """Share of the nodes in the largest connected component."""
         return float(np.bincount(self.component).max() / max(1, len(self)))
+
+    @property
+    def fully_checked(self) -> bool:
+        return bool(self.checked.all())
+
+    def verified(self) -> "Roadmap":
+        """This roadmap restricted to its checked edges (itself when all are checked): what
+        travel-time bounds may be read from."""
+        if self.fully_checked:
+            return self
+        keep = self.checked
+        return Roadmap(self.q, self.x, self.edges[keep], self.cost[keep], self.speed, self.info)
 
     def travel_times_from(self, sources: np.ndarray) -> np.ndarray:
         """Shortest-path travel times from each source node to every node, ``(len(sources), N)`` (inf: unreachable)."""
@@ -157,24 +179,34 @@ def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool 
     q = scene.sample_free(n, rng)
     tried = np.zeros(0, dtype=np.int64)  # edge keys i * max_nodes + j (i < j) already checked
     edges = np.zeros((0, 2), dtype=np.int64)
+    unchecked = np.zeros((0, 2), dtype=np.int64)
     key_base = np.int64(max(int(config.max_nodes), n) + 1)
+    deadline = None if config.minutes is None else t0 + 60.0 * float(config.minutes)
+    order_rng = np.random.default_rng([int(config.seed), 1])  # its own stream: the nodes do not depend on it
     growth = []
     while True:
         x = scene.to_normalized(q)
         cand = _edge_candidates(x, int(config.neighbors))
         keys = cand[:, 0] * key_base + cand[:, 1]
         new = cand[~np.isin(keys, tried)]
-        free = ~_segments_collide(scene, q, new, progress, f"roadmap edges {scene.name} ({len(q)} nodes)")
-        tried = np.union1d(tried, new[:, 0] * key_base + new[:, 1])
-        edges = np.concatenate([edges, new[free]])
-        share = _largest_share(len(q), edges)
-        growth.append({"nodes": int(len(q)), "edges": int(len(edges)), "largest_component_share": share,
-                       "seconds": time.perf_counter() - t0})
+        new = new[order_rng.permutation(len(new))]  # checked in random order: a budget cut leaves no region unchecked
+        collides, done = _segments_collide(scene, q, new, progress, f"roadmap edges {scene.name} ({len(q)} nodes)",
+                                           deadline)
+        tried = np.union1d(tried, new[:done, 0] * key_base + new[:done, 1])
+        edges = np.concatenate([edges, new[:done][~collides[:done]]])
+        unchecked = new[done:]
+        share = _largest_share(len(q), np.concatenate([edges, unchecked]))
+        growth.append({"nodes": int(len(q)), "edges": int(len(edges)), "unchecked_edges": int(len(unchecked)),
+                       "largest_component_share": share, "seconds": time.perf_counter() - t0})
         gained = len(growth) < 2 or share - growth[-2]["largest_component_share"] > config.merge_gain
-        out_of_time = config.minutes is not None and time.perf_counter() - t0 > 60.0 * float(config.minutes)
+        out_of_time = deadline is not None and time.perf_counter() > deadline
         if share >= 1.0 or not gained or 2 * len(q) > config.max_nodes or out_of_time:
             break
         q = np.concatenate([q, scene.sample_free(len(q), rng)])
+    checked = np.r_[np.ones(len(edges), dtype=bool), np.zeros(len(unchecked), dtype=bool)]
+    edges = np.concatenate([edges, unchecked])
+    order = np.lexsort((edges[:, 1], edges[:, 0]))
+    edges, checked = edges[order], checked[order]
     t_edges = time.perf_counter() - t0
     n = len(q)
     x = scene.to_normalized(q)
@@ -184,24 +216,32 @@ def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool 
     cost = edge_travel_time(x[edges[:, 0]], x[edges[:, 1]], 1.0 / node_speed[edges[:, 0]], 1.0 / mid_speed,
                             1.0 / node_speed[edges[:, 1]])
     info = {"format": FORMAT, "scene": scene.name, "scene_hash": scene.hash, "settings": asdict(config),
-            "nodes": int(n), "edges_tried": int(len(tried)), "edges": int(len(edges)), "growth": growth,
+            "nodes": int(n), "edges_tried": int(len(tried)), "edges": int(len(edges)),
+            "unchecked_edges": int((~checked).sum()), "growth": growth,
             "edge_check_s": t_edges, "build_s": time.perf_counter() - t0,
             "built_at": time.strftime("%Y-%m-%d %H:%M:%S")}
-    roadmap = Roadmap(q, x, edges, cost, node_speed, info)
+    roadmap = Roadmap(q, x, edges, cost, node_speed, info, checked)
     roadmap.info["components"] = int(roadmap.num_components)
     roadmap.info["largest_component_share"] = roadmap.largest_component_share()
     return roadmap
 
 
-def _segments_collide(scene, q: np.ndarray, pairs: np.ndarray, progress: bool, desc: str) -> np.ndarray:
+def _segments_collide(scene, q: np.ndarray, pairs: np.ndarray, progress: bool, desc: str,
+                      deadline: float | None = None) -> tuple[np.ndarray, int]:
+    """Whether each edge collides, ``(E,)``, and how many (from the first) were checked before the
+    ``deadline`` (``time.perf_counter()`` seconds; None: all)."""
     collides = np.zeros(len(pairs), dtype=bool)
     bar = tqdm(total=len(pairs), desc=desc, unit="edge", disable=not progress)
+    done = 0
     for start in range(0, len(pairs), _EDGE_CHUNK):
+        if deadline is not None and time.perf_counter() > deadline:
+            break
         part = pairs[start:start + _EDGE_CHUNK]
         collides[start:start + len(part)] = scene.segment_collides(q[part[:, 0]], q[part[:, 1]])
+        done = start + len(part)
         bar.update(len(part))
     bar.close()
-    return collides
+    return collides, done
 
 
 def _largest_share(n: int, edges: np.ndarray) -> float:
@@ -227,6 +267,7 @@ def save_roadmap(roadmap: Roadmap, path: str | Path) -> Path:
     with atomic_path(path) as tmp:
         np.savez_compressed(tmp, q=roadmap.q.astype(np.float64), edges=roadmap.edges.astype(np.int32),
                             cost=roadmap.cost.astype(np.float64), speed=roadmap.speed.astype(np.float32),
+                            checked=roadmap.checked.astype(np.uint8),
                             info=np.frombuffer(json.dumps(roadmap.info).encode(), dtype=np.uint8))
     return path
 
@@ -240,6 +281,7 @@ def load_roadmap(path: str | Path, scene) -> Roadmap:
             edges = np.asarray(data["edges"], np.int64)
             cost = np.asarray(data["cost"], float)
             speed = np.asarray(data["speed"], float)
+            checked = np.asarray(data["checked"], bool) if "checked" in data.files else np.ones(len(edges), bool)
             info = json.loads(bytes(data["info"]).decode())
     except Exception as exc:  # noqa: BLE001 - any unreadable file is the same one-line error
         raise RoadmapError(f"cannot read roadmap {path}: {type(exc).__name__}: {first_line(exc, 160)}") from None
@@ -251,8 +293,8 @@ def load_roadmap(path: str | Path, scene) -> Roadmap:
     n = len(q)
     ok = (q.ndim == 2 and n >= 1 and q.shape[1] == scene.dof and edges.ndim == 2 and edges.shape[1] == 2
           and (len(edges) == 0 or (np.all(edges[:, 0] < edges[:, 1]) and len(np.unique(edges, axis=0)) == len(edges)))
-          and len(cost) == len(edges) and len(speed) == n and (len(edges) == 0 or (edges.min() >= 0 and edges.max() < n))
+          and len(cost) == len(edges) and len(checked) == len(edges) and len(speed) == n and (len(edges) == 0 or (edges.min() >= 0 and edges.max() < n))
           and np.all(np.isfinite(cost)) and np.all(cost > 0))
     if not ok:
         raise RoadmapError(f"roadmap {path} is malformed (shapes or indices do not match scene {scene.name!r})")
-    return Roadmap(q, scene.to_normalized(q), edges, cost, speed, info)
+    return Roadmap(q, scene.to_normalized(q), edges, cost, speed, info, checked)

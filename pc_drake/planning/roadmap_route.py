@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pc_drake.data.roadmap import Roadmap
 
@@ -37,6 +37,9 @@ class RouteConfig:
     kept when free and shorter), as OMPL's path simplifier does."""
     seed: int = 0
     """Seed of the partial shortcuts."""
+    lazy_rounds: int = 32
+    """A route over edges the roadmap has not checked yet checks them; when some collide they are
+    dropped and the route is searched again, at most this many times per query."""
 
 
 class RoadmapRouter:
@@ -51,13 +54,53 @@ class RoadmapRouter:
     def __init__(self, scene, roadmap: Roadmap, config: RouteConfig | None = None):
         self.scene, self.roadmap = scene, roadmap
         self.config = config or RouteConfig()
-        n = len(roadmap)
-        base = roadmap.graph.tocoo()
-        self._rows, self._cols, self._vals = base.row, base.col, base.data
-        self._n = n
+        self._n = len(roadmap)
+        self._checked = roadmap.checked.copy()  # edges found free (at build time or by an earlier route)
+        self._alive = np.ones(len(roadmap.edges), dtype=bool)  # edges not found in collision
+        self._keys = roadmap.edges[:, 0] * self._n + roadmap.edges[:, 1]
+        self._key_order = np.argsort(self._keys)
+        self._graph_from_alive()
+        self.lazy_checks = 0
+        """Unchecked edges this router has checked so far (and how many of them collided: ``lazy_blocked``)."""
+        self.lazy_blocked = 0
         self.last_failure = ""
         """Why the last ``route`` returned None: 'attach' (no free segment from the start or the goal
-        to the roadmap), 'components' (they reach different components), '' (it found a route)."""
+        to the roadmap), 'components' (they reach different components), 'lazy' (every route tried
+        ran into edges that collide), '' (it found a route)."""
+
+    def _graph_from_alive(self) -> None:
+        rm, alive = self.roadmap, self._alive
+        e, c = rm.edges[alive], rm.cost[alive]
+        self._rows, self._cols, self._vals = np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]], np.r_[c, c]
+        if alive.all():
+            self.component = rm.component
+        else:
+            graph = coo_matrix((self._vals, (self._rows, self._cols)), shape=(self._n, self._n)).tocsr()
+            self.component = connected_components(graph, directed=False)[1]
+
+    def _edge_ids(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        keys = np.minimum(a, b) * self._n + np.maximum(a, b)
+        return self._key_order[np.searchsorted(self._keys, keys, sorter=self._key_order)]
+
+    def _check_route_edges(self, chain: list[int]) -> bool:
+        """Check the route's edges that were never checked; False (and those edges dropped) when
+        some collide."""
+        if len(chain) < 2:
+            return True
+        ids = self._edge_ids(np.asarray(chain[:-1]), np.asarray(chain[1:]))
+        todo = np.unique(ids[~self._checked[ids]])
+        if len(todo) == 0:
+            return True
+        rm = self.roadmap
+        free = self.scene.paths_free([rm.q[rm.edges[k]] for k in todo])
+        self.lazy_checks += len(todo)
+        self.lazy_blocked += int((~free).sum())
+        self._checked[todo[free]] = True
+        if free.all():
+            return True
+        self._alive[todo[~free]] = False
+        self._graph_from_alive()
+        return False
 
     def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Roadmap nodes joined to ``x`` by a free straight segment, and the segments' travel times."""
@@ -87,23 +130,29 @@ class RoadmapRouter:
         if len(ns) == 0 or len(ng) == 0:
             return None
         rm = self.roadmap
-        comp_s, comp_g = set(rm.component[ns].tolist()), set(rm.component[ng].tolist())
-        self.last_failure = "components"
-        if not comp_s & comp_g:
-            return None  # start and goal reach different components: no route exists here
         s, g, n = self._n, self._n + 1, self._n + 2
-        rows = np.concatenate([self._rows, np.full(len(ns), s), ns, np.full(len(ng), g), ng])
-        cols = np.concatenate([self._cols, ns, np.full(len(ns), s), ng, np.full(len(ng), g)])
-        vals = np.concatenate([self._vals, cs, cs, cg, cg])
-        graph = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
-        dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
-        if not np.isfinite(dist[g]):
+        for _ in range(max(1, int(self.config.lazy_rounds))):
+            comp_s, comp_g = set(self.component[ns].tolist()), set(self.component[ng].tolist())
+            self.last_failure = "components"
+            if not comp_s & comp_g:
+                return None  # start and goal reach different components: no route exists here
+            rows = np.concatenate([self._rows, np.full(len(ns), s), ns, np.full(len(ng), g), ng])
+            cols = np.concatenate([self._cols, ns, np.full(len(ns), s), ng, np.full(len(ng), g)])
+            vals = np.concatenate([self._vals, cs, cs, cg, cg])
+            graph = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
+            dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
+            if not np.isfinite(dist[g]):
+                return None
+            chain = [g]
+            while chain[-1] != s:
+                chain.append(int(pred[chain[-1]]))
+            chain = chain[::-1][1:-1]  # roadmap nodes only
+            if self._check_route_edges(chain):
+                break
+        else:
+            self.last_failure = "lazy"
             return None
         self.last_failure = ""
-        chain = [g]
-        while chain[-1] != s:
-            chain.append(int(pred[chain[-1]]))
-        chain = chain[::-1][1:-1]  # roadmap nodes only
         path = np.concatenate([xs[None], rm.x[chain], xg[None]])
         if self.config.shortcut:
             path = self.shorten(path)
@@ -119,7 +168,7 @@ class RoadmapRouter:
         q = scene.from_normalized(path)
         keep, i, last = [0], 0, len(path) - 1
         while i < last:
-            j = i + 1  # free by construction
+            j = i + 1  # free: every route edge was checked
             targets = np.arange(last, i + 1, -1)  # farthest first, a few at a time
             for a in range(0, len(targets), 4):
                 chunk = targets[a:a + 4]

@@ -93,6 +93,10 @@ class TrainConfig:
     The anchors need it, so ``anchor_weight > 0`` builds it regardless."""
     roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
     """How the roadmap is built."""
+    roadmap_share: float = 0.15
+    """With a ``minutes`` budget and no ``roadmap.minutes`` of its own, the roadmap's edge checks
+    get this share of the budget; edges left unchecked are checked by the planner when a route
+    first uses them (``pc_drake.data.roadmap``)."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""
     model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
@@ -154,7 +158,7 @@ _RULES = {
     "constraint_start": FRACTION, "eval_pairs": COUNT, "rollback_ratio": POSITIVE, "checkpoint_minutes": POSITIVE,
     "seed": NON_NEGATIVE_INT, "data.num_pairs": COUNT, "data.seed": NON_NEGATIVE_INT, "model.width": COUNT,
     "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
-    "anchors.sources": COUNT, "anchors.detour_share": FRACTION,
+    "anchors.sources": COUNT, "anchors.detour_share": FRACTION, "roadmap_share": FRACTION,
 }
 """What each numeric training setting must be (``pc_drake.settings``)."""
 

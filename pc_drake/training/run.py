@@ -61,6 +61,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
         config.anchor_weight = 0.0
     if method == "pc" and (config.build_roadmap or config.anchor_weight > 0):
+        if config.minutes is not None and config.roadmap.minutes is None and config.roadmap_share > 0:
+            config.roadmap.minutes = config.roadmap_share * config.minutes
         roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress)
         if config.anchor_weight > 0:
             t_anchor = time.perf_counter()
@@ -133,13 +135,29 @@ def _roadmap_for(scene, config, path: Path, progress: bool):
     if path.is_file():
         try:
             roadmap = load_roadmap(path, scene)
-            if roadmap.info.get("settings") == asdict(config.roadmap):
-                return roadmap, {"file": str(path), "reused": True, "build_s": roadmap.info.get("build_s"),
+            if _serves(roadmap.info.get("settings") or {}, roadmap.fully_checked, asdict(config.roadmap)):
+                build_s = roadmap.info.get("build_s") or 0.0
+                if config.roadmap.minutes is not None:  # what building it under this budget would cost
+                    edge_s = roadmap.info.get("edge_check_s") or build_s
+                    build_s = min(build_s, 60.0 * config.roadmap.minutes + build_s - edge_s)
+                return roadmap, {"file": str(path), "reused": True, "build_s": build_s,
                                  "nodes": len(roadmap), "edges": len(roadmap.edges),
+                                 "unchecked_edges": int((~roadmap.checked).sum()),
                                  "largest_component_share": roadmap.largest_component_share()}
         except RoadmapError:
             pass  # stale or unreadable: rebuilt below
     roadmap = build_roadmap(scene, config.roadmap, progress=progress)
     save_roadmap(roadmap, path)
     return roadmap, {"file": str(path), "reused": False, "build_s": roadmap.info["build_s"], "nodes": len(roadmap),
-                     "edges": len(roadmap.edges), "largest_component_share": roadmap.largest_component_share()}
+                     "edges": len(roadmap.edges), "unchecked_edges": int((~roadmap.checked).sum()),
+                     "largest_component_share": roadmap.largest_component_share()}
+
+
+def _serves(built: dict, fully_checked: bool, wanted: dict) -> bool:
+    """Whether a roadmap built with settings ``built`` serves a training that wants ``wanted``: the
+    same recipe, and at least as many of its edges checked (all, or a budget no smaller)."""
+    if {k: v for k, v in built.items() if k != "minutes"} != {k: v for k, v in wanted.items() if k != "minutes"}:
+        return False
+    if fully_checked or wanted.get("minutes") is None:
+        return fully_checked
+    return built.get("minutes") is not None and float(built["minutes"]) >= float(wanted["minutes"])
