@@ -10,7 +10,7 @@ from pc_drake.data.pairs import PairDataConfig
 from pc_drake.data.roadmap import RoadmapConfig
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.model.time_field import TimeFieldConfig
-from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE,
+from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, Rule,
                                check_fields)
 
 __all__ = ["TrainConfig", "METHODS", "train_config_for"]
@@ -94,9 +94,12 @@ class TrainConfig:
     roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
     """How the roadmap is built."""
     roadmap_share: float = 0.15
-    """With a ``minutes`` budget and no ``roadmap.minutes`` of its own, the roadmap's edge checks
-    get this share of the budget; edges left unchecked are checked by the planner when a route
+    """With a ``minutes`` budget, the roadmap's edge checks get at most this share of it (unless
+    ``roadmap.minutes`` is set); edges left unchecked are checked by the planner when a route
     first uses them (``pc_drake.data.roadmap``)."""
+    roadmap_minutes: float | None = 5.0
+    """And at most this many minutes, with or without a budget (unless ``roadmap.minutes`` is set;
+    None: no cap)."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""
     model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
@@ -121,7 +124,7 @@ def _apply(obj, overrides: dict, where: str):
     return obj
 
 
-_OPTIONAL_FLOATS = ("minutes",)
+_OPTIONAL_FLOATS = ("minutes", "roadmap_minutes")
 """Settings whose default is None but whose values are numbers (``minutes``, ``roadmap.minutes``)."""
 
 
@@ -158,7 +161,8 @@ _RULES = {
     "constraint_start": FRACTION, "eval_pairs": COUNT, "rollback_ratio": POSITIVE, "checkpoint_minutes": POSITIVE,
     "seed": NON_NEGATIVE_INT, "data.num_pairs": COUNT, "data.seed": NON_NEGATIVE_INT, "model.width": COUNT,
     "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
-    "anchors.sources": COUNT, "anchors.detour_share": FRACTION, "roadmap_share": FRACTION,
+    "anchors.sources": COUNT, "anchors.detour_share": FRACTION, "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
+    "roadmap_minutes": OPTIONAL_POSITIVE,
 }
 """What each numeric training setting must be (``pc_drake.settings``)."""
 

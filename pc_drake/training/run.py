@@ -61,8 +61,10 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
         config.anchor_weight = 0.0
     if method == "pc" and (config.build_roadmap or config.anchor_weight > 0):
-        if config.minutes is not None and config.roadmap.minutes is None and config.roadmap_share > 0:
-            config.roadmap.minutes = config.roadmap_share * config.minutes
+        if config.roadmap.minutes is None:  # the edge-check budget: bounded, the rest checked lazily
+            caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]
+            caps = [c for c in caps if c is not None]
+            config.roadmap.minutes = min(caps) if caps else None
         roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress)
         if config.anchor_weight > 0:
             t_anchor = time.perf_counter()
