@@ -19,7 +19,7 @@ import shutil
 from pathlib import Path
 
 from pc_drake.errors import SceneError
-from pc_drake.files import write_text_atomic
+from pc_drake.files import atomic_path, write_text_atomic
 from pc_drake.paths import MODELS_DIR, cache_dir
 
 __all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map", "original_asset"]
@@ -47,15 +47,13 @@ def example_robot_data_root() -> Path:
 def _convert_mesh(src: Path, dst: Path) -> None:
     import trimesh
 
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dst.with_suffix(f"{dst.suffix}.{os.getpid()}.tmp")  # processes may convert concurrently
-    if src.suffix.lower() == ".stl":
-        mesh = trimesh.load(src, force="mesh")
-        mesh.export(tmp, file_type="obj")
-    else:  # .dae -> self-contained .gltf keeps materials and colours (Meshcat draws .gltf, not .glb)
-        scene = trimesh.load(src)
-        tmp.write_text(trimesh.exchange.gltf.export_gltf(scene, embed_buffers=True)["model.gltf"].decode())
-    tmp.replace(dst)  # atomic: a concurrent reader never sees half a file
+    with atomic_path(dst) as tmp:  # processes may convert concurrently: a reader never sees half a file
+        if src.suffix.lower() == ".stl":
+            mesh = trimesh.load(src, force="mesh")
+            mesh.export(tmp, file_type="obj")
+        else:  # .dae -> self-contained .gltf keeps materials and colours (Meshcat draws .gltf, not .glb)
+            scene = trimesh.load(src)
+            tmp.write_text(trimesh.exchange.gltf.export_gltf(scene, embed_buffers=True)["model.gltf"].decode())
 
 
 def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
@@ -90,15 +88,10 @@ def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
             text = re.sub(r"(filename=\"[^\"]+)\.stl\"", r'\1.obj"', text, flags=re.I)
             text = re.sub(r"(filename=\"[^\"]+)\.dae\"", r'\1.gltf"', text, flags=re.I)
             text = _WORLD_JOINT.sub("", text)
-            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            tmp = (dst / rel).with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(text)
-            tmp.replace(dst / rel)
+            write_text_atomic(dst / rel, text)
         elif suffix in (".srdf", ".xml", ".yaml"):
-            (dst / rel).parent.mkdir(parents=True, exist_ok=True)
-            tmp = (dst / rel).with_suffix(f".{os.getpid()}.tmp")
-            shutil.copyfile(path, tmp)
-            tmp.replace(dst / rel)
+            with atomic_path(dst / rel) as tmp:
+                shutil.copyfile(path, tmp)
     write_text_atomic(stamp, version)
     return dst_root
 
