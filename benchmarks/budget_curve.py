@@ -32,8 +32,8 @@ from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.paths import REPO_ROOT
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene
-from pc_drake.training.run import train
-from pc_drake.training.trainer import git_commit
+from pc_drake.pipeline import train
+from pc_drake.provenance import git_commit
 
 RESULTS = Path(__file__).resolve().parent / "results"
 RECIPE_KEYS = ("batch_size", "lr", "lr_min", "weight_decay", "warmup_steps", "lambda_m", "lambda_o", "constraint_start",

@@ -22,7 +22,7 @@ import numpy as np
 
 from pc_drake.benchmark.fcl_geometry import FclScene
 from pc_drake.scene import Scene, list_scenes
-from pc_drake.training.trainer import git_commit, machine_info
+from pc_drake.provenance import git_commit, machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 BATCHES = [10, 100, 1000, 10000]

@@ -22,7 +22,7 @@ from pc_drake.benchmark.report import write_report
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
 from pc_drake.paths import REPO_ROOT
 from pc_drake.scene import Scene
-from pc_drake.training.run import train
+from pc_drake.pipeline import train
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

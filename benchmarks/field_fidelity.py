@@ -26,7 +26,7 @@ from pc_drake.benchmark.report import write_report
 from pc_drake.data.roadmap import default_roadmap_path, load_roadmap
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.scene import Scene, list_scenes
-from pc_drake.training.trainer import git_commit
+from pc_drake.provenance import git_commit
 
 OUT = Path(__file__).resolve().parent / "results" / "field_fidelity"
 METHODS = ("pc", "ntfields", "pntfields")

@@ -18,7 +18,7 @@ import torch
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene, list_scenes
-from pc_drake.training.trainer import git_commit, machine_info
+from pc_drake.provenance import git_commit, machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -23,7 +23,7 @@ import torch
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner
 from pc_drake.scene import Scene
 from pc_drake.scene.manifold import sample_surface
-from pc_drake.training.trainer import git_commit, machine_info
+from pc_drake.provenance import git_commit, machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -21,7 +21,7 @@ import torch
 
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs, summarize
 from pc_drake.scene import Scene
-from pc_drake.training.trainer import git_commit, machine_info
+from pc_drake.provenance import git_commit, machine_info
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

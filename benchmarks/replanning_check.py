@@ -23,7 +23,7 @@ from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.planner import ExactOracle
 from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene, list_scenes
-from pc_drake.training.trainer import git_commit
+from pc_drake.provenance import git_commit
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"

@@ -44,7 +44,7 @@ from pc_drake.benchmark.report import write_report
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.planner import STAGES
 from pc_drake.scene import Scene
-from pc_drake.training.trainer import git_commit
+from pc_drake.provenance import git_commit
 
 OUT = Path(__file__).resolve().parent / "results" / "replanning_variants"
 VARIANTS = {

@@ -37,7 +37,7 @@ from pc_drake.paths import REPO_ROOT
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.evaluate import evaluate_planner
 from pc_drake.scene import Scene
-from pc_drake.training.trainer import git_commit
+from pc_drake.provenance import git_commit
 
 RESULTS = Path(__file__).resolve().parent / "results"
 LABELS = {"exact": "(i) exact distance", "points": "(ii) 32 surface points", "sadf": "(iii) SADF",
@@ -65,7 +65,7 @@ def source_rates(scene, n: int, workers: int) -> dict:
 
 
 def train_variant(scene, source: str, steps: int, minutes: float, threads: int, num_pairs: int, folder: Path):
-    from pc_drake.training.run import train
+    from pc_drake.pipeline import train
 
     out = folder / f"pc_{source}.pt"
     if out.exists():

@@ -22,7 +22,7 @@ import torch
 from pc_drake.sadf.train import load_sadf, point_definition_distance, sample_training_configs
 from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene
-from pc_drake.training.trainer import git_commit, machine_info
+from pc_drake.provenance import git_commit, machine_info
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -19,7 +19,8 @@ import torch
 from pc_drake.model.io import default_model_path
 from pc_drake.scene import Scene, list_scenes
 from pc_drake.training.config import train_config_for
-from pc_drake.training.trainer import Trainer, git_commit, machine_info
+from pc_drake.provenance import git_commit, machine_info
+from pc_drake.training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = [("ntfields", {}), ("pntfields", {}), ("pc", {"constraint_start": 1.0}), ("pc", {"constraint_start": 0.0})]

@@ -137,7 +137,7 @@ def merge_settings(into: dict, extra: dict) -> None:
 
 @command("train")
 def _cmd_train(args) -> int:
-    from pc_drake.training.run import train
+    from pc_drake.pipeline import train
 
     scene = _scene(args)
     overrides = {}

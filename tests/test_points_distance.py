@@ -61,7 +61,7 @@ def test_no_box_environment_is_refused(scene_by_name):
 
 
 def test_unknown_speed_source(arm4):
-    from pc_drake.training.run import train
+    from pc_drake.pipeline import train
 
     with pytest.raises(ConfigurationError, match="unknown speed source"):
         train(arm4, "pc", steps=1, speeds="lidar", progress=False)

@@ -229,7 +229,7 @@ def test_lazy_routes_check_their_edges_and_pass_the_exact_check(cluttered, lazy_
 
 
 def test_training_reuses_a_roadmap_only_when_it_serves(monkeypatch):
-    from pc_drake.training.run import _serves
+    from pc_drake.pipeline import _serves
 
     recipe = {"nodes": 0, "nodes_per_dof": 1000, "max_nodes": 24000, "merge_gain": 0.01, "neighbors": 12, "seed": 0}
     full, budget = {**recipe, "minutes": None}, {**recipe, "minutes": 3.0}

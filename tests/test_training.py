@@ -143,7 +143,7 @@ def test_roadmap_anchors_pull_the_field_into_their_band(arm4, tiny_data, tmp_pat
 
 def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_module):
     from pc_drake.data.roadmap import load_roadmap
-    from pc_drake.training.run import train
+    from pc_drake.pipeline import train
 
     settings = {**TINY, "eval_pairs": 3, "anchor_weight": 0.5, "roadmap": {"nodes": 120, "max_nodes": 200},
                 "anchors": {"pairs": 2000, "sources": 10}}

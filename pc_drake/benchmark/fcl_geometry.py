@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pc_drake.errors import PcDrakeError
+from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 
 __all__ = ["FclScene"]
 
@@ -58,26 +59,18 @@ class FclScene:
         # robot bodies welded to the world (a base) do not move: Drake filters them against the
         # environment, so they are left out here too
         static = set(int(b.index()) for b in plant.GetBodiesWeldedTo(plant.world_body()))
-        robot_bodies = set(int(i) for i in plant.GetBodyIndices(scene.robot_instance)) - static
         self.robot: list[tuple] = []  # (body, X_BG, CollisionObject)
-        env = []
-        from pydrake.multibody.tree import BodyIndex
-
-        for index in range(plant.num_bodies()):
-            body = plant.get_body(BodyIndex(index))
-            frame_id = plant.GetBodyFrameIdIfExists(body.index())
-            if frame_id is None:
+        for index in plant.GetBodyIndices(scene.robot_instance):
+            frame_id = plant.GetBodyFrameIdIfExists(index)
+            if frame_id is None or int(index) in static:
                 continue
-            X_WB = plant.EvalBodyPoseInWorld(self.ctx, body)
             for gid in inspector.GetGeometries(frame_id, Role.kProximity):
                 geom = _fcl_geometry(inspector.GetShape(gid))
-                X_BG = inspector.GetPoseInFrame(gid)
-                if int(index) in robot_bodies:
-                    self.robot.append((body, X_BG, fcl.CollisionObject(geom, fcl.Transform())))
-                elif int(index) in static and body.model_instance() == scene.robot_instance:
-                    continue
-                else:
-                    env.append(fcl.CollisionObject(geom, _transform(X_WB @ X_BG)))
+                self.robot.append((plant.get_body(index), inspector.GetPoseInFrame(gid),
+                                   fcl.CollisionObject(geom, fcl.Transform())))
+        query = default_query_object(scene)
+        env = [fcl.CollisionObject(_fcl_geometry(inspector.GetShape(gid)), _transform(query.GetPoseInWorld(gid)))
+               for gid in environment_geometry_ids(scene)]
         if not self.robot or not env:
             raise PcDrakeError("python-fcl: the scene needs robot and environment geometry")
         self.env = fcl.DynamicAABBTreeCollisionManager()

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from pc_drake.benchmark.methods import MethodOutput, MethodUnavailable
+from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
 from pc_drake.paths import cache_dir
 from pc_drake.files import atomic_path, read_cache
 

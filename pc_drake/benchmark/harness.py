@@ -215,7 +215,7 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
             about 1.7 M cells: 36 per joint for 4 joints, 119 for 3).
     """
     from pc_drake.scene import Scene
-    from pc_drake.training.trainer import git_commit, machine_info
+    from pc_drake.provenance import git_commit, machine_info
 
     if not hasattr(scene, "plant"):
         scene = Scene.load(scene)

@@ -23,7 +23,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pc_drake.benchmark.methods import MethodOutput
+from pc_drake.benchmark.method import MethodOutput
 
 __all__ = ["LazyPRMStar"]
 

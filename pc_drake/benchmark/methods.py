@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from pc_drake.errors import ConfigurationError, PcDrakeError
+from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
+from pc_drake.errors import ConfigurationError
 
 __all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable", "neural_model_sha256",
            "model_of"]
@@ -21,21 +21,6 @@ __all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "Meth
 NEURAL = ["ntfields", "pntfields", "pc_noadapt", "pc_paper", "pc"]
 SAMPLING = ["rrt_star", "rrt_connect", "lazy_prm_star"]
 METHODS = SAMPLING + ["fmm"] + NEURAL
-
-
-class MethodUnavailable(PcDrakeError):
-    """The method cannot run on this scene (no trained model, grid too large, ...)."""
-
-
-@dataclass
-class MethodOutput:
-    path: np.ndarray
-    """Waypoints ``(N, dof)`` in radians (empty when the method found nothing)."""
-    claimed: bool
-    """What the method itself reported (before the exact check)."""
-    time_s: float
-    """Wall time of this query."""
-    info: dict = field(default_factory=dict)
 
 
 _MODEL_OF = {"ntfields": "ntfields", "pntfields": "pntfields", "pc_noadapt": "pc", "pc_paper": "pc", "pc": "pc"}

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from pc_drake.benchmark.methods import MethodOutput, MethodUnavailable
+from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
 
 __all__ = ["OmplMethod"]
 

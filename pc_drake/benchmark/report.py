@@ -13,7 +13,7 @@ __all__ = ["write_report"]
 def write_report(out, lines: list[str], rows: list[dict], *, quiet: bool = False) -> None:
     """``out.md`` (the ``lines``) and ``out.json`` (the machine and the ``rows``); prints the table
     unless ``quiet``."""
-    from pc_drake.training.trainer import machine_info
+    from pc_drake.provenance import machine_info
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

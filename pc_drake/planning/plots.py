@@ -1,4 +1,4 @@
-"""Pictures of what a person wants to see: training curves, time-field slices with paths."""
+"""Pictures of what a person wants to see: time-field slices with paths, rigid-body paths."""
 
 from __future__ import annotations
 
@@ -6,43 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_training_curve", "plot_time_field_slice", "plot_rigid_paths"]
+from pc_drake.figures import pyplot as _pyplot, save_figure as _save
+from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(plt, fig, path: str | Path) -> Path:
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
-
-
-def plot_training_curve(history: list[dict], path: str | Path, *, title: str = "") -> Path:
-    """Block-mean loss against step (rollbacks marked) as a PNG."""
-    plt = _pyplot()
-    steps = [h["step"] for h in history if "loss" in h]
-    losses = [h["loss"] for h in history if "loss" in h]
-    rollbacks = [h["step"] for h in history if "rollback_to" in h]
-    fig, ax = plt.subplots(figsize=(6, 3.5), dpi=110)
-    ax.plot(steps, losses, lw=1.5)
-    for s in rollbacks:
-        ax.axvline(s, color="tab:red", alpha=0.3, lw=1)
-    ax.set_xlabel("step")
-    ax.set_ylabel("loss (block mean)")
-    ax.set_yscale("log")
-    ax.set_title(title or "training loss")
-    ax.grid(alpha=0.3)
-    return _save(plt, fig, path)
+__all__ = ["plot_time_field_slice", "plot_rigid_paths"]
 
 
 def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=(0, 1), resolution: int = 80,
@@ -88,30 +55,29 @@ def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=
 
 
 def _world_geometries(scene, robot: bool):
-    """``(name, vertices (V, 3) in world)`` of every proximity geometry of the robot (at the
-    default configuration) or of the environment."""
+    """``(name, vertices (V, 3))`` of every proximity geometry of the robot (in its body frames) or
+    of the environment (``pc_drake.scene.geometry``; in the world frame)."""
     from pydrake.geometry import Role
-    from pydrake.multibody.tree import BodyIndex
 
     from pc_drake.sadf.shapes import shape_mesh
 
-    plant = scene.plant
     inspector = scene.diagram.scene_graph().model_inspector()
-    ctx = plant.CreateDefaultContext()
-    robot_bodies = {int(b) for b in plant.GetBodyIndices(scene.robot_instance)}
     out = []
-    for index in range(plant.num_bodies()):
-        body = plant.get_body(BodyIndex(index))
-        if (index in robot_bodies) != robot:
-            continue
-        frame_id = plant.GetBodyFrameIdIfExists(body.index())
+    if not robot:
+        query = default_query_object(scene)
+        for gid in environment_geometry_ids(scene):
+            X = query.GetPoseInWorld(gid).GetAsMatrix4()
+            out.append((inspector.GetName(gid), shape_mesh(inspector.GetShape(gid)).vertices @ X[:3, :3].T + X[:3, 3]))
+        return out
+    plant = scene.plant
+    for index in plant.GetBodyIndices(scene.robot_instance):
+        body = plant.get_body(index)
+        frame_id = plant.GetBodyFrameIdIfExists(index)
         if frame_id is None:
             continue
-        X_WB = plant.EvalBodyPoseInWorld(ctx, body).GetAsMatrix4()
         for gid in inspector.GetGeometries(frame_id, Role.kProximity):
-            mesh = shape_mesh(inspector.GetShape(gid))
-            X = (np.eye(4) if robot else X_WB) @ inspector.GetPoseInFrame(gid).GetAsMatrix4()
-            out.append((body.name(), mesh.vertices @ X[:3, :3].T + X[:3, 3]))
+            X = inspector.GetPoseInFrame(gid).GetAsMatrix4()
+            out.append((body.name(), shape_mesh(inspector.GetShape(gid)).vertices @ X[:3, :3].T + X[:3, 3]))
     return out
 
 

@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from pc_drake.errors import SceneError
+from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 from pc_drake.scene.scene import speed_from_distance
 
 __all__ = ["BoxEnvironment", "box_signed_distance", "point_cloud_clearance", "points_speed_source"]
@@ -46,12 +47,10 @@ class BoxEnvironment:
     def from_scene(cls, scene, *, dtype=torch.float64) -> "BoxEnvironment":
         from pydrake.geometry import Box
 
-        from pc_drake.sadf.train import _env_geometry_ids, default_query_object
-
         query = default_query_object(scene)
         inspector = query.inspector()
         rot, cen, half = [], [], []
-        for g in sorted(_env_geometry_ids(scene), key=lambda g: g.get_value()):
+        for g in environment_geometry_ids(scene):
             shape = inspector.GetShape(g)
             if not isinstance(shape, Box):
                 raise SceneError(f"scene {scene.name!r}: the point-cloud distance needs an environment of boxes; "

@@ -29,6 +29,7 @@ from pc_drake.paths import MODELS_DIR
 from pc_drake.sadf.field import ArticulatedSADF
 from pc_drake.sadf.model import SADFConfig, SADFNet
 from pc_drake.sadf.shapes import farthest_points, link_shapes, random_primitive, sample_cloud
+from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 
 __all__ = ["SADFTrainConfig", "link_ground_truth", "point_ground_truth", "point_definition_distance",
            "sample_training_configs", "train_sadf", "save_sadf", "load_sadf", "default_sadf_path"]
@@ -68,15 +69,6 @@ def default_sadf_path(scene_name: str) -> Path:
     return MODELS_DIR / scene_name / "sadf.pt"
 
 
-def _env_geometry_ids(scene) -> set:
-    from pydrake.geometry import Role
-
-    plant = scene.plant
-    inspector = scene.diagram.scene_graph().model_inspector()
-    robot_frames = {plant.GetBodyFrameIdIfExists(i) for i in plant.GetBodyIndices(scene.robot_instance)}
-    return {g for g in inspector.GetAllGeometryIds(Role.kProximity) if inspector.GetFrameId(g) not in robot_frames}
-
-
 def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: float) -> np.ndarray:
     """Exact per-link environment distances ``(B, L)`` (m), clipped at ``influence``."""
     from pydrake.planning import RobotCollisionType
@@ -100,17 +92,10 @@ def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: fl
     return np.minimum(out, influence)
 
 
-def default_query_object(scene):
-    """SceneGraph's query object at the scene's default context (the environment is static)."""
-    diagram = scene.diagram
-    sg = diagram.scene_graph()
-    return sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(diagram.CreateDefaultContext()))
-
-
 def point_ground_truth(scene, points: np.ndarray, influence: float) -> np.ndarray:
     """The environment's exact signed distance at world points ``(N, 3)``, clipped at ``influence``."""
     query = default_query_object(scene)
-    env = _env_geometry_ids(scene)
+    env = set(environment_geometry_ids(scene))
     out = np.full(len(points), influence)
     for i, p in enumerate(points):
         for r in query.ComputeSignedDistanceToPoint(p, influence):
@@ -180,7 +165,7 @@ def pretrain_encoder(net: SADFNet, shapes, config: SADFTrainConfig, rng: np.rand
 def train_sadf(scene, config: SADFTrainConfig | None = None, *, out: str | Path | None = None,
                progress: bool = True) -> tuple[Path, dict]:
     """Generate ground truth, pretrain the shape encoder, train the SADF; write model + manifest."""
-    from pc_drake.training.trainer import git_commit, machine_info
+    from pc_drake.provenance import git_commit, machine_info
 
     config = config or SADFTrainConfig()
     config.validate()

@@ -1,7 +1,7 @@
 """Batched exact clearance on both cores.
 
 Drake's ``CalcRobotClearance`` holds the GIL, so threads do not help; large batches are
-split over worker processes. The workers are plain ``python -m pc_drake.scene.clearance``
+split over worker processes. The workers are plain ``python -m pc_drake.scene.clearance_worker``
 subprocesses that load the same scene file once and then answer requests over their
 stdin/stdout pipes: unlike multiprocessing's spawn they never re-import the caller's
 ``__main__`` (so scripts and notebooks need no ``if __name__ == "__main__"`` guard), and
@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-__all__ = ["batched_clearance", "default_workers", "PARALLEL_THRESHOLD"]
+__all__ = ["batched_clearance", "default_workers", "PARALLEL_THRESHOLD", "send", "receive"]
 
 # Below this many configurations the workers' start-up (a few seconds, once) is not worth it.
 PARALLEL_THRESHOLD = 2000
@@ -35,14 +35,16 @@ def default_workers() -> int:
     return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
 
 
-def _send(stream, obj) -> None:
+def send(stream, obj) -> None:
+    """Write one pickled message, length-prefixed (the workers' protocol)."""
     data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
     stream.write(struct.pack("<Q", len(data)))
     stream.write(data)
     stream.flush()
 
 
-def _recv(stream):
+def receive(stream):
+    """Read one message written by ``send``."""
     header = stream.read(8)
     if len(header) < 8:
         raise EOFError("clearance worker closed its pipe")
@@ -56,7 +58,7 @@ def _workers(scene, count: int) -> list[subprocess.Popen]:
     while len(procs) < count:
         env = dict(os.environ, PC_DRAKE_WORKERS="1", OMP_NUM_THREADS="1")
         procs.append(subprocess.Popen(
-            [sys.executable, "-m", "pc_drake.scene.clearance", str(scene.config.path), scene.name],
+            [sys.executable, "-m", "pc_drake.scene.clearance_worker", str(scene.config.path), scene.name],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
         ))
     _WORKERS[key] = procs
@@ -85,8 +87,8 @@ def batched_clearance(scene, q: np.ndarray, *, influence: float, workers: int | 
     chunks = np.array_split(q, workers)
     try:
         for proc, chunk in zip(procs, chunks):
-            _send(proc.stdin, (chunk, influence))
-        replies = [_recv(proc.stdout) for proc in procs]
+            send(proc.stdin, (chunk, influence))
+        replies = [receive(proc.stdout) for proc in procs]
     except (BrokenPipeError, EOFError) as exc:
         shutdown_workers()
         raise RuntimeError(f"a clearance worker process died ({exc}); see its stderr above") from None
@@ -96,27 +98,3 @@ def batched_clearance(scene, q: np.ndarray, *, influence: float, workers: int | 
             raise RuntimeError(f"clearance worker failed: {reply}")
         results.append(reply)
     return np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results])
-
-
-def _serve(path: str, name: str) -> None:
-    from pc_drake.scene.config import load_scene_config
-    from pc_drake.scene.scene import Scene
-
-    scene = Scene(load_scene_config(path, name))
-    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
-    while True:
-        try:
-            q, influence = _recv(stdin)
-        except EOFError:
-            return
-        try:
-            _send(stdout, scene._clearance_serial(q, influence))
-        except Exception as exc:  # report, keep serving
-            _send(stdout, f"{type(exc).__name__}: {exc}")
-
-
-if __name__ == "__main__":
-    import logging
-
-    logging.getLogger("drake").setLevel(logging.WARNING)
-    _serve(sys.argv[1], sys.argv[2])

@@ -26,6 +26,7 @@ from pc_drake.errors import ConfigurationError, SceneError
 from pc_drake.paths import SYSTEMS_DIR
 from pc_drake.settings import NON_NEGATIVE_INT, check
 from pc_drake.scene.assets import configure_package_map
+from pc_drake.scene.clearance import batched_clearance
 from pc_drake.scene.config import SceneConfig, dump_directives, load_scene_config
 
 __all__ = ["Scene", "Clearance", "PathCheck", "list_scenes"]
@@ -398,8 +399,6 @@ class Scene:
             influence: distances above this (m) are not computed and reported as ``influence``.
             workers: worker processes for large batches (default: all cores for B >= 2000).
         """
-        from pc_drake.scene.clearance import batched_clearance
-
         arr = np.atleast_2d(self.validate_q(q, check_limits=False))
         env, slf = batched_clearance(self, arr, influence=influence, workers=workers)
         return Clearance(environment=env, self=slf)

@@ -13,9 +13,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
-import platform
-import subprocess
 import time
 from collections import deque
 from pathlib import Path
@@ -30,38 +27,14 @@ from pc_drake.data.pairs import PairData, generate_pairs
 from pc_drake.errors import CheckpointError, ConfigurationError, first_line
 from pc_drake.files import atomic_path, load_tensors, write_json_atomic
 from pc_drake.model.time_field import TimeField
-from pc_drake.planning.descent import descent_velocities
+from pc_drake.model.velocity import descent_velocities
 from pc_drake.training.config import TrainConfig
 from pc_drake.training.losses import (
     anchor_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss, tau_and_gradients,
     viscous_speed,
 )
 
-__all__ = ["Trainer", "machine_info", "git_commit"]
-
-
-def machine_info() -> dict:
-    import pydrake
-
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "torch": torch.__version__,
-        "drake": getattr(pydrake, "__version__", "unknown"),
-        "python": platform.python_version(),
-    }
-
-
-def git_commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, timeout=5)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                               text=True, cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else "unknown"
-    except Exception:  # pragma: no cover
-        return "unknown"
+__all__ = ["Trainer"]
 
 
 class Trainer:

@@ -1,4 +1,7 @@
-"""Train a time field end to end: data, trainer, evaluation, model file with manifest."""
+"""`pc-drake train` end to end: roadmap, data, fitting, evaluation with the planner, model file.
+
+It crosses stages (training, then planning to score the new field), so it sits above both.
+"""
 
 from __future__ import annotations
 
@@ -12,9 +15,10 @@ from pc_drake.model.io import default_model_path, save_time_field
 from pc_drake.paths import REPO_ROOT
 from pc_drake.planning.evaluate import evaluate_planner, make_test_pairs
 from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
-from pc_drake.planning.plots import plot_training_curve
 from pc_drake.training.config import train_config_for
-from pc_drake.training.trainer import Trainer, git_commit, machine_info
+from pc_drake.training.plots import plot_training_curve
+from pc_drake.provenance import git_commit, machine_info
+from pc_drake.training.trainer import Trainer
 
 __all__ = ["train", "SPEED_SOURCES"]
 

@@ -1,0 +1,30 @@
+"""The interface every benchmarked planner implements (the registry is ``methods.py``).
+
+A method answers ``plan(q_start, q_goal) -> MethodOutput``; it never decides success itself: the
+harness verifies every path with the scene's exact Drake path check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pc_drake.errors import PcDrakeError
+
+__all__ = ["MethodOutput", "MethodUnavailable"]
+
+
+class MethodUnavailable(PcDrakeError):
+    """The method cannot run on this scene (no trained model, grid too large, ...)."""
+
+
+@dataclass
+class MethodOutput:
+    path: np.ndarray
+    """Waypoints ``(N, dof)`` in radians (empty when the method found nothing)."""
+    claimed: bool
+    """What the method itself reported (before the exact check)."""
+    time_s: float
+    """Wall time of this query."""
+    info: dict = field(default_factory=dict)

@@ -1,0 +1,33 @@
+"""The descent velocity of a time field: v = -grad T / |grad T|^2, whose norm is the field's speed.
+
+Training (the monotonic and optimal constraints walk waypoints along it) and planning (the
+bidirectional descent) both step along it, so it lives with the model.
+"""
+
+from __future__ import annotations
+
+import torch
+
+__all__ = ["descent_velocities"]
+
+_EPS = 1e-12
+
+
+def descent_velocities(field, xs: torch.Tensor, xg: torch.Tensor):
+    """T(s, g) ``(B,)`` and the per-row descent velocities for the start and the goal ``(B, dof)``.
+
+    The velocity's norm is the predicted speed S = 1 / |grad T|, capped at 1.
+    """
+    with torch.enable_grad():
+        xs = xs.detach().requires_grad_(True)
+        xg = xg.detach().requires_grad_(True)
+        T = field.travel_time(xs, xg)
+        gs, gg = torch.autograd.grad(T.sum(), (xs, xg))
+
+    def velocity(grad):
+        norm2 = (grad * grad).sum(-1, keepdim=True).clamp_min(_EPS)
+        v = -grad / norm2
+        # |v| = 1/|grad T| = S; cap at 1 (v_max) where the field is nearly flat
+        return v / v.norm(dim=-1, keepdim=True).clamp_min(1.0)
+
+    return T.detach(), velocity(gs), velocity(gg)
