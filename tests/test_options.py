@@ -88,3 +88,19 @@ def test_check_rules():
                         (1.5, Rule(low=0, high=1))):
         with pytest.raises(PcDrakeError):
             check("v", value, rule)
+
+
+@pytest.mark.parametrize("make", [
+    lambda v: __import__("pc_drake.data.roadmap", fromlist=["x"]).RoadmapConfig(neighbors=v).validate(),
+    lambda v: __import__("pc_drake.data.roadmap", fromlist=["x"]).RoadmapConfig(minutes=v).validate(),
+    lambda v: __import__("pc_drake.planning.roadmap_route", fromlist=["x"]).RouteConfig(attach=v),
+    lambda v: __import__("pc_drake.data.anchors", fromlist=["x"]).AnchorConfig(pairs=v),
+    lambda v: __import__("pc_drake.execution.timing", fromlist=["x"]).TimingConfig(acceleration=v),
+    lambda v: __import__("pc_drake.execution.simulation", fromlist=["x"]).SimulationConfig(time_step=v),
+], ids=["roadmap.neighbors", "roadmap.minutes", "route.attach", "anchors.pairs", "timing.acceleration",
+        "simulation.time_step"])
+@pytest.mark.parametrize("value", [0, -1, math.nan, math.inf])
+def test_other_configs_refuse_bad_numbers(make, value):
+    with pytest.raises(PcDrakeError) as info:
+        make(value)
+    assert "\n" not in str(info.value)

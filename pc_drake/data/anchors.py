@@ -18,6 +18,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from pc_drake.data.roadmap import Roadmap
+from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, check_fields
 
 __all__ = ["AnchorConfig", "AnchorData", "roadmap_anchors"]
 
@@ -37,6 +38,10 @@ class AnchorConfig:
     to the Eikonal loss alone is most wrong. The rest are drawn uniformly among the reachable nodes."""
     seed: int = 0
     """Sampling seed."""
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"pairs": COUNT, "sources": COUNT, "detour_share": FRACTION, "seed": NON_NEGATIVE_INT},
+                     "anchors.")
 
 
 @dataclass

@@ -36,8 +36,9 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 from tqdm.auto import tqdm
 
-from pc_drake.errors import PcDrakeError, first_line
+from pc_drake.errors import ConfigurationError, PcDrakeError, first_line
 from pc_drake.files import atomic_path
+from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, Rule, check_fields
 
 __all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
            "default_roadmap_path"]
@@ -76,15 +77,14 @@ class RoadmapConfig:
 
     def validate(self) -> None:
         """Raise ``RoadmapError`` (one line) on settings that cannot build a roadmap."""
-        checks = [(self.nodes == 0 or self.nodes >= 2, "roadmap nodes must be 0 (default) or at least 2"),
-                  (self.nodes_per_dof >= 1, "roadmap nodes_per_dof must be at least 1"),
-                  (self.max_nodes >= 2, "roadmap max_nodes must be at least 2"),
-                  (self.neighbors >= 1, "roadmap neighbors must be at least 1"),
-                  (self.merge_gain >= 0, "roadmap merge_gain must not be negative"),
-                  (self.minutes is None or float(self.minutes) > 0, "roadmap minutes must be positive")]
-        for ok, message in checks:
-            if not ok:
-                raise RoadmapError(message)
+        try:
+            check_fields(self, {"nodes": NON_NEGATIVE_INT, "nodes_per_dof": COUNT, "max_nodes": Rule(integer=True, low=2),
+                                "merge_gain": NON_NEGATIVE, "minutes": OPTIONAL_POSITIVE, "neighbors": COUNT,
+                                "seed": NON_NEGATIVE_INT}, "roadmap ")
+        except ConfigurationError as exc:
+            raise RoadmapError(str(exc)) from None
+        if self.nodes == 1:
+            raise RoadmapError("roadmap nodes must be 0 (default) or at least 2")
 
 
 def default_roadmap_path(scene_name: str) -> Path:

@@ -22,6 +22,7 @@ import numpy as np
 from pc_drake.errors import ConfigurationError
 from pc_drake.execution.planner_system import PlannerStatus, PlannerSystem
 from pc_drake.execution.timing import TimingConfig
+from pc_drake.settings import COUNT, NON_NEGATIVE, OPTIONAL_NON_NEGATIVE, POSITIVE, check_fields
 
 __all__ = ["SimulationConfig", "Execution", "ExecutionReport", "build_execution", "apply_collision_filters"]
 
@@ -50,6 +51,12 @@ class SimulationConfig:
     """A goal counts as reached when the final simulated q is within this (rad, max-abs)."""
     clearance_stride: int = 2
     """Every n-th logged state is measured with the exact clearance query."""
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"time_step": POSITIVE, "kp": POSITIVE, "kd": OPTIONAL_NON_NEGATIVE, "ki": NON_NEGATIVE,
+                            "check_period": POSITIVE, "dwell": NON_NEGATIVE, "settle_time": NON_NEGATIVE,
+                            "max_time": POSITIVE, "log_period": POSITIVE, "goal_tolerance": POSITIVE,
+                            "clearance_stride": COUNT}, "SimulationConfig.")
 
 
 @dataclass

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
+from pc_drake.settings import COUNT, NON_NEGATIVE_INT, POSITIVE, check_fields
 
 __all__ = ["TimingConfig", "TimedPath", "shortcut_path", "smooth_path", "parameterize_path", "joint_limits",
            "sample_trajectory", "shift_trajectory"]
@@ -46,6 +47,11 @@ class TimingConfig:
     check_oversampling: int = 2
     """The smooth curve is sampled this many times finer than the scene's path resolution."""
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"velocity_scale": POSITIVE, "default_velocity": POSITIVE, "acceleration": POSITIVE,
+                            "shortcut_iterations": NON_NEGATIVE_INT, "max_refinements": NON_NEGATIVE_INT,
+                            "check_oversampling": COUNT, "seed": NON_NEGATIVE_INT}, "TimingConfig.")
 
 
 @dataclass

@@ -18,6 +18,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pc_drake.data.roadmap import Roadmap
+from pc_drake.settings import COUNT, NON_NEGATIVE_INT, check_fields
 
 __all__ = ["RoadmapRouter", "RouteConfig"]
 
@@ -40,6 +41,10 @@ class RouteConfig:
     lazy_rounds: int = 32
     """A route over edges the roadmap has not checked yet checks them; when some collide they are
     dropped and the route is searched again, at most this many times per query."""
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"attach": COUNT, "attach_wide": COUNT, "partial_shortcuts": NON_NEGATIVE_INT,
+                            "seed": NON_NEGATIVE_INT, "lazy_rounds": COUNT}, "RouteConfig.")
 
 
 class RoadmapRouter:
