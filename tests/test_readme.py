@@ -1,4 +1,4 @@
-"""The README's commands run: every `pc-drake` line of its shell blocks parses with the real CLI
+"""The README's commands run: every `pc-drake` line of its (and docs/') shell blocks parses with the real CLI
 and names a real scene; the quick ones (scenes, check, view, plan, demo) run to completion from a
 scratch folder, and its Python example runs as written."""
 
@@ -17,8 +17,8 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 RUN = {"scenes", "check", "view", "plan", "demo"}
 
 
-def _blocks(language: str) -> list[str]:
-    return re.findall(rf"```{language}\n(.*?)```", README.read_text(), flags=re.S)
+def _blocks(language: str, path: Path = README) -> list[str]:
+    return re.findall(rf"```{language}\n(.*?)```", path.read_text(), flags=re.S)
 
 
 def _drop_optional(text: str) -> str:
@@ -29,11 +29,11 @@ def _drop_optional(text: str) -> str:
         text = shorter
 
 
-def readme_commands() -> list[list[str]]:
-    """Each `pc-drake ...` line of the README's bash blocks as argv (optional [...] parts left out,
-    the first of `a|b` alternatives taken, comments and shell redirections stripped)."""
+def readme_commands(path: Path = README) -> list[list[str]]:
+    """Each `pc-drake ...` line of a Markdown file's bash blocks as argv (optional [...] parts left
+    out, the first of `a|b` alternatives taken, comments and shell redirections stripped)."""
     out = []
-    for block in _blocks("bash"):
+    for block in _blocks("bash", path):
         for line in block.replace("\\\n", " ").splitlines():
             line = line.split("#")[0].strip()
             line = re.sub(r"\s*>\s*\S+(\s+2>&1)?\s*&?\s*$", "", line)
@@ -46,6 +46,7 @@ def readme_commands() -> list[list[str]]:
 
 
 COMMANDS = readme_commands()
+DOC_COMMANDS = [argv for doc in sorted((README.parent / "docs").glob("*.md")) for argv in readme_commands(doc)]
 
 
 def test_the_readme_shows_commands():
@@ -53,7 +54,7 @@ def test_the_readme_shows_commands():
                                               "demo", "bench"}
 
 
-@pytest.mark.parametrize("argv", COMMANDS, ids=[" ".join(a)[:60] for a in COMMANDS])
+@pytest.mark.parametrize("argv", COMMANDS + DOC_COMMANDS, ids=[" ".join(a)[:60] for a in COMMANDS + DOC_COMMANDS])
 def test_every_readme_command_parses_and_names_a_real_scene(argv):
     args = build_parser().parse_args(argv)
     if getattr(args, "scene", None):
