@@ -166,7 +166,7 @@ def _cmd_train(args) -> int:
 
 @command("plan")
 def _cmd_plan(args) -> int:
-    from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
+    from pc_drake.planning.planner import Failure, PlannerConfig, TimeFieldPlanner
 
     scene = _scene(args)
     q_start = scene.validate_q(parse_vector(args.start, "--start"), name="--start")
@@ -175,7 +175,7 @@ def _cmd_plan(args) -> int:
     config.adaptive = not args.no_adaptive
     planner = TimeFieldPlanner.load(scene, args.method, path=args.model, config=config)
     result = planner.plan(q_start, q_goal)
-    if result.reason in ("start is in collision", "goal is in collision"):
+    if result.failure in (Failure.START_IN_COLLISION, Failure.GOAL_IN_COLLISION):
         raise ConfigurationError(result.reason)
     if args.plot:
         from pc_drake.planning.plots import plot_time_field_slice

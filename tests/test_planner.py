@@ -167,3 +167,18 @@ def test_model_files(tmp_path, arm4, ur5_single):
         load_time_field(corrupt)
     with pytest.raises(CheckpointError, match="hash"):
         TimeFieldPlanner.load(ur5_single, path=path)
+
+
+def test_failures_are_an_enum_and_results_keyword_only(arm4):
+    from pc_drake.planning import Failure, PlanResult
+
+    planner = TimeFieldPlanner.load(arm4)
+    q_bad = np.array([0.0, -1.0, 1.0, 0.0])  # in contact with the environment
+    assert not arm4.is_free(q_bad)
+    free = arm4.sample_free(1, np.random.default_rng(0))[0]
+    assert planner.plan(q_bad, free).failure is Failure.START_IN_COLLISION
+    assert planner.plan(free, q_bad).failure is Failure.GOAL_IN_COLLISION
+    ok = planner.plan(free, free)
+    assert ok.success and ok.failure is Failure.NONE and ok.to_dict()["failure"] == ""
+    with pytest.raises(TypeError):
+        PlanResult(True, np.zeros((0, 4)), 0.0, 0.0, 0.0, 0, False)  # positional records are refused

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
+from enum import Enum
 from pathlib import Path
 from typing import Protocol
 
@@ -23,7 +24,7 @@ from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.descent import bidirectional_descent
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 
-__all__ = ["PlannerConfig", "PlanResult", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
+__all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
 
 @dataclass
@@ -112,7 +113,17 @@ STAGES = ("descent", "adaptive", "global", "roadmap")
 round, or the roadmap route (``PlanResult.stage``)."""
 
 
-@dataclass
+class Failure(str, Enum):
+    """Why a query failed, first cause (``PlanResult.failure``; ``reason`` adds what replanning tried)."""
+
+    NONE = ""
+    START_IN_COLLISION = "start is in collision"
+    GOAL_IN_COLLISION = "goal is in collision"
+    STALLED = "descent stalled before the branches met"
+    COLLIDES = "path collides"
+
+
+@dataclass(kw_only=True)
 class PlanResult:
     """One planning query's outcome."""
 
@@ -134,10 +145,13 @@ class PlanResult:
     stage: str = ""
     """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
     field's own quality, the others are what replanning rescued."""
+    failure: Failure = Failure.NONE
+    """The first cause of a failure (``Failure.NONE`` on success)."""
 
     def to_dict(self) -> dict:
         out = asdict(self)
         out["path"] = np.asarray(self.path).tolist()
+        out["failure"] = self.failure.value
         return out
 
 
@@ -322,8 +336,9 @@ class TimeFieldPlanner:
         goal_free = np.asarray(self.scene.is_free(qg), dtype=bool)
         valid = np.nonzero(start_free & goal_free)[0]
         for i in np.nonzero(~(start_free & goal_free))[0]:
-            why = "start is in collision" if not start_free[i] else "goal is in collision"
-            results[i] = PlanResult(False, np.zeros((0, self.scene.dof)), 0.0, 0.0, 0.0, 0, False, why)
+            why = Failure.START_IN_COLLISION if not start_free[i] else Failure.GOAL_IN_COLLISION
+            results[i] = PlanResult(success=False, path=np.zeros((0, self.scene.dof)), length=0.0, length_normalized=0.0,
+                                    time_s=0.0, iterations=0, replanned=False, reason=why.value, failure=why)
         xs, xg = self.scene.to_normalized(qs[valid]), self.scene.to_normalized(qg[valid])
         descent_s = 0.0
         if len(valid):
@@ -338,10 +353,12 @@ class TimeFieldPlanner:
                 # segment); like any path it succeeds exactly when the exact check passes.
                 path, success, reason = paths[k], bool(ok[k] and (conv[k] or self.config.accept_stalled)), ""
                 stage = "descent" if success else ""
+                failure = Failure.NONE
                 if not conv[k] and not success:
-                    reason = "descent stalled before the branches met"
+                    failure = Failure.STALLED
                 elif not ok[k]:
-                    reason = "path collides"
+                    failure = Failure.COLLIDES
+                reason = failure.value
                 if not success and self.config.adaptive:
                     replanned = True
                     detour, tier = self._adaptive(xs[k], xg[k], path, int(first[k]), int(last[k]),
@@ -353,12 +370,14 @@ class TimeFieldPlanner:
                     elif isinstance(self.oracle, ExactOracle) or tier == "roadmap" or self.scene.check_path(
                             self.scene.from_normalized(detour)).free:
                         # the oracle accepted it; the final verdict is always the exact check
-                        path, success, reason, stage = detour, True, "", tier
+                        path, success, reason, stage, failure = detour, True, "", tier, Failure.NONE
                     else:
                         reason += "; the exact check rejected the replanned path"
                 q_path = self.scene.from_normalized(path)
-                results[i] = PlanResult(success, q_path, self.scene.path_length(q_path), self.scene.path_length(path),
-                                        0.0, int(iters[k]), replanned, reason, stage=stage)
+                results[i] = PlanResult(success=success, path=q_path, length=self.scene.path_length(q_path),
+                                        length_normalized=self.scene.path_length(path), time_s=0.0,
+                                        iterations=int(iters[k]), replanned=replanned, reason=reason, stage=stage,
+                                        failure=failure)
         elapsed = time.perf_counter() - t0
         for r in results:
             r.time_s = elapsed / n
