@@ -25,6 +25,7 @@ import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, POSITIVE, check_fields
+from pc_drake.planning.shortcut import partial_shortcuts
 
 __all__ = ["TimingConfig", "TimedPath", "shortcut_path", "smooth_path", "parameterize_path", "joint_limits",
            "sample_trajectory", "shift_trajectory"]
@@ -85,40 +86,8 @@ def joint_limits(plant, config: TimingConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def shortcut_path(scene, path: np.ndarray, iterations: int, rng: np.random.Generator) -> np.ndarray:
-    """Random shortcutting with exact segment checks; the result is never longer than ``path``."""
-    path = np.asarray(path, dtype=float)
-    path = _drop_duplicates(path)
-    for _ in range(iterations):
-        if len(path) < 3:
-            break
-        # points anywhere on the polyline, not only at waypoints
-        cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
-        a, b = np.sort(rng.random(2) * cum[-1])
-        ia, ib = np.searchsorted(cum, a, side="right") - 1, np.searchsorted(cum, b, side="right") - 1
-        ia, ib = min(ia, len(path) - 2), min(ib, len(path) - 2)
-        if ib - ia < 1:
-            continue
-        pa = _point_on(path, cum, ia, a)
-        pb = _point_on(path, cum, ib, b)
-        if scene.segment_collides(pa[None], pb[None])[0]:
-            continue
-        path = np.concatenate([path[: ia + 1], pa[None], pb[None], path[ib + 1:]])
-        path = _drop_duplicates(path)
-    return path
-
-
-def _point_on(path, cum, i, s):
-    seg = cum[i + 1] - cum[i]
-    t = 0.0 if seg <= 0 else (s - cum[i]) / seg
-    return path[i] + t * (path[i + 1] - path[i])
-
-
-def _drop_duplicates(path: np.ndarray, eps: float = 1e-9) -> np.ndarray:
-    keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > eps]
-    out = path[keep]
-    if len(out) == 1 and len(path) > 1:
-        out = path[[0, -1]]
-    return out
+    """Random partial shortcuts, each window verified by the exact check; never longer than ``path``."""
+    return partial_shortcuts(scene, path, iterations, rng)
 
 
 def _refine(points: np.ndarray) -> np.ndarray:

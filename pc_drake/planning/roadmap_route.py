@@ -18,6 +18,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pc_drake.data.roadmap import Roadmap
+from pc_drake.planning.shortcut import partial_shortcuts
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, check_fields
 
 __all__ = ["RoadmapRouter", "RouteConfig"]
@@ -186,19 +187,6 @@ class RoadmapRouter:
         return path[keep]
 
     def partial_shortcuts(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
-        """Random partial shortcuts of a free path: replace the stretch from a point ``a`` on segment
-        i to a point ``b`` on segment j > i by the straight segment a-b, when the new window
-        path[i] -> a -> b -> path[j + 1] passes the exact check as a whole (its pieces are sampled
-        anew, not at the old segments' samples); each success shortens the path."""
+        """Random partial shortcuts of a free normalized path (``pc_drake.planning.shortcut``)."""
         scene = self.scene
-        for _ in range(int(attempts)):
-            if len(path) < 3:
-                break
-            i, j = np.sort(rng.choice(len(path) - 1, size=2, replace=False))
-            ta, tb = rng.random(2)
-            a = path[i] + ta * (path[i + 1] - path[i])
-            b = path[j] + tb * (path[j + 1] - path[j])
-            window = np.stack([path[i], a, b, path[j + 1]])
-            if scene.paths_free([scene.from_normalized(window)])[0]:
-                path = np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]])
-        return path
+        return scene.to_normalized(partial_shortcuts(scene, scene.from_normalized(path), attempts, rng))
