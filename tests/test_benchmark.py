@@ -301,3 +301,16 @@ def test_records_of_a_retrained_model_are_not_reused(tmp_path, arm4):
     assert all(r["time_s"] < 100 for r in again["methods"]["pc_noadapt"]["records"])  # planned anew
     assert [r["success"] for r in again["methods"]["pc_noadapt"]["records"]] == \
         [r["success"] for r in first["methods"]["pc_noadapt"]["records"]]
+
+
+def test_reuse_refuses_records_of_another_model(tmp_path, arm4):
+    """--reuse carries a neural method's records only when they are of the model it would plan with now."""
+    table = run_benchmark(arm4, ["pc_noadapt", "rrt_connect"], pairs=2, seed=14, time_limit=0.3,
+                          run_dir=tmp_path / "a", progress=False)
+    table["methods"]["pc_noadapt"]["info"]["model_sha256"] = "0" * 16  # retrained since
+    with pytest.raises(ConfigurationError, match="another model"):
+        run_benchmark(arm4, ["rrt_connect"], pairs=2, seed=14, time_limit=0.3, reuse=table,
+                      run_dir=tmp_path / "b", progress=False)
+    again = run_benchmark(arm4, ["rrt_connect", "pc_noadapt"], pairs=2, seed=14, time_limit=0.3, reuse=table,
+                          run_dir=tmp_path / "c", progress=False)  # named in methods: rerun, not carried
+    assert "reused_from" not in again["methods"]["pc_noadapt"]

@@ -256,7 +256,7 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
     # calls stored in the run folder for the same pairs, then the reused table's records.
     stored = _stored_runs(run_path, n_eval, exclude=methods) if run_path is not None else {}
     carried = (_carried_runs(previous, n_eval, exclude=methods,
-                             complete={m for m, d in stored.items() if not d.get("unavailable")})
+                             complete={m for m, d in stored.items() if not d.get("unavailable")}, scene=scene)
                if previous is not None else {})
     raw = {}
     for name in methods:
@@ -310,9 +310,11 @@ def _stored_runs(run_path: Path, n_eval: int, exclude: list[str]) -> dict:
     return out
 
 
-def _carried_runs(previous: dict, n_eval: int, exclude: list[str], complete: set[str]) -> dict:
+def _carried_runs(previous: dict, n_eval: int, exclude: list[str], complete: set[str], scene=None) -> dict:
     """The reused table's other methods; each must cover the first ``n_eval`` pairs unless the
-    run folder already does (``complete``). Provenance is kept through repeated reuse."""
+    run folder already does (``complete``), and a neural method's records must be of the model
+    (and planner settings, and roadmap) it would plan with now. Provenance is kept through
+    repeated reuse."""
     source = {"date": previous.get("date"), "git_commit": previous.get("git_commit"),
               "machine": previous.get("machine")}
     out = {}
@@ -324,6 +326,12 @@ def _carried_runs(previous: dict, n_eval: int, exclude: list[str], complete: set
             out[name] = {"method": name, "unavailable": entry["unavailable"], "records": [],
                          "info": entry.get("info", {}), "reused_from": origin}
             continue
+        stored_model = (entry.get("info") or {}).get("model_sha256")
+        if scene is not None and stored_model is not None and stored_model != _model_sha256(scene, name):
+            if name in complete:
+                continue
+            raise ConfigurationError(f"the reused table's {name} records are of another model, planner setting or "
+                                     f"roadmap than the current one; name {name} in --methods to rerun it")
         records = [r for r in entry.get("records", []) if r["pair"] < n_eval]
         if [r["pair"] for r in records] != list(range(n_eval)):
             if name in complete:
