@@ -14,20 +14,19 @@ Conventions:
 
 from __future__ import annotations
 
-import hashlib
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from pc_drake.errors import ConfigurationError, SceneError
+from pc_drake.errors import ConfigurationError, SceneError, first_line
 from pc_drake.paths import SYSTEMS_DIR
 from pc_drake.settings import NON_NEGATIVE_INT, check
 from pc_drake.scene.assets import configure_package_map
 from pc_drake.scene.clearance import batched_clearance
 from pc_drake.scene.config import SceneConfig, dump_directives, load_scene_config
+from pc_drake.scene.fingerprint import scene_hash
 
 __all__ = ["Scene", "Clearance", "PathCheck", "list_scenes"]
 
@@ -89,15 +88,6 @@ def _resolve_scene_path(name_or_path: str | Path) -> tuple[Path, str]:
     if builtin.is_file():
         return builtin, text
     raise SceneError(f"unknown scene {text!r}; built-in scenes: {', '.join(list_scenes())} (or pass a .yaml path)")
-
-
-def _file_urls(directives: list[dict]) -> list[str]:
-    urls = []
-    for item in directives:
-        add_model = item.get("add_model") if isinstance(item, dict) else None
-        if isinstance(add_model, dict) and "file" in add_model:
-            urls.append(str(add_model["file"]))
-    return urls
 
 
 class Scene:
@@ -233,7 +223,7 @@ class Scene:
             path = self._srdf_path()
             root = ET.parse(path).getroot()
         except Exception as exc:
-            raise SceneError(f"{self.config.path}: cannot read robot.srdf {url!r}: {_first_line(exc)}") from None
+            raise SceneError(f"{self.config.path}: cannot read robot.srdf {url!r}: {first_line(exc)}") from None
         pairs = []
         for item in root.iter("disable_collisions"):
             names = (item.get("link1"), item.get("link2"))
@@ -263,65 +253,15 @@ class Scene:
             try:
                 return Path(self._parser.package_map().ResolveUrl(url))
             except Exception as exc:  # noqa: BLE001 - Drake's unknown-package error
-                raise SceneError(f"{self.config.path}: cannot resolve planning.manifold_mesh {url}: {_first_line(exc)}") from None
+                raise SceneError(f"{self.config.path}: cannot resolve planning.manifold_mesh {url}: {first_line(exc)}") from None
         return Path(url[len("file://"):] if url.startswith("file://") else url)
 
     @property
     def hash(self) -> str:
-        """SHA-256 (16 hex digits) of everything a trained model depends on: the scene file, every
-        model file its directives load, the SRDF, every mesh of the collision geometry the plant
-        loaded (for converted example-robot-data meshes, the original file) and the manifold mesh.
-        A file that cannot be read is a ``SceneError``, never skipped."""
+        """SHA-256 (16 hex digits) of everything a trained model depends on (``scene_hash``)."""
         if self._hash is None:
-            digest = hashlib.sha256(self.config.text.encode())
-            files = [self._resolve_file(url) for url in _file_urls(self.config.directives)]
-            if self.config.robot.srdf:
-                files.append(self._srdf_path())
-            for path in files:
-                digest.update(self._read_for_hash(path))
-            for blob in sorted(hashlib.sha256(b).hexdigest() for b in self._collision_mesh_bytes()):
-                digest.update(blob.encode())
-            if self.surface is not None:
-                digest.update(self._read_for_hash(self._manifold_path()))
-            self._hash = digest.hexdigest()[:16]
+            self._hash = scene_hash(self)
         return self._hash
-
-    def _resolve_file(self, url: str) -> Path:
-        if "://" not in url:
-            return Path(url)
-        try:
-            return Path(self._parser.package_map().ResolveUrl(url))
-        except Exception as exc:  # noqa: BLE001 - Drake's unknown-package error
-            raise SceneError(f"{self.config.path}: cannot resolve {url}: {_first_line(exc)}") from None
-
-    def _read_for_hash(self, path: Path) -> bytes:
-        try:
-            return Path(path).read_bytes()
-        except OSError as exc:
-            raise SceneError(f"{self.config.path}: cannot read {path} to hash the scene: {_first_line(exc)}") from None
-
-    def _collision_mesh_bytes(self) -> list[bytes]:
-        """The contents of every mesh file behind the plant's collision (proximity) geometry."""
-        from pydrake.geometry import Convex, Mesh, Role
-
-        from pc_drake.scene.assets import original_asset
-
-        inspector = self.diagram.scene_graph().model_inspector()
-        out, seen = [], set()
-        for gid in inspector.GetAllGeometryIds(Role.kProximity):
-            shape = inspector.GetShape(gid)
-            if not isinstance(shape, (Mesh, Convex)):
-                continue
-            source = shape.source()
-            if not source.is_path():  # a mesh held in memory: its own contents
-                contents = source.in_memory().mesh_file.contents()
-                out.append(contents if isinstance(contents, bytes) else str(contents).encode("utf-8", "surrogateescape"))
-                continue
-            path = original_asset(source.path())
-            if path not in seen:
-                seen.add(path)
-                out.append(self._read_for_hash(path))
-        return out
 
     # ------------------------------------------------------------- validation
     def validate_q(self, q, *, name: str = "configuration", check_limits: bool = True) -> np.ndarray:
@@ -621,7 +561,7 @@ def _start_builder(config: SceneConfig, time_step: float = 0.0):
         directives = LoadModelDirectivesFromString(dump_directives(config.directives))
         ProcessModelDirectives(directives, builder.plant(), parser)
     except (Exception, SystemExit) as exc:  # RuntimeError, or SystemExit for a missing key
-        raise SceneError(f"{config.path}: Drake could not load the directives: {_first_line(exc)}") from None
+        raise SceneError(f"{config.path}: Drake could not load the directives: {first_line(exc)}") from None
     return builder, parser
 
 
@@ -635,12 +575,6 @@ def speed_from_distance(distance, d_min: float, d_max: float):
     except ImportError:  # pragma: no cover
         pass
     return np.clip(distance, d_min, d_max) / d_max
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    text = re.sub(r"\s+", " ", text.splitlines()[0] if text else type(exc).__name__)
-    return text[:300]
 
 
 def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16) -> np.ndarray:
