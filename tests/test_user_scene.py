@@ -111,3 +111,45 @@ def test_bare_absolute_path_is_a_clean_scene_error(user_files, tmp_path):
         assert str(sdf) in message and "directives" in message
     else:  # if pc_drake ever accepts bare paths, the obstacle must really be there
         assert scene.plant.HasModelInstanceNamed("obstacle")
+
+
+PANDA_SCENE = """description: a Franka Panda from example-robot-data beside the user's own table
+robot:
+  model_instance: panda
+  srdf: package://example-robot-data/robots/panda_description/srdf/panda.srdf
+planning: {d_min: 0.01, d_max: 0.1, path_resolution: 0.01}
+package_paths:
+  my_cell: ./cell
+directives:
+- add_model: {name: panda, file: "package://example-robot-data/robots/panda_description/urdf/panda.urdf"}
+- add_weld: {parent: world, child: "panda::panda_link0"}
+- add_model: {name: obstacle, file: "package://my_cell/table.sdf"}
+- add_weld: {parent: world, child: "obstacle::base"}
+"""
+
+
+def test_any_example_robot_data_robot_and_the_users_own_package_load(tmp_path):
+    """Panda's meshes are converted on first use like the UR5's (not a UR5-only subset), and
+    `package_paths` registers the user's folder: its file counts in the scene hash."""
+    (tmp_path / "cell").mkdir()
+    (tmp_path / "cell" / "table.sdf").write_text(BOX_SDF.format(x=0.6, z=0.2, s=0.3))
+    path = tmp_path / "panda.yaml"
+    path.write_text(PANDA_SCENE)
+    scene = Scene.load(path)
+    assert scene.dof == 9 and "panda_joint1" in scene.joint_names  # 7 arm joints + 2 fingers
+    q = np.array([0, 0, 0, -1.5, 0, 1.5, 0.7, 0.02, 0.02])
+    assert scene.is_free(q)
+    assert scene.clearance(q).environment[0] < 0.5  # the table is in the scene
+    first = scene.hash
+    (tmp_path / "cell" / "table.sdf").write_text(BOX_SDF.format(x=0.6, z=0.2, s=0.4))
+    assert Scene.load(path).hash != first
+
+
+@pytest.mark.parametrize("entry,match", [("package_paths: [a]", "must map package names"),
+                                         ("package_paths: {my_cell: ./nowhere}", "no folder")])
+def test_bad_package_paths_are_one_line_errors(tmp_path, entry, match):
+    path = tmp_path / "bad.yaml"
+    path.write_text(PANDA_SCENE.replace("package_paths:\n  my_cell: ./cell", entry))
+    with pytest.raises(SceneError, match=match) as info:
+        Scene.load(path)
+    assert "\n" not in str(info.value)

@@ -22,7 +22,8 @@ from pc_drake.errors import SceneError
 from pc_drake.files import atomic_path, write_text_atomic
 from pc_drake.paths import MODELS_DIR, cache_dir
 
-__all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map", "original_asset"]
+__all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map", "original_asset",
+           "example_robot_data_dirs"]
 
 _ERD = "example-robot-data"
 _CONVERSION = "v2"  # bump when the conversion changes, so old caches are rebuilt
@@ -96,18 +97,37 @@ def converted_example_robot_data(robot_dir: str = "ur_description") -> Path:
     return dst_root
 
 
-def configure_package_map(parser, *, example_robot_data: bool = True) -> None:
-    """Register ``pc_drake`` (this repository's ``models/``) and ``example-robot-data`` with a parser.
+_ERD_ROBOT = re.compile(r"package://example-robot-data/robots/([A-Za-z0-9_.-]+)/")
+
+
+def example_robot_data_dirs(text: str) -> list[str]:
+    """The example-robot-data robot folders (``robots/<dir>/``) that ``text`` refers to."""
+    return sorted(set(_ERD_ROBOT.findall(text)))
+
+
+def configure_package_map(parser, *, example_robot_data: bool = True, robot_dirs=("ur_description",),
+                          package_paths: dict[str, str] | None = None) -> None:
+    """Register ``pc_drake`` (this repository's ``models/``), ``example-robot-data`` and a scene's
+    own packages with a parser.
 
     Args:
         parser: a ``pydrake.multibody.parsing.Parser``.
-        example_robot_data: also register (and on first use convert) example-robot-data.
+        example_robot_data: also register example-robot-data, its ``robot_dirs`` converted (once,
+            cached per installed version) so that Drake reads their meshes.
+        package_paths: package name -> folder (a scene file's ``package_paths``).
     """
     package_map = parser.package_map()
     if not package_map.Contains("pc_drake"):
         package_map.Add("pc_drake", str(MODELS_DIR))
-    if example_robot_data and not package_map.Contains(_ERD):
-        package_map.Add(_ERD, str(converted_example_robot_data()))
+    for name, folder in (package_paths or {}).items():
+        if not package_map.Contains(name):
+            package_map.Add(name, str(folder))
+    if example_robot_data:
+        root = None
+        for robot_dir in robot_dirs or ("ur_description",):
+            root = converted_example_robot_data(robot_dir)
+        if not package_map.Contains(_ERD):
+            package_map.Add(_ERD, str(root))
 
 
 def original_asset(path: str | Path) -> Path:

@@ -16,6 +16,7 @@ A scene file (``systems/<name>.yaml``) is YAML with these top-level keys::
       path_resolution: 0.005       # rad, spacing of the exact path check
       periodic: [yaw]              # optional: angle joints whose inputs wrap into the box
     training: {...}                # optional overrides of pc_drake's training defaults
+    package_paths: {my_cell: ./models}   # optional: your own packages (paths relative to this file)
     directives: [...]              # Drake model directives (pydrake.multibody.parsing)
 
 Unknown keys are errors, so a typo never goes unnoticed.
@@ -123,6 +124,9 @@ class SceneConfig:
     training: dict[str, Any] = field(default_factory=dict)
     text: str = ""
     """The file's raw text (hashed to identify the scene)."""
+    package_paths: dict[str, str] = field(default_factory=dict)
+    """Package name -> absolute folder, registered with Drake's package map before the directives
+    load (``package://name/...`` then resolves into the user's own folder)."""
 
 
 def _typed(cls, data: Any, where: str):
@@ -181,7 +185,7 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
         raise SceneError(f"{path}: not valid YAML ({first})") from None
     if not isinstance(data, dict):
         raise SceneError(f"{path}: expected a mapping at the top level")
-    allowed = {"description", "robot", "planning", "training", "directives"}
+    allowed = {"description", "robot", "planning", "training", "directives", "package_paths"}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise SceneError(f"{path}: unknown top-level key(s) {unknown}; allowed: {sorted(allowed)}")
@@ -221,6 +225,16 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
     training = data.get("training") or {}
     if not isinstance(training, dict):
         raise SceneError(f"{path}: 'training' must be a mapping")
+    packages = data.get("package_paths") or {}
+    if not isinstance(packages, dict) or not all(isinstance(k, str) and k and isinstance(v, str) and v
+                                                 for k, v in packages.items()):
+        raise SceneError(f"{path}: 'package_paths' must map package names to folders")
+    package_paths = {}
+    for name_, folder in packages.items():
+        resolved = (path.resolve().parent / folder).resolve()
+        if not resolved.is_dir():
+            raise SceneError(f"{path}: package_paths.{name_}: no folder {resolved}")
+        package_paths[name_] = str(resolved)
     return SceneConfig(
         name=name or path.stem,
         path=path.resolve(),
@@ -230,4 +244,5 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
         directives=directives,
         training=training,
         text=text,
+        package_paths=package_paths,
     )

@@ -23,7 +23,7 @@ import numpy as np
 from pc_drake.errors import ConfigurationError, SceneError, first_line
 from pc_drake.paths import SYSTEMS_DIR
 from pc_drake.settings import NON_NEGATIVE_INT, check
-from pc_drake.scene.assets import configure_package_map
+from pc_drake.scene.assets import configure_package_map, example_robot_data_dirs
 from pc_drake.scene.clearance import batched_clearance
 from pc_drake.scene.config import SceneConfig, dump_directives, load_scene_config
 from pc_drake.scene.fingerprint import scene_hash
@@ -556,7 +556,8 @@ def _start_builder(config: SceneConfig, time_step: float = 0.0):
     builder = RobotDiagramBuilder(time_step=time_step)
     parser = builder.parser()
     uses_erd = "package://example-robot-data" in config.text  # convert its meshes only when needed
-    configure_package_map(parser, example_robot_data=uses_erd)
+    configure_package_map(parser, example_robot_data=uses_erd, robot_dirs=example_robot_data_dirs(config.text),
+                          package_paths=config.package_paths)
     try:
         directives = LoadModelDirectivesFromString(dump_directives(config.directives))
         ProcessModelDirectives(directives, builder.plant(), parser)
