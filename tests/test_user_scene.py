@@ -153,3 +153,26 @@ def test_bad_package_paths_are_one_line_errors(tmp_path, entry, match):
     with pytest.raises(SceneError, match=match) as info:
         Scene.load(path)
     assert "\n" not in str(info.value)
+
+
+def test_fixed_joints_are_welded_where_the_scene_says(tmp_path):
+    """The Panda's fingers held at 2 cm (prismatic) and a revolute joint welded too: the robot keeps
+    the other joints, and Drake's kinematics put the welded bodies where the positions say."""
+    (tmp_path / "cell").mkdir()
+    (tmp_path / "cell" / "table.sdf").write_text(BOX_SDF.format(x=0.6, z=0.2, s=0.3))
+    text = PANDA_SCENE.replace("  srdf:", "  fixed_joints: {panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}\n  srdf:")
+    (tmp_path / "panda7.yaml").write_text(text)
+    scene = Scene.load(tmp_path / "panda7.yaml")
+    assert scene.dof == 7 and not any("finger" in j for j in scene.joint_names)
+    poses = scene.body_poses(np.array([0, 0, 0, -1.5, 0, 1.5, 0.7]))
+    left = np.linalg.inv(poses["panda_hand"]) @ poses["panda_leftfinger"]
+    right = np.linalg.inv(poses["panda_hand"]) @ poses["panda_rightfinger"]
+    np.testing.assert_allclose([left[1, 3], right[1, 3]], [0.02, -0.02], atol=1e-9)
+    (tmp_path / "panda6.yaml").write_text(text.replace("{panda_finger_joint1: 0.02,", "{panda_joint7: 0.5, "
+                                                                                    "panda_finger_joint1: 0.02,"))
+    assert Scene.load(tmp_path / "panda6.yaml").dof == 6
+    for bad, match in (("{nope: 0.1}", "no joint 'nope'"), ("{panda_joint1: .nan}", "finite positions")):
+        (tmp_path / "bad.yaml").write_text(text.replace(
+            "{panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}", bad))
+        with pytest.raises(SceneError, match=match):
+            Scene.load(tmp_path / "bad.yaml")

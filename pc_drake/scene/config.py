@@ -8,6 +8,7 @@ A scene file (``systems/<name>.yaml``) is YAML with these top-level keys::
       srdf: package://...          # optional: its <disable_collisions> pairs are filtered
       end_effector: tool0          # optional: body drawn as a path in the viewer
       filtered_pairs: [[a, b]]     # optional: extra collision filters (see RobotConfig)
+      fixed_joints: {finger: 0.02} # optional: joints welded at a position (not planned for)
     planning:
       q_min: [...]                 # optional: the planning box (default: joint limits)
       q_max: [...]
@@ -80,6 +81,10 @@ class RobotConfig:
     """Extra collision filters ``[[body, body], ...]`` (robot link names or ``model::body``),
     for pairs whose distance is constant by construction (e.g. a link turning on the base
     at a fixed height above the floor), which would otherwise cap every clearance."""
+    fixed_joints: dict | None = None
+    """Robot joints held at a fixed position, ``{name: position}`` (rad or m): welded before the
+    plant is finalized, so the planner plans for the other joints (e.g. a gripper's fingers). The
+    plant's coupler constraints (a URDF's ``<mimic>`` tags) are dropped with them."""
 
 
 @dataclass
@@ -193,6 +198,9 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
         if key not in data:
             raise SceneError(f"{path}: missing required key '{key}'")
     robot = _typed(RobotConfig, data["robot"], f"{path}: robot")
+    if robot.fixed_joints is not None and not (isinstance(robot.fixed_joints, dict) and all(
+            isinstance(k, str) and _is_number(v) and math.isfinite(v) for k, v in robot.fixed_joints.items())):
+        raise SceneError(f"{path}: robot.fixed_joints must map joint names to finite positions")
     if not isinstance(robot.model_instance, str) or not robot.model_instance:
         raise SceneError(f"{path}: robot.model_instance must be a non-empty string")
     planning = _typed(PlanningConfig, data.get("planning") or {}, f"{path}: planning")
