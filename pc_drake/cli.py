@@ -213,7 +213,7 @@ def _cmd_roadmap(args) -> int:
     config = RoadmapConfig(**({"nodes": args.nodes} if args.nodes else {}),
                            **({"max_nodes": args.max_nodes} if args.max_nodes else {}), minutes=args.minutes)
     roadmap = build_roadmap(scene, config)
-    path = save_roadmap(roadmap, args.out or default_roadmap_path(scene.name))
+    path = save_roadmap(roadmap, args.out or default_roadmap_path(scene))
     info = roadmap.info
     unchecked = f" ({info['unchecked_edges']} not checked yet: the planner checks them when used)" if info[
         "unchecked_edges"] else ""
@@ -332,8 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=_COUNT)
     p.add_argument("--pairs", type=_COUNT, help="number of training pairs")
     p.add_argument("--seed", type=_SEED)
-    p.add_argument("--out", help="model file (default models/<scene>/<method>.pt)")
-    p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>)")
+    p.add_argument("--out", help="model file (default models/<scene>/<method>.pt: in this repository for a built-in "
+                   "scene, beside the scene file for yours)")
+    p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>, beside the scene file for yours)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
     p.add_argument("--threads", type=_COUNT, help="CPU threads for torch (default 2)")
     p.add_argument("--speeds", choices=["exact", "points", "sadf"], default="exact",
@@ -359,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", nargs="+", required=True)
     p.add_argument("--goal", nargs="+", required=True)
     p.add_argument("--method", default="pc")
-    p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
+    p.add_argument("--model", help="model file (default models/<scene>/<method>.pt: the shipped one, or beside your scene file)")
     p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
     p.add_argument("--planner", choices=["default", "paper"], default="default",
                    help="default: descent, adaptive rounds, roadmap route; paper: descent and the paper's three adaptive rounds only")
@@ -384,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--html", help="write the recorded animation as a self-contained HTML file")
     p.add_argument("--live", action="store_true", help="also serve meshcat live until Ctrl-C")
     p.add_argument("--method", default="pc")
-    p.add_argument("--model", help="model file (default: the shipped models/<scene>/<method>.pt)")
+    p.add_argument("--model", help="model file (default models/<scene>/<method>.pt: the shipped one, or beside your scene file)")
     p.add_argument("--json", action="store_true")
 
     p = sub.add_parser("bench", help="compare planners on the same pairs (exact Drake verdicts)")

@@ -12,7 +12,7 @@ from pc_drake.data.anchors import roadmap_anchors
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, save_time_field
-from pc_drake.paths import REPO_ROOT
+from pc_drake.paths import scene_runs_dir
 from pc_drake.planning.evaluate import evaluate_planner, make_test_pairs
 from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
 from pc_drake.training.config import train_config_for
@@ -59,8 +59,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         source_name = f"sadf:{sadf.fingerprint()}" if speeds == "sadf" else speeds
         settings["data"] = {**settings.get("data", {}), "source": source_name}
     config = train_config_for(scene, method, settings)
-    run_dir = Path(run_dir or REPO_ROOT / "runs" / scene.name / method)
-    out_path = Path(out or default_model_path(scene.name, method))
+    run_dir = Path(run_dir or scene_runs_dir(scene) / method)
+    out_path = Path(out or default_model_path(scene, method))
     roadmap, roadmap_info, anchors = None, None, None
     if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
         config.anchor_weight = 0.0

@@ -161,3 +161,23 @@ def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_m
     _, paper = train(arm4, "pc", steps=5, out=tmp_path / "p" / "pc.pt", run_dir=tmp_path / "run3",
                      overrides={**settings, "anchor_weight": 0.0, "build_roadmap": False}, progress=False)
     assert paper["roadmap"] is None and not (tmp_path / "p" / "roadmap.npz").exists()
+
+
+def test_a_user_scene_trains_into_its_own_folder(tmp_path, monkeypatch_module):
+    """A scene file outside systems/ keeps its model, roadmap and run folder beside it, never in the
+    package's models/ or runs/; the planner finds the model there by default."""
+    from pc_drake.paths import MODELS_DIR, REPO_ROOT, SYSTEMS_DIR
+    from pc_drake.pipeline import train
+    from pc_drake.scene import Scene
+
+    scene_file = tmp_path / "my_cell.yaml"
+    scene_file.write_text((SYSTEMS_DIR / "arm4_crafted.yaml").read_text())
+    scene = Scene.load(scene_file)
+    settings = {**TINY, "eval_pairs": 3, "roadmap": {"nodes": 60, "max_nodes": 60}}
+    path, _ = train(scene, "pc", steps=5, overrides=settings, progress=False)
+    assert path == tmp_path / "models" / "my_cell" / "pc.pt" and path.is_file()
+    assert (tmp_path / "models" / "my_cell" / "roadmap.npz").is_file()
+    assert (tmp_path / "runs" / "my_cell" / "pc" / "checkpoint.pt").is_file()
+    assert not (MODELS_DIR / "my_cell").exists() and not (REPO_ROOT / "runs" / "my_cell").exists()
+    planner = TimeFieldPlanner.load(scene)
+    assert planner.router is not None and len(planner.router.roadmap) == 60

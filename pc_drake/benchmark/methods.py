@@ -46,12 +46,12 @@ def neural_model_sha256(scene, name: str) -> str | None:
     from pc_drake.data.roadmap import default_roadmap_path
     from pc_drake.model.io import default_model_path
 
-    if name not in _MODEL_OF or not default_model_path(scene.name, _MODEL_OF[name]).is_file():
+    if name not in _MODEL_OF or not default_model_path(scene, _MODEL_OF[name]).is_file():
         return None
-    digest = hashlib.sha256(default_model_path(scene.name, _MODEL_OF[name]).read_bytes())
+    digest = hashlib.sha256(default_model_path(scene, _MODEL_OF[name]).read_bytes())
     config = _planner_config(name)
     digest.update(repr(sorted(asdict(config).items())).encode())
-    roadmap = default_roadmap_path(scene.name)
+    roadmap = default_roadmap_path(scene)
     if config.adaptive and config.roadmap and roadmap.is_file():
         digest.update(roadmap.read_bytes())
     return digest.hexdigest()[:16]
@@ -65,7 +65,7 @@ class NeuralMethod:
         from pc_drake.model.io import default_model_path
         from pc_drake.planning import TimeFieldPlanner
 
-        path = default_model_path(scene.name, model_method)
+        path = default_model_path(scene, model_method)
         if not path.is_file():
             raise MethodUnavailable(f"no trained {model_method} model for {scene.name} ({path}); "
                                     f"train it with `pc-drake train {scene.name} --method {model_method}`")

@@ -87,10 +87,11 @@ class RoadmapConfig:
             raise RoadmapError("roadmap nodes must be 0 (default) or at least 2")
 
 
-def default_roadmap_path(scene_name: str) -> Path:
-    from pc_drake.paths import MODELS_DIR
+def default_roadmap_path(scene) -> Path:
+    """``roadmap.npz`` in the models folder of a ``Scene`` or a built-in scene's name."""
+    from pc_drake.paths import scene_models_dir
 
-    return MODELS_DIR / scene_name / "roadmap.npz"
+    return scene_models_dir(scene) / "roadmap.npz"
 
 
 class Roadmap:

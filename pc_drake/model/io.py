@@ -9,16 +9,18 @@ import torch
 from pc_drake.errors import CheckpointError, first_line
 from pc_drake.files import atomic_path, load_tensors, read_json_object, write_json_atomic
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
-from pc_drake.paths import MODELS_DIR
+from pc_drake.paths import scene_models_dir
 
 __all__ = ["save_time_field", "load_time_field", "default_model_path"]
 
 FORMAT = "pc_drake.time_field/1"
 
 
-def default_model_path(scene_name: str, method: str = "pc") -> Path:
-    """``models/<scene>/<method>.pt``: where shipped models live."""
-    return MODELS_DIR / scene_name / f"{method}.pt"
+def default_model_path(scene, method: str = "pc") -> Path:
+    """``<models folder>/<method>.pt`` of a ``Scene`` or a built-in scene's name
+    (``pc_drake.paths.scene_models_dir``: ``models/<scene>/`` here for a built-in scene, beside the
+    scene file for a user's)."""
+    return scene_models_dir(scene) / f"{method}.pt"
 
 
 def save_time_field(path: str | Path, model: TimeField, *, scene, method: str, manifest: dict) -> Path:

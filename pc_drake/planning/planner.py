@@ -270,12 +270,12 @@ class TimeFieldPlanner:
 
         if not hasattr(scene, "plant"):
             scene = Scene.load(scene)
-        model, manifest = load_time_field(path or default_model_path(scene.name, method), scene=scene, device=device)
+        model, manifest = load_time_field(path or default_model_path(scene, method), scene=scene, device=device)
         config = config or PlannerConfig()
         wanted = config.roadmap and config.adaptive  # the tier only runs in adaptive replanning
         if wanted and not isinstance(roadmap, Roadmap):
             # an explicit file; else the one beside the model (training writes it there)
-            beside = Path(path).with_name("roadmap.npz") if path is not None else default_roadmap_path(scene.name)
+            beside = Path(path).with_name("roadmap.npz") if path is not None else default_roadmap_path(scene)
             file = Path(roadmap) if roadmap is not None else beside
             roadmap = load_roadmap(file, scene) if (roadmap is not None or file.is_file()) else None
         return cls(scene, model, config, oracle=oracle, manifest=manifest, device=device,
