@@ -161,6 +161,11 @@ def _cmd_train(args) -> int:
     print(f"wrote {path}: {manifest['training']['steps']} steps in {manifest['training']['wall_time_s'] / 60:.1f} min; "
           f"on {ev['pairs']} test pairs SR {ev['adaptive']['sr']:.1%} CSR {ev['adaptive']['csr']:.1%} "
           f"(without adaptive replanning SR {ev['no_adaptive']['sr']:.1%} CSR {ev['no_adaptive']['csr']:.1%})")
+    t = manifest["training"]
+    if t.get("final_speed_loss") is not None:
+        verdict = "" if t["learned_beyond_trivial"] else " -- WARNING: barely better than a field that learned nothing"
+        print(f"final speed loss {t['final_speed_loss']:.3f}, trivial field (speed 1 everywhere) "
+              f"{t['trivial_speed_loss']:.3f}{verdict}")
     return 0
 
 

@@ -181,3 +181,17 @@ def test_a_user_scene_trains_into_its_own_folder(tmp_path, monkeypatch_module):
     assert not (MODELS_DIR / "my_cell").exists() and not (REPO_ROOT / "runs" / "my_cell").exists()
     planner = TimeFieldPlanner.load(scene)
     assert planner.router is not None and len(planner.router.roadmap) == 60
+
+
+def test_the_manifest_compares_the_loss_with_the_trivial_field(arm4, tiny_data, tmp_path):
+    """The trivial field's loss (speed 1 everywhere) against an independent loop over the data, and
+    the flag that a field learned beyond it."""
+    config = train_config_for(arm4, "ntfields", {**TINY, "steps": 30})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    w = trainer.speed_weights.numpy().astype(float)
+    per_pair = [sum(abs(1 - np.sqrt(s)) + abs(1 - np.sqrt(1 / s)) for s in (float(a), float(b)))
+                for a, b in zip(tiny_data.speed_s, tiny_data.speed_g)]
+    assert trainer.trivial_speed_loss() == pytest.approx(float(np.dot(w, per_pair) / w.sum()), rel=1e-5)
+    summary = trainer.fit()
+    assert summary["trivial_speed_loss"] == pytest.approx(trainer.trivial_speed_loss())
+    assert summary["learned_beyond_trivial"] == (summary["final_speed_loss"] < 0.95 * summary["trivial_speed_loss"])

@@ -14,6 +14,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+import warnings
 from collections import deque
 from pathlib import Path
 from typing import Callable
@@ -34,7 +35,10 @@ from pc_drake.training.losses import (
     viscous_speed,
 )
 
-__all__ = ["Trainer"]
+__all__ = ["Trainer", "TRIVIAL_MARGIN"]
+
+TRIVIAL_MARGIN = 0.05
+"""A training whose final speed loss is not at least this much below the trivial field's is flagged."""
 
 
 class Trainer:
@@ -348,9 +352,24 @@ class Trainer:
         bar.close()
         self.elapsed = elapsed_at_start + time.perf_counter() - session_start
         self.save_checkpoint()
+        final_speed = next((h["speed_loss"] for h in reversed(self.history) if "speed_loss" in h), None)
+        trivial = self.trivial_speed_loss()
+        learned = final_speed is not None and final_speed < (1.0 - TRIVIAL_MARGIN) * trivial
+        if final_speed is not None and not learned:
+            warnings.warn(f"{c.method} on {self.scene.name}: the final speed loss {final_speed:.3f} is within "
+                          f"{100 * TRIVIAL_MARGIN:.0f} % of the loss of a field of speed 1 everywhere ({trivial:.3f}): "
+                          "the field has learned little of the scene", stacklevel=2)
         return {"steps": self.step, "wall_time_s": self.elapsed, "rollbacks": self.rollbacks,
                 "final_loss": next((h["loss"] for h in reversed(self.history) if "loss" in h), None),
+                "final_speed_loss": final_speed, "trivial_speed_loss": trivial, "learned_beyond_trivial": learned,
                 "data_seconds": self.data_seconds, "constraint_stats": self.constraint_stats}
+
+    def trivial_speed_loss(self) -> float:
+        """The speed loss, over the whole training set as the batches draw it, of the trivial field
+        T = |g - s| (speed 1 everywhere): what a field that learned nothing of the scene scores."""
+        ones = torch.ones_like(self.ss)
+        weights = self.speed_weights.to(self.ss.device, self.ss.dtype)
+        return float(speed_loss(ones, ones, self.ss, self.sg, weights=weights))
 
     def _rollback(self, reason: str) -> None:
         step, model_state, opt_state = self.snapshots[0] if len(self.snapshots) < 2 else self.snapshots[-2]
