@@ -195,3 +195,11 @@ def test_the_manifest_compares_the_loss_with_the_trivial_field(arm4, tiny_data, 
     summary = trainer.fit()
     assert summary["trivial_speed_loss"] == pytest.approx(trainer.trivial_speed_loss())
     assert summary["learned_beyond_trivial"] == (summary["final_speed_loss"] < 0.95 * summary["trivial_speed_loss"])
+
+
+def test_data_estimate_counts_the_rejection_sampling():
+    from pc_drake.data.pairs import _CHUNK, data_estimate
+
+    est = data_estimate(0.018, 6.0, 200_000, 150_000)  # the sparse shelf: 1.8 % in the band
+    assert est["queries"] == pytest.approx(150_000 / 0.018 + 50_000 + 200_000)
+    assert est["minutes"] == pytest.approx(est["queries"] * 6.0 / _CHUNK / 60)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
+import time
 from dataclasses import asdict, dataclass
 from typing import Callable
 from pathlib import Path
@@ -24,7 +25,7 @@ from pc_drake.errors import SceneError
 from pc_drake.files import atomic_path, read_cache
 from pc_drake.paths import cache_dir
 
-__all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source"]
+__all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source", "data_estimate"]
 
 _CHUNK = 20_000
 
@@ -138,6 +139,7 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
 
     near_x, near_s, have = [], [], 0
     max_chunks = max(1000, int(np.ceil(50 * n_near / _CHUNK)))
+    t_start = time.perf_counter()
     for k in range(max_chunks):
         if have >= n_near:
             break
@@ -145,6 +147,12 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
         near_x.append(part["x"])
         near_s.append(part["s"])
         have += len(part["x"])
+        if k == 0 and progress and have < n_near:  # the first chunk says what the whole will cost
+            estimate = data_estimate(len(part["x"]) / _CHUNK, time.perf_counter() - t_start, n, n_near)
+            tqdm.write(f"{scene.name}: {100 * estimate['band_fraction']:.1f} % of uniform configurations lie in the "
+                       f"d_min..d_max band; about {estimate['queries'] / 1e6:.2f} M speed queries, "
+                       f"~{estimate['minutes']:.0f} min for the training data"
+                       + (" (lower data.near_fraction to cut it)" if estimate["minutes"] > 10 else ""))
     if have < n_near:
         raise SceneError(f"scene {scene.name!r}: too few configurations lie between d_min and d_max from the "
                          f"obstacles ({have} of {n_near} wanted); lower data.near_fraction")
@@ -176,6 +184,16 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
             np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g)
         shutil.rmtree(chunks.folder, ignore_errors=True)
     return data
+
+
+def data_estimate(band_fraction: float, first_chunk_s: float, num_pairs: int, n_near: int) -> dict:
+    """Speed queries and minutes a generation will take, from its first chunk (``_CHUNK`` uniform
+    configurations, ``band_fraction`` of them in the band, ``first_chunk_s`` seconds): the
+    rejection sampling of ``n_near`` band starts, the uniform starts and one goal per pair."""
+    per_query = first_chunk_s / _CHUNK
+    near_queries = n_near / max(band_fraction, 1e-6)
+    queries = near_queries + (num_pairs - n_near) + num_pairs
+    return {"band_fraction": band_fraction, "queries": queries, "minutes": queries * per_query / 60.0}
 
 
 def _chunked_speeds(chunks: _Chunks, name: str, source, scene, x: np.ndarray, bar) -> np.ndarray:
