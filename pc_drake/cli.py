@@ -156,7 +156,7 @@ def _cmd_train(args) -> int:
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
                            out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device,
                            sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints,
-                           speeds=args.speeds)
+                           speeds=args.speeds, init=args.init)
     ev = manifest["evaluation"]
     print(f"wrote {path}: {manifest['training']['steps']} steps in {manifest['training']['wall_time_s'] / 60:.1f} min; "
           f"on {ev['pairs']} test pairs SR {ev['adaptive']['sr']:.1%} CSR {ev['adaptive']['csr']:.1%} "
@@ -332,6 +332,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
                    "generation comes on top); with --resume the total, the time already trained included")
     p.add_argument("--steps", type=_COUNT, help="optimizer steps (upper bound with --minutes)")
+    p.add_argument("--init", metavar="MODEL.pt", help="warm start: begin from this model of the same robot and "
+                   "network (for a scene whose obstacles changed)")
     p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint (a checkpoint "
                    "is written every 2 minutes, and at least ten times within a --minutes budget)")
     p.add_argument("--batch-size", type=_COUNT)

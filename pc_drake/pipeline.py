@@ -28,14 +28,16 @@ SPEED_SOURCES = ("exact", "points", "sadf")
 def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int | None = None,
           resume: bool = False, out: str | Path | None = None, run_dir: str | Path | None = None,
           overrides: dict | None = None, device=None, progress: bool = True, sadf=None,
-          sadf_speeds: bool = False, sadf_waypoints: bool = False, speeds: str = "exact") -> tuple[Path, dict]:
+          sadf_speeds: bool = False, sadf_waypoints: bool = False, speeds: str = "exact",
+          init: str | Path | None = None) -> tuple[Path, dict]:
     """Train ``method`` on ``scene`` and write the model (default ``models/<scene>/<method>.pt``).
 
     ``speeds`` picks the training speeds' distance (the paper's SADF ablation): ``exact`` (Drake's
     clearance), ``points`` (the environment's exact distance at 32 surface points per link,
     ``pc_drake.sadf.points``) or ``sadf`` (the learned field; ``sadf_speeds`` is the same).
     ``sadf`` (an ``ArticulatedSADF``) defaults to the scene's shipped field; with
-    ``sadf_waypoints`` it checks the constraint waypoints.
+    ``sadf_waypoints`` it checks the constraint waypoints. ``init`` (a model file of the same robot
+    and network, e.g. of the scene before its obstacles moved) warm-starts the fitting.
 
     Returns:
         (model path, manifest).
@@ -103,6 +105,9 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
                       anchors=anchors)
     resumed = trainer.load_checkpoint() if resume else False
+    warm_start = None
+    if init is not None and not resumed:
+        warm_start = _warm_start(trainer, init)
     summary = trainer.fit()
     if data is not None:  # generated here, not by the trainer (or loaded from the cache)
         summary["data_seconds"] = t_data
@@ -124,6 +129,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         "sadf": {"speeds": bool(sadf_speeds), "waypoints": bool(sadf_waypoints)},
         "speed_source": speeds,
         "roadmap": roadmap_info,
+        "warm_start": warm_start,
         "evaluation": {"pairs": config.eval_pairs, "seed": 12345, **evaluation},
     }
     trainer.write_log({**summary, "evaluation": evaluation})
@@ -131,6 +137,20 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     plot_training_curve(trainer.history, path.with_name(f"{path.stem}_loss.png"),
                         title=f"{method} on {scene.name}: {summary['steps']} steps, {summary['wall_time_s'] / 60:.1f} min")
     return path, manifest
+
+
+def _warm_start(trainer, init) -> dict:
+    """Start the fitting from another model of the same robot (obstacles moved, say): its weights,
+    whatever scene it was trained for; the network settings must match."""
+    from pc_drake.errors import CheckpointError
+    from pc_drake.model.io import load_time_field
+
+    model, manifest = load_time_field(init)  # no scene check: the scene is allowed to differ
+    if model.config.to_dict() != trainer.model.config.to_dict():
+        raise CheckpointError(f"--init {init}: its network ({model.config.to_dict()}) is not the one this training "
+                              f"builds ({trainer.model.config.to_dict()}); pass the same model settings")
+    trainer.model.load_state_dict(model.state_dict())
+    return {"file": str(init), "scene": manifest.get("scene"), "scene_hash": manifest.get("scene_hash")}
 
 
 def _roadmap_for(scene, config, path: Path, progress: bool):

@@ -203,3 +203,28 @@ def test_data_estimate_counts_the_rejection_sampling():
     est = data_estimate(0.018, 6.0, 200_000, 150_000)  # the issue's sparse shelf: 1.8 % in the band
     assert est["queries"] == pytest.approx(150_000 / 0.018 + 50_000 + 200_000)
     assert est["minutes"] == pytest.approx(est["queries"] * 6.0 / _CHUNK / 60)
+
+
+def test_warm_start_begins_from_another_scenes_model(arm4, tmp_path, monkeypatch_module):
+    """--init loads the weights of a model trained for another version of the scene (its hash differs)
+    before the first step; a network of other settings is a one-line error."""
+    from pc_drake.model.io import load_time_field
+    from pc_drake.paths import SYSTEMS_DIR
+    from pc_drake.pipeline import train
+    from pc_drake.scene import Scene
+
+    moved = tmp_path / "arm4_moved.yaml"
+    moved.write_text((SYSTEMS_DIR / "arm4_crafted.yaml").read_text() + "\n# the obstacles moved\n")
+    scene = Scene.load(moved)
+    assert scene.hash != arm4.hash
+    settings = {**TINY, "eval_pairs": 3, "build_roadmap": False, "lr": 1e-12, "lr_min": 1e-12, "warmup_steps": 0}
+    shipped = "models/arm4_crafted/pc.pt"
+    path, manifest = train(scene, "pc", steps=2, init=shipped, overrides={k: v for k, v in settings.items() if k != "model"},
+                           progress=False, run_dir=tmp_path / "run")
+    assert manifest["warm_start"]["scene"] == "arm4_crafted"
+    warm, _ = load_time_field(path, scene=scene)
+    ref, _ = load_time_field(shipped)
+    for a, b in zip(warm.state_dict().values(), ref.state_dict().values()):  # a step of lr 1e-12 moves nothing
+        assert torch.allclose(a, b, atol=1e-6)
+    with pytest.raises(PcDrakeError, match="not the one this training builds"):
+        train(scene, "pc", steps=2, init=shipped, overrides=settings, progress=False, run_dir=tmp_path / "run2")
