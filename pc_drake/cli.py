@@ -18,7 +18,7 @@ from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.files import write_json_atomic, write_text_atomic
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, POSITIVE, cli_type
 
-_COUNT, _SEED, _NON_NEGATIVE_INT, _POSITIVE = cli_type(COUNT), cli_type(NON_NEGATIVE_INT), cli_type(NON_NEGATIVE_INT), cli_type(POSITIVE)
+_COUNT, _NON_NEGATIVE_INT, _POSITIVE = cli_type(COUNT), cli_type(NON_NEGATIVE_INT), cli_type(POSITIVE)
 
 __all__ = ["main", "parse_vector", "COMMANDS"]
 
@@ -338,7 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "is written every 2 minutes, and at least ten times within a --minutes budget)")
     p.add_argument("--batch-size", type=_COUNT)
     p.add_argument("--pairs", type=_COUNT, help="number of training pairs")
-    p.add_argument("--seed", type=_SEED)
+    p.add_argument("--seed", type=_NON_NEGATIVE_INT)
     p.add_argument("--out", help="model file (default models/<scene>/<method>.pt: in this repository for a built-in "
                    "scene, beside the scene file for yours)")
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>, beside the scene file for yours)")
@@ -381,7 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=_COUNT)
     p.add_argument("--minutes", type=_POSITIVE)
     p.add_argument("--threads", type=_COUNT)
-    p.add_argument("--seed", type=_SEED)
+    p.add_argument("--seed", type=_NON_NEGATIVE_INT)
     p.add_argument("--out", help="model file (default models/<scene>/sadf.pt)")
 
     p = sub.add_parser("demo", help="plan, time, simulate and record a tour of goals (shipped model)")
@@ -400,7 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--methods", nargs="+", help="comma/space separated, default all: rrt_star rrt_connect "
                    "lazy_prm_star fmm ntfields pntfields pc_noadapt pc")
     p.add_argument("--pairs", type=_COUNT, default=100)
-    p.add_argument("--seed", type=_SEED, default=12345)
+    p.add_argument("--seed", type=_NON_NEGATIVE_INT, default=12345)
     p.add_argument("--time-limit", type=_POSITIVE, default=5.0, help="seconds per query for the sampling planners")
     p.add_argument("--first", type=_COUNT, help="plan only the first K of the --pairs pairs (for slow methods: "
                    "RRT* spends its whole time limit on every query)")

@@ -83,6 +83,9 @@ class _Chunks:
         if folder is not None:
             folder.mkdir(parents=True, exist_ok=True)
 
+    def has(self, name: str) -> bool:
+        return self.folder is not None and (self.folder / f"{name}.npz").is_file()
+
     def get(self, name: str, compute: Callable[[], dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
         if self.folder is None:
             return compute()
@@ -139,15 +142,15 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
 
     near_x, near_s, have = [], [], 0
     max_chunks = max(1000, int(np.ceil(50 * n_near / _CHUNK)))
-    t_start = time.perf_counter()
     for k in range(max_chunks):
         if have >= n_near:
             break
+        fresh, t_start = not chunks.has(f"near_{k:05d}"), time.perf_counter()
         part = chunks.get(f"near_{k:05d}", lambda k=k: near_chunk(k))
         near_x.append(part["x"])
         near_s.append(part["s"])
         have += len(part["x"])
-        if k == 0 and progress and have < n_near:  # the first chunk says what the whole will cost
+        if k == 0 and fresh and progress and have < n_near:  # the first chunk says what the whole will cost
             estimate = data_estimate(len(part["x"]) / _CHUNK, time.perf_counter() - t_start, n, n_near)
             tqdm.write(f"{scene.name}: {100 * estimate['band_fraction']:.1f} % of uniform configurations lie in the "
                        f"d_min..d_max band; about {estimate['queries'] / 1e6:.2f} M speed queries, "

@@ -53,6 +53,10 @@ class SimulationConfig:
     """Every n-th logged state is measured with the exact clearance query."""
 
     def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ``ConfigurationError`` (one line) on a setting no execution can use."""
         check_fields(self, {"time_step": POSITIVE, "kp": POSITIVE, "kd": OPTIONAL_NON_NEGATIVE, "ki": NON_NEGATIVE,
                             "check_period": POSITIVE, "dwell": NON_NEGATIVE, "settle_time": NON_NEGATIVE,
                             "max_time": POSITIVE, "log_period": POSITIVE, "goal_tolerance": POSITIVE,
@@ -228,8 +232,7 @@ def build_execution(scene, planner, goals, *, q_initial, meshcat=None, timing: T
     from pydrake.systems.primitives import LogVectorOutput
 
     config = config or SimulationConfig()
-    if config.time_step <= 0:
-        raise ConfigurationError("time_step must be positive (the execution uses a discrete plant)")
+    config.validate()  # also when a setting was changed after construction
     q_initial = scene.validate_q(q_initial, name="q_initial")
     goals = np.asarray(goals, dtype=float)
     goals = goals[None] if goals.ndim == 1 else goals

@@ -13,7 +13,6 @@ repository.
 from __future__ import annotations
 
 import importlib.metadata
-import os
 import re
 import shutil
 from pathlib import Path
@@ -137,7 +136,7 @@ def original_asset(path: str | Path) -> Path:
     A scene's hash covers the originals, so it does not depend on the converter's output format.
     """
     path = Path(path)
-    root = Path(os.environ.get("PC_DRAKE_CACHE", Path.home() / ".cache" / "pc_drake")) / "example-robot-data"
+    root = cache_dir(_ERD)
     try:
         rel = path.resolve().relative_to(root.resolve())
     except ValueError:
