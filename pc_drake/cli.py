@@ -296,8 +296,19 @@ def _cmd_bench(args) -> int:
     torch.set_num_threads(args.threads)
     methods = [m for m in ",".join(args.methods).replace(" ", ",").split(",") if m] if args.methods else list(METHODS)
     run_dir = args.run_dir or f"runs/bench/{args.scene}-n{args.pairs}-s{args.seed}-t{args.time_limit:g}"
-    result = run_benchmark(args.scene, methods, pairs=args.pairs, seed=args.seed, time_limit=args.time_limit,
-                           run_dir=run_dir, first=args.first, reuse=args.reuse)
+    options = dict(pairs=args.pairs, seed=args.seed, time_limit=args.time_limit, run_dir=run_dir, first=args.first,
+                   reuse=args.reuse)
+    if args.ray is None:
+        if args.workers is not None:
+            raise ConfigurationError("--workers goes with --ray")
+        result = run_benchmark(args.scene, methods, **options)
+    else:
+        from pc_drake.cluster import connect
+        from pc_drake.cluster.bench import ray_planners
+
+        with connect(args.ray) as ray:
+            result = run_benchmark(args.scene, methods, planners=ray_planners(ray, workers=args.workers,
+                                                                              threads=args.threads), **options)
     if args.json:
         write_json_atomic(args.json, result, indent=1)
     text = to_markdown(result)
@@ -307,6 +318,46 @@ def _cmd_bench(args) -> int:
         plot_results(result, args.plot)
     print(text)
     return 0
+
+
+@command("train-many")
+def _cmd_train_many(args) -> int:
+    from pc_drake.cluster import connect
+    from pc_drake.cluster.train_many import plan_tasks, train_many
+
+    overrides = {}
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if args.pairs is not None:
+        overrides["data"] = {"num_pairs": args.pairs}
+    for item in args.set or []:
+        merge_settings(overrides, parse_setting(item))
+    methods = [m for m in ",".join(args.methods).replace(" ", ",").split(",") if m]
+    bad = [m for m in methods if m not in TRAIN_METHODS]
+    if bad or not methods:
+        raise ConfigurationError(f"--methods: choose from {', '.join(TRAIN_METHODS)}, got {' '.join(args.methods)!r}")
+    if args.init is not None:
+        from pc_drake.model.io import load_time_field
+
+        load_time_field(args.init)  # a bad file fails here, before any task starts
+    options = {"minutes": args.minutes, "steps": args.steps, "overrides": overrides, "speeds": args.speeds}
+    tasks, outcomes = plan_tasks(args.scenes, methods, out_dir=args.out_dir, runs_dir=args.runs_dir, options=options)
+    if tasks:
+        with connect(args.ray) as ray:
+            outcomes += train_many(ray, tasks, threads=args.threads, resume=args.resume, init=args.init)
+    for o in outcomes:
+        name = f"{o.task.scene if o.task else o.spec} {o.method}"
+        if not o.ok:
+            print(f"pc-drake train-many: error: {name}: {o.error}", file=sys.stderr)
+            continue
+        m, ev = o.manifest, o.manifest["evaluation"]
+        print(f"{name}: wrote {o.task.out}: {m['training']['steps']} steps in "
+              f"{m['training']['wall_time_s'] / 60:.1f} min, SR {ev['adaptive']['sr']:.1%} on {ev['pairs']} test pairs"
+              + (f" (resumed, attempt {o.attempts})" if o.resumed else ""))
+    return 0 if all(o.ok for o in outcomes) else 2
+
+
+TRAIN_METHODS = ("pc", "ntfields", "pntfields")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -413,6 +464,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json")
     p.add_argument("--markdown")
     p.add_argument("--plot")
+    p.add_argument("--ray", metavar="ADDRESS", help="shard the queries across a Ray cluster: local (this machine's "
+                   "cores), auto (the cluster `ray start` runs here) or a head node's HOST:PORT")
+    p.add_argument("--workers", type=_COUNT, help="with --ray: planner workers (default the cluster's CPUs / --threads)")
+
+    p = sub.add_parser("train-many", help="train several scenes and methods as tasks of a Ray cluster")
+    p.add_argument("scenes", nargs="+", metavar="SCENE", help="built-in scene names or scene .yaml files")
+    p.add_argument("--methods", nargs="+", default=["pc"], help="comma/space separated: pc ntfields pntfields (default pc)")
+    p.add_argument("--ray", metavar="ADDRESS", default="local", help="local (default: this machine's cores), auto (the "
+                   "cluster `ray start` runs here) or a head node's HOST:PORT")
+    p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of each task (as pc-drake train --minutes)")
+    p.add_argument("--steps", type=_COUNT, help="optimizer steps of each task")
+    p.add_argument("--threads", type=_COUNT, default=1, help="CPUs (torch threads) per task (default 1)")
+    p.add_argument("--resume", action="store_true", help="continue each task from its run folder's checkpoint")
+    p.add_argument("--init", metavar="MODEL.pt", help="warm start every task from this model (pc-drake train --init)")
+    p.add_argument("--pairs", type=_COUNT, help="training pairs per task")
+    p.add_argument("--seed", type=_NON_NEGATIVE_INT)
+    p.add_argument("--speeds", choices=["exact", "points", "sadf"], default="exact")
+    p.add_argument("--out-dir", help="models go to OUT_DIR/<scene>/<method>.pt (default: where pc-drake train puts them)")
+    p.add_argument("--runs-dir", help="run folders (checkpoints) go to RUNS_DIR/<scene>/<method> (default: as pc-drake train)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a training setting for every task "
+                   "(as pc-drake train --set)")
 
     for register in _EXTRA_PARSERS:
         register(sub)

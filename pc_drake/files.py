@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterator, TypeVar
 
 from pc_drake.errors import PcDrakeError, first_line
 
-__all__ = ["atomic_path", "write_text_atomic", "write_json_atomic", "read_json_object", "load_tensors",
+__all__ = ["atomic_path", "write_bytes_atomic", "write_text_atomic", "write_json_atomic", "read_json_object", "load_tensors",
            "read_cache"]
 
 T = TypeVar("T")
@@ -52,6 +52,13 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path`` whole or not at all."""
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+    return Path(path)
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically; returns ``path``."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
     return Path(path)
 
 

@@ -29,7 +29,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
           resume: bool = False, out: str | Path | None = None, run_dir: str | Path | None = None,
           overrides: dict | None = None, device=None, progress: bool = True, sadf=None,
           sadf_speeds: bool = False, sadf_waypoints: bool = False, speeds: str = "exact",
-          init: str | Path | None = None) -> tuple[Path, dict]:
+          init: str | Path | None = None, on_checkpoint=None) -> tuple[Path, dict]:
     """Train ``method`` on ``scene`` and write the model (default ``models/<scene>/<method>.pt``).
 
     ``speeds`` picks the training speeds' distance (the paper's SADF ablation): ``exact`` (Drake's
@@ -38,6 +38,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     ``sadf`` (an ``ArticulatedSADF``) defaults to the scene's shipped field; with
     ``sadf_waypoints`` it checks the constraint waypoints. ``init`` (a model file of the same robot
     and network, e.g. of the scene before its obstacles moved) warm-starts the fitting.
+    ``on_checkpoint`` is called with the checkpoint's path after each checkpoint (``Trainer``).
 
     Returns:
         (model path, manifest).
@@ -103,7 +104,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
 
         oracle = sadf_waypoint_check(sadf)
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
-                      anchors=anchors)
+                      anchors=anchors, on_checkpoint=on_checkpoint)
     resumed = trainer.load_checkpoint() if resume else False
     warm_start = None
     if init is not None and not resumed:

@@ -1,6 +1,6 @@
 """The package's layers: no import cycles (function-local imports included) and no stage importing a
 later one. Stages in data-flow order: base helpers -> scene -> sadf -> data -> model -> training ->
-planning -> pipeline -> execution -> benchmark -> cli."""
+planning -> pipeline -> execution -> benchmark -> cluster -> cli."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "pc_drake"
 BASE = {"errors", "paths", "files", "settings", "provenance", "figures"}
-STAGES = ["base", "scene", "sadf", "data", "model", "training", "planning", "pipeline", "execution", "benchmark", "cli"]
+STAGES = ["base", "scene", "sadf", "data", "model", "training", "planning", "pipeline", "execution", "benchmark", "cluster", "cli"]
 
 
 def _modules() -> dict[str, Path]:

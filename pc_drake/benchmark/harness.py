@@ -33,7 +33,7 @@ from pc_drake.benchmark.methods import METHODS, MethodUnavailable, make_method
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.files import read_cache, read_json_object, write_json_atomic
 
-__all__ = ["run_benchmark", "summarize_method", "to_markdown", "plot_results", "SCHEMA"]
+__all__ = ["run_benchmark", "summarize_method", "to_markdown", "plot_results", "SCHEMA", "LocalPlanners", "plan_record"]
 
 SCHEMA = "pc_drake.bench/1"
 SAVE_EVERY = 10
@@ -68,8 +68,49 @@ def verify(scene, path, q_start, q_goal) -> tuple[bool, str]:
     return True, ""
 
 
-def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run_file: Path | None,
-                progress: bool, keep_paths: bool, fmm_cells: int) -> dict:
+def plan_record(scene, method, i: int, q_start, q_goal, *, keep_paths: bool = False) -> dict:
+    """Plan pair ``i`` with ``method`` and judge the path by the exact check: one benchmark record."""
+    out = method.plan(q_start, q_goal)
+    ok, why = verify(scene, out.path, q_start, q_goal)
+    record = {"pair": int(i), "success": ok, "claimed": bool(out.claimed), "time_s": out.time_s,
+              "length": scene.path_length(out.path) if ok else None,
+              "reason": why if out.claimed else (why or "method found no path"),
+              "info": {k: v for k, v in out.info.items() if isinstance(v, (int, float, str, bool))}}
+    if keep_paths:
+        record["path"] = np.asarray(out.path).tolist()
+    return record
+
+
+class LocalPlanners:
+    """Plans the benchmark's queries in this process, one method object per name (built on first
+    use). ``pc_drake.cluster.RayPlanners`` has the same interface and shards the queries across
+    a Ray cluster's workers."""
+
+    def __init__(self, scene, *, time_limit: float, seed: int, fmm_cells: int, keep_paths: bool = False):
+        self.scene, self.time_limit, self.seed, self.fmm_cells = scene, time_limit, seed, fmm_cells
+        self.keep_paths = keep_paths
+        self._methods: dict = {}
+
+    def open(self, name: str) -> dict:
+        """Build method ``name`` (``MethodUnavailable`` when it cannot run); returns its info."""
+        method = make_method(self.scene, name, time_limit=self.time_limit, seed=self.seed, fmm_cells=self.fmm_cells)
+        self._methods[name] = method
+        return dict(getattr(method, "info", {}))
+
+    def plan(self, name: str, indices, q_start: np.ndarray, q_goal: np.ndarray):
+        """Records of the pairs numbered ``indices`` (whose starts and goals are the rows of
+        ``q_start`` and ``q_goal``), in order; builds the method first if ``open`` did not."""
+        if name not in self._methods:
+            self.open(name)
+        for i, qs, qg in zip(indices, q_start, q_goal):
+            yield plan_record(self.scene, self._methods[name], i, qs, qg, keep_paths=self.keep_paths)
+
+    def close(self, name: str) -> None:
+        self._methods.pop(name, None)
+        gc.collect()  # OMPL's objects go before the interpreter shuts down
+
+
+def _run_method(scene, name, pairs: _Pairs, *, planners, run_file: Path | None, progress: bool) -> dict:
     from tqdm import tqdm
 
     done = (_read_run_record(run_file) if run_file is not None else None) or {"method": name, "records": [], "info": {}}
@@ -80,34 +121,28 @@ def _run_method(scene, name, pairs: _Pairs, *, time_limit: float, seed: int, run
         done["records"] = done["records"][:n]
         return done
     try:
-        method = make_method(scene, name, time_limit=time_limit, seed=seed, fmm_cells=fmm_cells)
+        info = planners.open(name)
     except MethodUnavailable as exc:
         out = {"method": name, "unavailable": str(exc), "records": [], "info": {}}
         if run_file is not None:
             write_json_atomic(run_file, out)
         return out
-    if stored_model is not None and stored_model != getattr(method, "info", {}).get("model_sha256"):
+    if stored_model is not None and stored_model != info.get("model_sha256"):
         done["records"] = []  # the model was retrained since: its old records say nothing about it
-    done["info"] = {k: v for k, v in getattr(method, "info", {}).items()}
+    done["info"] = info
     done.pop("unavailable", None)
     start = len(done["records"])
-    bar = tqdm(range(start, n), desc=f"{name} {scene.name}", unit="pair", disable=not progress)
-    for i in bar:
-        out = method.plan(pairs.q_start[i], pairs.q_goal[i])
-        ok, why = verify(scene, out.path, pairs.q_start[i], pairs.q_goal[i])
-        length = scene.path_length(out.path) if ok else None
-        done["records"].append({"pair": i, "success": ok, "claimed": bool(out.claimed), "time_s": out.time_s,
-                                "length": length, "reason": why if out.claimed else (why or "method found no path"),
-                                "info": {k: v for k, v in out.info.items() if isinstance(v, (int, float, str, bool))}})
-        if keep_paths:
-            done["records"][-1]["path"] = np.asarray(out.path).tolist()
-        if run_file is not None and (len(done["records"]) % SAVE_EVERY == 0 or i == n - 1):
+    bar = tqdm(total=n, initial=start, desc=f"{name} {scene.name}", unit="pair", disable=not progress)
+    for record in planners.plan(name, range(start, n), pairs.q_start[start:], pairs.q_goal[start:]):
+        done["records"].append(record)
+        if run_file is not None and (len(done["records"]) % SAVE_EVERY == 0 or len(done["records"]) == n):
             write_json_atomic(run_file, done)
+        bar.update(1)
         bar.set_postfix(sr=f"{np.mean([r['success'] for r in done['records']]):.0%}")
+    bar.close()
     if run_file is not None:
         write_json_atomic(run_file, done)
-    del method
-    gc.collect()  # OMPL's objects go before the interpreter shuts down
+    planners.close(name)
     return done
 
 
@@ -201,7 +236,7 @@ def _replanning(records: list, ok: np.ndarray, times: np.ndarray) -> dict:
 def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
                   run_dir: str | Path | None = None, progress: bool = True, keep_paths: bool = False,
                   fmm_cells: int | None = None, first: int | None = None,
-                  reuse: str | Path | dict | None = None) -> dict:
+                  reuse: str | Path | dict | None = None, planners=None) -> dict:
     """Run ``methods`` on ``pairs`` random free pairs of ``scene`` (see module docs).
 
     Args:
@@ -213,6 +248,9 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         keep_paths: also store every returned path in the records (large).
         fmm_cells: grid cells per joint of ``fmm`` (default: ``default_fmm_cells(dof)``, a grid of
             about 1.7 M cells: 36 per joint for 4 joints, 119 for 3).
+        planners: what plans the queries, built as ``planners(scene, time_limit=, seed=, fmm_cells=,
+            keep_paths=)``: ``LocalPlanners`` (this process) by default, or a
+            ``pc_drake.cluster.ray_planners(...)`` (the same records, planned across a Ray cluster).
     """
     from pc_drake.scene import Scene
     from pc_drake.provenance import git_commit, machine_info
@@ -258,11 +296,12 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
     carried = (_carried_runs(previous, n_eval, exclude=methods,
                              complete={m for m, d in stored.items() if not d.get("unavailable")}, scene=scene)
                if previous is not None else {})
+    pool = (planners or LocalPlanners)(scene, time_limit=time_limit, seed=seed, fmm_cells=fmm_cells,
+                                       keep_paths=keep_paths)
     raw = {}
     for name in methods:
-        raw[name] = _run_method(scene, name, p, time_limit=time_limit, seed=seed,
-                                run_file=run_path / f"{name}.json" if run_path else None, progress=progress,
-                                keep_paths=keep_paths, fmm_cells=fmm_cells)
+        raw[name] = _run_method(scene, name, p, planners=pool,
+                                run_file=run_path / f"{name}.json" if run_path else None, progress=progress)
     for source in (stored, carried):  # real records first, then "unavailable" notes
         raw.update({m: d for m, d in source.items() if m not in raw and not d.get("unavailable")})
     for source in (stored, carried):

@@ -21,6 +21,7 @@ from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, l
 from pc_drake.errors import ConfigurationError
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, POSITIVE, check, check_fields
 from pc_drake.model.io import default_model_path, load_time_field
+from pc_drake.planning.seeding import query_rng
 from pc_drake.planning.descent import bidirectional_descent
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 
@@ -225,8 +226,9 @@ class TimeFieldPlanner:
         self.oracle = oracle or ExactOracle(scene)
         self.manifest = manifest or {}
         self.device = torch.device(device)
+        # replanning's random draws are seeded per query (in _adaptive): an answer never depends on
+        # the queries planned before it, nor on the process or cluster worker that plans it
         self.rng = np.random.default_rng(self.config.seed)
-        # its own stream, so the paper's rounds draw the same candidates with or without it
         self.global_rng = np.random.default_rng([self.config.seed, 1])
         self._numpy_field = None
         if roadmap is not None and roadmap.scene_hash != scene.hash:
@@ -402,6 +404,9 @@ class TimeFieldPlanner:
         c = self.config
         limit = c.adaptive_time_limit
         started = time.perf_counter()
+        # seeded by the query; the global round has its own stream, so that the paper's rounds draw
+        # the same candidates with or without it
+        self.rng, self.global_rng = query_rng(c.seed, xs, xg), query_rng(c.seed, xs, xg, 1)
 
         def out_of_time() -> bool:
             return limit is not None and time.perf_counter() - started > limit

@@ -10,7 +10,6 @@ more before it reports success.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,6 +17,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pc_drake.data.roadmap import Roadmap
+from pc_drake.planning.seeding import query_rng
 from pc_drake.planning.shortcut import partial_shortcuts
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, check_fields
 
@@ -163,9 +163,7 @@ class RoadmapRouter:
         if self.config.shortcut:
             path = self.shorten(path)
         # seeded by the query itself: its shortcuts do not depend on the queries routed before it
-        key = int.from_bytes(hashlib.sha256(xs.tobytes() + xg.tobytes()).digest()[:8], "little")
-        return self.partial_shortcuts(path, self.config.partial_shortcuts,
-                                      np.random.default_rng([int(self.config.seed), key]))
+        return self.partial_shortcuts(path, self.config.partial_shortcuts, query_rng(self.config.seed, xs, xg))
 
     def shorten(self, path: np.ndarray) -> np.ndarray:
         """Greedy shortcutting of a free path: from each kept waypoint, jump to the farthest later

@@ -151,6 +151,13 @@ class Scene:
         path, name = _resolve_scene_path(name_or_path)
         return cls(load_scene_config(path, name))
 
+    @property
+    def source(self) -> str:
+        """What ``Scene.load`` takes to build this scene again in another process: the built-in
+        scene's name, or the absolute path of the scene file."""
+        path = Path(self.config.path).resolve()
+        return self.name if path == (SYSTEMS_DIR / f"{self.name}.yaml").resolve() else str(path)
+
     def _joint_names(self) -> list[str]:
         names = [""] * self.dof
         for index in self.plant.GetJointIndices(self.robot_instance):

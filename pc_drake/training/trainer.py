@@ -54,12 +54,15 @@ class Trainer:
         data: pre-computed ``PairData`` (default: generated/cached from ``config.data``).
         anchors: roadmap travel-time anchors (``pc_drake.data.anchors``); used by ``pc`` when
             ``config.anchor_weight > 0``.
+        on_checkpoint: called with the checkpoint's path after each checkpoint is written (a
+            cluster task copies it to the driver's run folder, so a retried task resumes there).
     """
 
     def __init__(self, scene, config: TrainConfig, run_dir: str | Path, *, device=None,
                  collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True,
-                 anchors: AnchorData | None = None):
+                 anchors: AnchorData | None = None, on_checkpoint: Callable[[Path], None] | None = None):
         self.scene = scene
+        self.on_checkpoint = on_checkpoint
         self.config = config
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -227,6 +230,8 @@ class Trainer:
     def save_checkpoint(self) -> None:
         with atomic_path(self.checkpoint_path) as tmp:
             torch.save(self.state(), tmp)
+        if self.on_checkpoint is not None:
+            self.on_checkpoint(self.checkpoint_path)
 
     def load_checkpoint(self) -> bool:
         """Resume from ``run_dir/checkpoint.pt``; False if there is none."""
