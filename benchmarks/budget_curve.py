@@ -51,7 +51,7 @@ def shipped_recipe(scene_name: str, anchors: bool) -> dict:
 
 def score(scene, model_path: Path | None, pairs, planner_pairs: int, roadmap) -> dict:
     row = {}
-    descent = TimeFieldPlanner.load(scene, "pc", path=model_path, config=PlannerConfig(adaptive=False))
+    descent = TimeFieldPlanner.load(scene, "pc", path=model_path, config=PlannerConfig(adaptive=False, straight_first=False))
     ok = []
     for qs, qg in zip(pairs.q_start, pairs.q_goal):  # one query at a time, as the benchmark harness plans
         r = descent.plan(qs, qg)

@@ -41,7 +41,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as run_dir:
             trainer = Trainer(scene, config, run_dir, progress=False)
             summary = trainer.fit()
-        planner = TimeFieldPlanner(scene, trainer.model, PlannerConfig(adaptive=False))
+        planner = TimeFieldPlanner(scene, trainer.model, PlannerConfig(adaptive=False, straight_first=False))
         results = planner.plan_many(test.q_start, test.q_goal)
         ok = np.array([r.success for r in results])
         row = {"method": method, "minutes": args.minutes, "steps": summary["steps"],

@@ -1,13 +1,30 @@
-"""Single-query planning latency, torch vs the NumPy fast path (``PlannerConfig.backend``):
-median and p95 of the whole query (descent + exact path check) and of the descent alone, one
-query at a time, plain descent (no adaptive replanning), same pairs for both backends.
+"""Single-query planning latency and where it goes, side by side in one run, one query at a time:
 
-    python benchmarks/latency.py [scenes ...] [--queries 100] [--threads 1]
+- ``default``: the planner users call (``PlannerConfig()``: the straight segment first, the
+  numba-compiled descent, adaptive replanning and the roadmap tier);
+- ``before``: the same planner without the straight segment first and with the NumPy descent
+  (``PlannerConfig.before_fast_path()``), i.e. the planner before them;
+- ``descent``: the plain descent (compiled; no straight segment, no replanning): the field alone;
+- ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
+
+and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
+median / p95 of the whole query and the median of its parts (descent, exact checks, replanning,
+the rest: Python), SR, and false successes (a success that the dense exact check rejects; must be 0).
+The queries are the benchmark's held-out pairs (seed 12345), the same for every planner.
+
+    python benchmarks/latency.py [scenes ...] [--queries 200] [--batch 1000] [--threads 1]
+
+Run it on an idle machine: these machines differ by up to 4x from day to day, so compare only
+figures of one run. Drake's collision checks run on one thread too (``DRAKE_NUM_THREADS=1``).
 """
 
 from __future__ import annotations
 
-import argparse
+import os
+
+os.environ.setdefault("DRAKE_NUM_THREADS", "1")  # before pydrake is imported: one-thread checks
+
+import argparse  # noqa: E402
 import json
 import time
 from pathlib import Path
@@ -15,18 +32,68 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.benchmark.methods import make_method
 from pc_drake.benchmark.report import write_report
-from pc_drake.scene import Scene, list_scenes
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.provenance import git_commit, machine_info
+from pc_drake.scene import Scene, list_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
+PLANNERS = {"default": PlannerConfig, "before": PlannerConfig.before_fast_path,
+            "descent": lambda: PlannerConfig(adaptive=False, straight_first=False)}
+TARGET_MS = {"ur5_dual_cabinet": 4.0}
+
+
+def _ms(values) -> float:
+    return 1e3 * float(np.median(values))
+
+
+def _time_planner(scene, planner, pairs, count: int) -> dict:
+    planner.plan(pairs.q_start[0], pairs.q_goal[0])  # warm-up (kernels, caches)
+    total, parts, ok, false_ok, stages = [], {"descent": [], "check": [], "replan": []}, [], 0, {}
+    for i in range(count):
+        t0 = time.perf_counter()
+        r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
+        total.append(time.perf_counter() - t0)
+        parts["descent"].append(r.descent_time_s)
+        parts["check"].append(r.check_time_s)
+        parts["replan"].append(r.replan_time_s)
+        ok.append(r.success)
+        if r.success:
+            stages[r.stage] = stages.get(r.stage, 0) + 1
+            false_ok += int(not scene.check_path(r.path).free)  # the dense check, after the clock
+    rest = np.array(total) - sum(np.array(v) for v in parts.values())
+    return {"median_ms": _ms(total), "p95_ms": 1e3 * float(np.percentile(total, 95)),
+            **{f"{k}_median_ms": _ms(v) for k, v in parts.items()}, "rest_median_ms": _ms(rest),
+            "sr": float(np.mean(ok)), "false_successes": false_ok, "stages": stages}
+
+
+def _time_rrt(scene, pairs, count: int) -> dict:
+    method = make_method(scene, "rrt_connect", time_limit=5.0, seed=0)
+    total, ok = [], []
+    for i in range(count):
+        out = method.plan(pairs.q_start[i], pairs.q_goal[i])
+        total.append(out.time_s)
+        ok.append(bool(out.claimed) and scene.check_path(np.asarray(out.path)).free)
+    return {"median_ms": _ms(total), "p95_ms": 1e3 * float(np.percentile(total, 95)), "sr": float(np.mean(ok))}
+
+
+def _time_batch(scene, pairs_many) -> dict:
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig())
+    planner.plan_many(pairs_many.q_start[:8], pairs_many.q_goal[:8])
+    t0 = time.perf_counter()
+    results = planner.plan_many(pairs_many.q_start, pairs_many.q_goal)
+    wall = time.perf_counter() - t0
+    false_ok = sum(int(not scene.check_path(r.path).free) for r in results if r.success)
+    return {"queries": len(results), "per_query_ms": 1e3 * wall / len(results),
+            "sr": float(np.mean([r.success for r in results])), "false_successes": false_ok}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*")
-    parser.add_argument("--queries", type=int, default=100)
+    parser.add_argument("--queries", type=int, default=200)
+    parser.add_argument("--batch", type=int, default=1000, help="queries of the plan_many measurement (0: none)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latency"))
     args = parser.parse_args()
@@ -35,30 +102,43 @@ def main() -> int:
     for name in args.scenes or list_scenes("manipulator"):
         scene = Scene.load(name)
         pairs = make_test_pairs(scene, args.queries, seed=12345)
-        row = {"scene": name}
-        for backend in ("torch", "numpy"):
-            planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False, backend=backend))
-            planner.plan(pairs.q_start[0], pairs.q_goal[0])  # warm-up
-            total, descent, ok = [], [], []
-            for i in range(args.queries):
-                t0 = time.perf_counter()
-                r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
-                total.append(time.perf_counter() - t0)
-                descent.append(r.descent_time_s)
-                ok.append(r.success)
-            row[backend] = {"median_ms": 1e3 * float(np.median(total)), "p95_ms": 1e3 * float(np.percentile(total, 95)),
-                            "descent_median_ms": 1e3 * float(np.median(descent)), "sr": float(np.mean(ok))}
+        row = {"scene": name, "queries": args.queries}
+        for label, config in PLANNERS.items():
+            row[label] = _time_planner(scene, TimeFieldPlanner.load(scene, config=config()), pairs, args.queries)
+        row["rrt_connect"] = _time_rrt(scene, pairs, args.queries)
+        if args.batch:
+            row["plan_many"] = _time_batch(scene, make_test_pairs(scene, args.batch, seed=54321))
         rows.append(row)
         print(json.dumps(row), flush=True)
-    head = (f"`python benchmarks/latency.py --queries {args.queries} --threads {args.threads}` "
-            f"({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, {machine_info()['cpu_count']} cores)")
-    lines = [head, "", "| scene | backend | query median (ms) | p95 (ms) | descent median (ms) | SR (plain descent) |",
-             "|---|---|---|---|---|---|"]
+    head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
+            f"({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, {machine_info()['cpu_count']} cores, "
+            "one query at a time, one thread)")
+    lines = [head, "", "| scene | planner | median (ms) | p95 (ms) | descent | exact checks | replanning | rest "
+             "(Python) | SR % | false successes | successes by stage | target |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        for b in ("torch", "numpy"):
-            x = r[b]
-            lines.append(f"| {r['scene']} | {b} | {x['median_ms']:.1f} | {x['p95_ms']:.1f} | {x['descent_median_ms']:.1f} | "
-                         f"{100 * x['sr']:.0f} % |")
+        target = TARGET_MS.get(r["scene"], 2.0)
+        for label in (*PLANNERS, "rrt_connect"):
+            x = r[label]
+            parts = ([f"{x[k + '_median_ms']:.2f}" for k in ("descent", "check", "replan", "rest")]
+                     if "descent_median_ms" in x else ["-"] * 4)
+            verdict = ""
+            if label == "default":
+                verdict = f"<= {target:g} ms: {'met' if x['median_ms'] <= target else 'missed'}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before"
+            stages = ", ".join(f"{k} {v}" for k, v in sorted(x.get("stages", {}).items()))
+            lines.append(f"| {r['scene']} | {label} | {x['median_ms']:.2f} | {x['p95_ms']:.1f} | " + " | ".join(parts)
+                         + f" | {100 * x['sr']:.1f} | {x.get('false_successes', '-')} | {stages} | {verdict} |")
+    if any("plan_many" in r for r in rows):
+        lines += ["", "| scene | plan_many queries | amortized per query (ms) | SR % | false successes | target |",
+                  "|---|---|---|---|---|---|"]
+        for r in rows:
+            b = r.get("plan_many")
+            if b:
+                lines.append(f"| {r['scene']} | {b['queries']} | {b['per_query_ms']:.2f} | {100 * b['sr']:.1f} | "
+                             f"{b['false_successes']} | <= 1 ms: {'met' if b['per_query_ms'] <= 1.0 else 'missed'} |")
+    lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
+              "descent; `exact checks`: the straight segment (coarse to fine) and the descent's path, every "
+              "sample at `path_resolution`; `replanning`: adaptive rounds and the "
+              "roadmap route with their checks; `rest`: validation, normalization, Python."]
     write_report(args.out, lines, rows)
     return 0
 

@@ -48,7 +48,7 @@ def off_surface(scene, path: np.ndarray) -> np.ndarray:
 def run(pairs: int, seed: int, min_chord: float, threads: int) -> dict:
     torch.set_num_threads(threads)
     scene = Scene.load("manifold_bunny")
-    planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False, straight_first=False))
     qa, qb = surface_pairs(scene, pairs, seed, min_chord)
     rows, paths = [], []
     for i in range(pairs):

@@ -200,9 +200,11 @@ def _cmd_plan(args) -> int:
         print(json.dumps(result.to_dict(), indent=2))
     else:
         state = "success" if result.success else f"FAILED ({result.reason})"
+        source = {"": "", "straight": "; the straight segment is free"}.get(result.stage,
+                                                                            f"; path from the {result.stage}")
         print(f"{scene.name}: {state}; {len(result.path)} waypoints, length {result.length:.3f} {scene.joint_units}, "
               f"{result.time_s * 1e3:.1f} ms, {result.iterations} iterations, adaptive replanning "
-              f"{'used' if result.replanned else 'not needed'}" + (f"; path from the {result.stage}" if result.stage else ""))
+              f"{'used' if result.replanned else 'not needed'}{source}")
     return 0 if result.success else 1
 
 

@@ -115,7 +115,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     pairs = make_test_pairs(scene, config.eval_pairs)
     evaluation = {}
     for adaptive in (False, True):
-        planner = TimeFieldPlanner(scene, trainer.model, PlannerConfig(adaptive=adaptive), device=trainer.device,
+        planner = TimeFieldPlanner(scene, trainer.model, PlannerConfig(adaptive=adaptive, straight_first=adaptive),
+                                   device=trainer.device,
                                    roadmap=roadmap)
         stats, _ = evaluate_planner(planner, pairs)
         evaluation["adaptive" if adaptive else "no_adaptive"] = stats

@@ -182,3 +182,28 @@ def test_failures_are_an_enum_and_results_keyword_only(arm4):
     assert ok.success and ok.failure is Failure.NONE and ok.to_dict()["failure"] == ""
     with pytest.raises(TypeError):
         PlanResult(True, np.zeros((0, 4)), 0.0, 0.0, 0.0, 0, False)  # positional records are refused
+
+
+def test_straight_segment_first_and_the_field_alone(arm4):
+    """The default planner returns the straight segment where it is free (checked densely, stage
+    'straight'), descends elsewhere, and a planner with straight_first off never does; batched and
+    one by one agree; replanning is seeded per query, so the order of queries changes nothing."""
+    rng = np.random.default_rng(11)
+    qs, qg = arm4.sample_pairs(30, rng)
+    straight_free = arm4.paths_free([np.stack([a, b]) for a, b in zip(qs, qg)])
+    assert straight_free.any() and not straight_free.all()
+    default = TimeFieldPlanner.load(arm4)
+    results = default.plan_many(qs, qg)
+    for r, free, a, b in zip(results, straight_free, qs, qg):
+        if free:
+            assert r.success and r.stage == "straight" and r.iterations == 0
+            np.testing.assert_array_equal(r.path, np.stack([a, b]))
+        else:
+            assert r.stage != "straight"
+        if r.success:
+            assert arm4.check_path(r.path).free
+    alone = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False, straight_first=False))
+    assert all(r.stage in ("descent", "") for r in alone.plan_many(qs, qg))
+    # (the paths themselves agree up to round-off: BLAS adds batches of other sizes in other orders)
+    one_by_one = [default.plan(a, b) for a, b in zip(qs[::-1], qg[::-1])][::-1]
+    assert [(r.success, r.stage) for r in results] == [(s.success, s.stage) for s in one_by_one]

@@ -34,7 +34,9 @@ def model_of(name: str) -> str | None:
 def _planner_config(name: str):
     from pc_drake.planning import PlannerConfig
 
-    return {"pc": PlannerConfig(), "pc_paper": PlannerConfig.paper()}.get(name, PlannerConfig(adaptive=False))
+    # the other neural methods are their fields alone: the plain descent, no straight segment first
+    return {"pc": PlannerConfig(), "pc_paper": PlannerConfig.paper()}.get(name, PlannerConfig(adaptive=False,
+                                                                                          straight_first=False))
 
 
 def neural_model_sha256(scene, name: str) -> str | None:

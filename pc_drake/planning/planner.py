@@ -66,8 +66,9 @@ class PlannerConfig:
     segment happens to be free (off by default: the paper counts only converged descents)."""
     backend: str = "auto"
     """Descent arithmetic: 'torch', 'numpy' (``fast_field``: the same network with a hand-written
-    backward pass, several times faster for a few rows on a CPU) or 'auto' (numpy on a CPU for
-    batches up to ``numpy_max_batch`` rows, torch otherwise)."""
+    backward pass, several times faster for a few rows on a CPU), 'compiled' (that descent compiled
+    with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
+    CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
     numpy_max_batch: int = 64
     roadmap: bool = True
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
@@ -78,6 +79,10 @@ class PlannerConfig:
     roadmap_first: bool = True
     """With a roadmap loaded, route a descent that stalled before its branches met through the
     roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
+    straight_first: bool = True
+    """Try the straight segment from start to goal before the descent, and return it when the exact
+    check passes (it is the shortest path there is; ``stage`` 'straight'). Off for the paper's
+    planner and for ``pc_noadapt`` in the benchmark, whose scores are the field's own."""
     roadmap_before_rounds: bool = False
     """Also route a descent whose path collides through the roadmap before the paper's rounds (the
     rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
@@ -98,20 +103,27 @@ class PlannerConfig:
             rounds = None
         if rounds is None:
             raise ConfigurationError(f"PlannerConfig.rounds must be [candidates >= 1, radius > 0] pairs, got {self.rounds!r}")
-        if self.backend not in ("auto", "torch", "numpy"):
-            raise ConfigurationError(f"PlannerConfig.backend must be 'auto', 'torch' or 'numpy', got {self.backend!r}")
+        if self.backend not in ("auto", "torch", "numpy", "compiled"):
+            raise ConfigurationError("PlannerConfig.backend must be 'auto', 'torch', 'numpy' or 'compiled', "
+                                     f"got {self.backend!r}")
 
     @classmethod
     def paper(cls, **overrides) -> "PlannerConfig":
         """The paper's planner: descent, then its three adaptive rounds (5/10/15 candidates at
         radius 0.05/0.075/0.1), nothing else."""
         return cls(**{"rounds": [[5, 0.05], [10, 0.075], [15, 0.1]], "global_candidates": 0, "roadmap": False,
-                      **overrides})
+                      "straight_first": False, **overrides})
+
+    @classmethod
+    def before_fast_path(cls, **overrides) -> "PlannerConfig":
+        """The default planner without the straight segment first and with the NumPy descent (the
+        planner as it was before them: the latency benchmark measures it beside the default)."""
+        return cls(**{"straight_first": False, "backend": "numpy", **overrides})
 
 
-STAGES = ("descent", "adaptive", "global", "roadmap")
-"""What produced a successful path: the plain descent, the paper's adaptive rounds, the global
-round, or the roadmap route (``PlanResult.stage``)."""
+STAGES = ("straight", "descent", "adaptive", "global", "roadmap")
+"""What produced a successful path: the straight segment (``straight_first``), the plain descent,
+the paper's adaptive rounds, the global round, or the roadmap route (``PlanResult.stage``)."""
 
 
 class Failure(str, Enum):
@@ -143,6 +155,10 @@ class PlanResult:
     """Why it failed ('' on success)."""
     descent_time_s: float = 0.0
     """Of ``time_s``: the batched gradient descent alone (amortized)."""
+    check_time_s: float = 0.0
+    """Of ``time_s``: the exact checks of the straight segment and of the descent's path (amortized)."""
+    replan_time_s: float = 0.0
+    """Of ``time_s``: adaptive replanning, its own checks included (this query's, not amortized)."""
     stage: str = ""
     """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
     field's own quality, the others are what replanning rescued."""
@@ -231,6 +247,7 @@ class TimeFieldPlanner:
         self.rng = np.random.default_rng(self.config.seed)
         self.global_rng = np.random.default_rng([self.config.seed, 1])
         self._numpy_field = None
+        self._compiled_field = None
         if roadmap is not None and roadmap.scene_hash != scene.hash:
             raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "
                                f"!= {scene.hash} of {scene.name!r})")
@@ -242,10 +259,10 @@ class TimeFieldPlanner:
 
         c = self.config
         if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
-            if c.backend == "numpy":
-                raise ConfigurationError("backend 'numpy' needs a TimeField model")
+            if c.backend in ("numpy", "compiled"):
+                raise ConfigurationError(f"backend {c.backend!r} needs a TimeField model")
             return False
-        if c.backend == "numpy":
+        if c.backend in ("numpy", "compiled"):
             return True
         return c.backend == "auto" and self.device.type == "cpu" and rows <= c.numpy_max_batch
 
@@ -257,6 +274,24 @@ class TimeFieldPlanner:
 
             self._numpy_field = NumpyTimeField(self.model)
         return self._numpy_field
+
+    @property
+    def compiled_field(self):
+        """The model as a ``compiled_field.CompiledTimeField``, or None without numba (or when the
+        backend is 'numpy')."""
+        if self._compiled_field is None and self.config.backend in ("auto", "compiled"):
+            import pc_drake.planning.compiled_field as compiled_field  # numba loads only when needed
+
+            if compiled_field.available():
+                if not compiled_field.compiled_before():
+                    import sys
+
+                    print("pc_drake: compiling the planner's descent with numba (once on this machine, about 20 s; "
+                          "cached for later runs)", file=sys.stderr, flush=True)
+                self._compiled_field = compiled_field.CompiledTimeField(self.numpy_field)
+            elif self.config.backend == "compiled":
+                raise ConfigurationError("backend 'compiled' needs numba (pip install numba)")
+        return self._compiled_field
 
     @classmethod
     def load(cls, scene, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
@@ -294,13 +329,21 @@ class TimeFieldPlanner:
         with torch.no_grad():
             return self.model.travel_time(self._tensor(xs), self._tensor(xg)).cpu().numpy()
 
+    def _paths_free(self, paths_q: list[np.ndarray]) -> np.ndarray:
+        """The exact verdict on each path (radians), coarse to fine: a colliding one stops early."""
+        return np.asarray(self.scene.paths_free(paths_q), dtype=bool)
+
     def _descend(self, xs: np.ndarray, xg: np.ndarray):
         c = self.config
         if self._use_numpy(len(xs)):
             from pc_drake.planning.fast_field import bidirectional_descent_numpy
 
-            res = bidirectional_descent_numpy(self.numpy_field, xs, xg, alpha=c.alpha, tol=c.tol,
-                                              max_iters=c.max_iters, patience=c.patience)
+            compiled = self.compiled_field
+            if compiled is not None:
+                res = compiled.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
+            else:
+                res = bidirectional_descent_numpy(self.numpy_field, xs, xg, alpha=c.alpha, tol=c.tol,
+                                                  max_iters=c.max_iters, patience=c.patience)
             paths = []
             for b in range(len(xs)):
                 p = res.path(b)
@@ -342,29 +385,47 @@ class TimeFieldPlanner:
             results[i] = PlanResult(success=False, path=np.zeros((0, self.scene.dof)), length=0.0, length_normalized=0.0,
                                     time_s=0.0, iterations=0, replanned=False, reason=why.value, failure=why)
         xs, xg = self.scene.to_normalized(qs[valid]), self.scene.to_normalized(qg[valid])
-        descent_s = 0.0
-        if len(valid):
+        descent_s = check_s = 0.0
+        replan_s = np.zeros(n)
+        todo = np.arange(len(valid))
+        if self.config.straight_first and len(valid):
+            t_check = time.perf_counter()
+            straight_free = self._paths_free([np.stack([qs[i], qg[i]]) for i in valid])
+            check_s += time.perf_counter() - t_check
+            for k in np.nonzero(straight_free)[0]:
+                i = valid[k]
+                q_path = np.stack([qs[i], qg[i]])
+                results[i] = PlanResult(success=True, path=q_path, length=self.scene.path_length(q_path),
+                                        length_normalized=self.scene.path_length(np.stack([xs[k], xg[k]])),
+                                        time_s=0.0, iterations=0, replanned=False, stage="straight")
+            todo = np.nonzero(~straight_free)[0]
+        if len(todo):
             t_descent = time.perf_counter()
-            paths, iters, conv = self._descend(xs, xg)
+            paths, iters, conv = self._descend(xs[todo], xg[todo])
             descent_s = time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
+            t_check = time.perf_counter()
             ok, first, last = _first_collisions(self.scene, paths_q)
-            for k, i in enumerate(valid):
+            check_s += time.perf_counter() - t_check
+            for m, k in enumerate(todo):
+                i = valid[k]
                 replanned = False
                 # A descent that stalls still yields a path (its branches joined by a straight
                 # segment); like any path it succeeds exactly when the exact check passes.
-                path, success, reason = paths[k], bool(ok[k] and (conv[k] or self.config.accept_stalled)), ""
+                path, success, reason = paths[m], bool(ok[m] and (conv[m] or self.config.accept_stalled)), ""
                 stage = "descent" if success else ""
                 failure = Failure.NONE
-                if not conv[k] and not success:
+                if not conv[m] and not success:
                     failure = Failure.STALLED
-                elif not ok[k]:
+                elif not ok[m]:
                     failure = Failure.COLLIDES
                 reason = failure.value
                 if not success and self.config.adaptive:
                     replanned = True
-                    detour, tier = self._adaptive(xs[k], xg[k], path, int(first[k]), int(last[k]),
-                                                  stalled=not conv[k])
+                    t_replan = time.perf_counter()
+                    detour, tier = self._adaptive(xs[k], xg[k], path, int(first[m]), int(last[m]),
+                                                  stalled=not conv[m])
+                    replan_s[i] = time.perf_counter() - t_replan
                     if detour is None:
                         reason += "; adaptive replanning found no valid detour"
                         if self.router is not None:
@@ -378,12 +439,14 @@ class TimeFieldPlanner:
                 q_path = self.scene.from_normalized(path)
                 results[i] = PlanResult(success=success, path=q_path, length=self.scene.path_length(q_path),
                                         length_normalized=self.scene.path_length(path), time_s=0.0,
-                                        iterations=int(iters[k]), replanned=replanned, reason=reason, stage=stage,
+                                        iterations=int(iters[m]), replanned=replanned, reason=reason, stage=stage,
                                         failure=failure)
         elapsed = time.perf_counter() - t0
-        for r in results:
+        for r, replan in zip(results, replan_s):
             r.time_s = elapsed / n
             r.descent_time_s = descent_s / n
+            r.check_time_s = check_s / n
+            r.replan_time_s = float(replan)
         return results  # type: ignore[return-value]
 
     # ---------------------------------------------------------- adaptive

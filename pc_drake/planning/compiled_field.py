@@ -1,0 +1,294 @@
+"""The descent compiled with numba: ``NumpyTimeField``'s network and ``bidirectional_descent_numpy``'s
+loop in one machine-code function, for the few rows of single-query planning.
+
+For one query the NumPy path spends most of each descent step dispatching ~100 small array
+operations; here the forward pass, the hand-written backward pass (the same as ``fast_field``'s),
+the velocity and the step are one loop with no Python in it. The weights are packed once per model
+(blocks of equal width stacked into 3-D arrays). Tested against ``NumpyTimeField`` and
+``bidirectional_descent_numpy`` (``tests/test_compiled_field.py``). numba is optional: without it
+(or for another network shape) the planner uses the NumPy path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["available", "compiled_before", "CompiledTimeField"]
+
+try:  # pragma: no cover - exercised where numba is installed (the default install)
+    import numba
+
+    _HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    _HAVE_NUMBA = False
+
+_EPS = 1e-12
+
+
+def available() -> bool:
+    """Whether numba is installed."""
+    return _HAVE_NUMBA
+
+
+def compiled_before() -> bool:
+    """Whether numba's on-disk cache holds the descent already (a first use compiles it: about 20 s)."""
+    import os
+
+    try:
+        return all(os.path.exists(f._cache._cache_file._index_path) for f in (_descend, _value_and_grad))
+    except AttributeError:  # another numba version's internals: say nothing is known
+        return False
+
+
+def _njit(fn):
+    return numba.njit(cache=True, fastmath=False)(fn) if _HAVE_NUMBA else fn
+
+
+@_njit
+def _act(x, kind):
+    y = np.empty_like(x)
+    d = np.empty_like(x)
+    for i in range(x.shape[0]):
+        for j in range(x.shape[1]):
+            v = x[i, j]
+            if kind == 0:  # elu
+                if v > 0.0:
+                    y[i, j], d[i, j] = v, 1.0
+                else:
+                    e = np.expm1(v)
+                    y[i, j], d[i, j] = e, e + 1.0
+            else:  # softplus, beta 10, linear above 20 (torch's threshold)
+                b = 10.0 * v
+                if b > 20.0:
+                    y[i, j], d[i, j] = v, 1.0
+                else:
+                    y[i, j] = np.log1p(np.exp(b)) / 10.0
+                    d[i, j] = 1.0 / (1.0 + np.exp(-b))
+    return y, d
+
+
+@_njit
+def _lin(x, wt, b):
+    return np.ascontiguousarray(x) @ wt + b
+
+
+@_njit
+def _mm(x, w):
+    return np.ascontiguousarray(x) @ w
+
+
+@_njit
+def _blocks(h, t1, b1, t2, b2, kind):
+    """Residual blocks forward: the output and each block's activation slopes (for the backward)."""
+    n = t1.shape[0]
+    d1s = np.empty((n, h.shape[0], h.shape[1]))
+    dys = np.empty((n, h.shape[0], h.shape[1]))
+    for j in range(n):
+        a1, d1 = _act(_lin(h, t1[j], b1[j]), kind)
+        h, dy = _act(h + _lin(a1, t2[j], b2[j]), kind)
+        d1s[j] = d1
+        dys[j] = dy
+    return h, d1s, dys
+
+
+@_njit
+def _forward_grad(x2, params, kind, smooth, v_max):
+    """tau and dtau/ds, dtau/dg for rows ``x2`` = [s rows; g rows] (``fast_field._forward``).
+    ``params``: see ``CompiledTimeField``; ``*t`` are transposed copies (for the forward pass)."""
+    (freqs, freqs_t, ei_w, ei_t, ei_b, eb_w1, eb_t1, eb_b1, eb_w2, eb_t2, eb_b2, eo_w, eo_t, eo_b,
+     gi_w, gi_t, gi_b, gb_w1, gb_t1, gb_b1, gb_w2, gb_t2, gb_b2, gm_w, gm_t, gm_b, go_w, go_b) = params
+    rows, dof = x2.shape
+    b = rows // 2
+    k = freqs.shape[1]
+    sp = np.empty((rows, k))
+    cp = np.empty((rows, k))
+    z = np.empty((rows, dof + 2 * k))
+    z[:, :dof] = x2
+    if k > 0:
+        p = _mm(x2, freqs)
+        sp[:] = np.sin(p)
+        cp[:] = np.cos(p)
+        z[:, dof:dof + k] = sp
+        z[:, dof + k:] = cp
+    h, d0 = _act(_lin(z, ei_t, ei_b), kind)
+    h, e_d1, e_dy = _blocks(h, eb_t1, eb_b1, eb_t2, eb_b2, kind)
+    n_eb = eb_w1.shape[0]
+    f = _lin(h, eo_t, eo_b)
+    width = f.shape[1]
+    x = np.empty((b, 2 * width))
+    wh0 = np.empty((b, width))
+    wl0 = np.empty((b, width))
+    for i in range(b):
+        for j in range(width):
+            fs, fg = f[i, j], f[b + i, j]
+            if smooth:
+                a, c = 10.0 * fs, 10.0 * fg
+                m = max(a, c)
+                ea, ec = np.exp(a - m), np.exp(c - m)
+                x[i, j] = (m + np.log(ea + ec)) / 10.0
+                wh0[i, j] = ea / (ea + ec)
+                mn = max(-a, -c)
+                ea2, ec2 = np.exp(-a - mn), np.exp(-c - mn)
+                x[i, width + j] = -(mn + np.log(ea2 + ec2)) / 10.0
+                wl0[i, j] = ea2 / (ea2 + ec2)
+            elif fs >= fg:
+                x[i, j], x[i, width + j], wh0[i, j], wl0[i, j] = fs, fg, 1.0, 0.0
+            else:
+                x[i, j], x[i, width + j], wh0[i, j], wl0[i, j] = fg, fs, 0.0, 1.0
+    h, g0 = _act(_lin(x, gi_t, gi_b), kind)
+    h, g_d1, g_dy = _blocks(h, gb_t1, gb_b1, gb_t2, gb_b2, kind)
+    n_gb = gb_w1.shape[0]
+    h2, g1 = _act(_lin(h, gm_t, gm_b), kind)
+    tau = np.empty(b)
+    grad = np.empty((b, go_w.shape[1]))
+    for i in range(b):
+        out = go_b[0]
+        for j in range(go_w.shape[1]):
+            out += h2[i, j] * go_w[0, j]
+        sig = 1.0 / (1.0 + np.exp(-0.1 * out))
+        tau[i] = v_max * sig
+        gy = v_max * 0.1 * sig * (1.0 - sig)
+        for j in range(go_w.shape[1]):
+            grad[i, j] = gy * go_w[0, j] * g1[i, j]
+    grad = _mm(grad, gm_w)
+    for j in range(n_gb - 1, -1, -1):
+        gg = grad * g_dy[j]
+        grad = gg + _mm(_mm(gg, gb_w2[j]) * g_d1[j], gb_w1[j])
+    grad = _mm(grad * g0, gi_w)
+    gf = np.empty((rows, width))
+    for i in range(b):
+        for j in range(width):
+            ghi, glo = grad[i, j], grad[i, width + j]
+            gf[i, j] = ghi * wh0[i, j] + glo * wl0[i, j]
+            gf[b + i, j] = ghi * (1.0 - wh0[i, j]) + glo * (1.0 - wl0[i, j])
+    gf = _mm(gf, eo_w)
+    for j in range(n_eb - 1, -1, -1):
+        gg = gf * e_dy[j]
+        gf = gg + _mm(_mm(gg, eb_w2[j]) * e_d1[j], eb_w1[j])
+    gf = _mm(gf * d0, ei_w)
+    gx = np.ascontiguousarray(gf[:, :dof])
+    if k > 0:
+        gx = gx + _mm(gf[:, dof:dof + k] * cp - gf[:, dof + k:] * sp, freqs_t)
+    return tau, gx[:b], gx[b:]
+
+
+@_njit
+def _value_and_grad(xs, xg, params, kind, smooth, v_max):
+    b = xs.shape[0]
+    x2 = np.empty((2 * b, xs.shape[1]))
+    x2[:b] = xs
+    x2[b:] = xg
+    tau, gts, gtg = _forward_grad(x2, params, kind, smooth, v_max)
+    d = xg - xs
+    T = np.empty(b)
+    gs = np.empty_like(xs)
+    gg = np.empty_like(xs)
+    for i in range(b):
+        n = np.sqrt(np.sum(d[i] * d[i]))
+        T[i] = n / tau[i]
+        unit = d[i] / max(n, _EPS)
+        gs[i] = -unit / tau[i] - (n / tau[i] ** 2) * gts[i]
+        gg[i] = unit / tau[i] - (n / tau[i] ** 2) * gtg[i]
+    return T, gs, gg
+
+
+@_njit
+def _velocity(grad):
+    v = np.empty_like(grad)
+    for i in range(grad.shape[0]):
+        norm2 = max(np.sum(grad[i] * grad[i]), _EPS)
+        row = -grad[i] / norm2
+        v[i] = row / max(np.sqrt(np.sum(row * row)), 1.0)
+    return v
+
+
+@_njit
+def _descend(xs, xg, params, kind, smooth, v_max, alpha, tol, max_iters, patience):
+    """``bidirectional_descent_numpy``, step for step."""
+    batch, dof = xs.shape
+    s, g = xs.copy(), xg.copy()
+    starts = np.empty((max_iters + 1, batch, dof))
+    goals = np.empty((max_iters + 1, batch, dof))
+    starts[0], goals[0] = s, g
+    iterations = np.zeros(batch, dtype=np.int64)
+    converged = np.zeros(batch, dtype=np.bool_)
+    active = np.ones(batch, dtype=np.bool_)
+    best_gap = np.empty(batch)
+    best_it = np.zeros(batch, dtype=np.int64)
+    for i in range(batch):
+        gap = np.sqrt(np.sum((g[i] - s[i]) ** 2))
+        best_gap[i] = gap
+        converged[i] = gap < tol
+        active[i] = not converged[i]
+    steps = 0
+    for it in range(1, max_iters + 1):
+        idx = np.nonzero(active)[0]
+        if idx.size == 0:
+            break
+        _, gs, gg = _value_and_grad(s[idx], g[idx], params, kind, smooth, v_max)
+        vs, vg = _velocity(gs), _velocity(gg)
+        for m in range(idx.size):
+            i = idx[m]
+            for j in range(dof):
+                s[i, j] = min(0.5, max(-0.5, s[i, j] + alpha * vs[m, j]))
+                g[i, j] = min(0.5, max(-0.5, g[i, j] + alpha * vg[m, j]))
+            iterations[i] = it
+            gap_now = np.sqrt(np.sum((g[i] - s[i]) ** 2))
+            done = gap_now < tol
+            if done:
+                converged[i] = True
+            if gap_now < best_gap[i] - 0.25 * alpha:
+                best_gap[i] = gap_now
+                best_it[i] = it
+            if done or (it - best_it[i]) > patience:
+                active[i] = False
+        starts[it], goals[it] = s, g
+        steps = it
+    return starts[:steps + 1], goals[:steps + 1], iterations, converged
+
+
+_ACTIVATIONS = {"elu": 0, "softplus": 1}
+
+
+class CompiledTimeField:
+    """A ``NumpyTimeField``'s weights packed for the compiled descent."""
+
+    def __init__(self, field):
+        if not _HAVE_NUMBA:
+            raise RuntimeError("numba is not installed")
+        cfg = field.config
+        self.kind = _ACTIVATIONS[cfg.activation]
+        self.smooth = bool(cfg.smooth_symmetric)
+        self.v_max = float(field.v_max)
+
+        c = np.ascontiguousarray
+
+        def linear(w_b):
+            w, b = w_b
+            return c(w), c(w.T), c(b)
+
+        def stacked(blocks, which):
+            if not blocks:
+                return np.zeros((0, 1, 1)), np.zeros((0, 1, 1)), np.zeros((0, 1))
+            w = np.stack([blk[which][0] for blk in blocks])
+            return c(w), c(np.transpose(w, (0, 2, 1))), c(np.stack([blk[which][1] for blk in blocks]))
+
+        freqs = c(field.freqs)
+        self.params = (freqs, c(freqs.T), *linear(field.enc_in), *stacked(field.enc_blocks, 0),
+                       *stacked(field.enc_blocks, 1), *linear(field.enc_out), *linear(field.gen_in),
+                       *stacked(field.gen_blocks, 0), *stacked(field.gen_blocks, 1), *linear(field.gen_mid),
+                       c(field.gen_out[0]), c(field.gen_out[1]))
+
+    def value_and_grad(self, xs, xg):
+        """T ``(B,)`` and dT/ds, dT/dg ``(B, dof)`` (``NumpyTimeField.value_and_grad``)."""
+        return _value_and_grad(np.ascontiguousarray(xs, dtype=float), np.ascontiguousarray(xg, dtype=float),
+                               self.params, self.kind, self.smooth, self.v_max)
+
+    def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
+        """``bidirectional_descent_numpy``'s ``NumpyDescentResult``."""
+        from pc_drake.planning.fast_field import NumpyDescentResult
+
+        starts, goals, iterations, converged = _descend(
+            np.ascontiguousarray(xs, dtype=float), np.ascontiguousarray(xg, dtype=float), self.params, self.kind,
+            self.smooth, self.v_max, float(alpha), float(tol), int(max_iters), int(patience))
+        return NumpyDescentResult(starts, goals, iterations, converged)

@@ -1,0 +1,46 @@
+"""The numba-compiled descent against the NumPy fast path it compiles (itself tested against torch
+autograd in ``test_fast_field.py``): the same values, gradients and descent paths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pc_drake.model.time_field import TimeField, TimeFieldConfig
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+from pc_drake.planning.compiled_field import CompiledTimeField, available
+from pc_drake.planning.fast_field import NumpyTimeField, bidirectional_descent_numpy
+
+pytestmark = pytest.mark.skipif(not available(), reason="numba is not installed")
+
+
+@pytest.mark.parametrize("activation,smooth,fourier,blocks", [("elu", False, 8, 2), ("softplus", True, 8, 1),
+                                                               ("elu", True, 0, 0)])
+def test_values_and_gradients_match_the_numpy_field(activation, smooth, fourier, blocks):
+    cfg = TimeFieldConfig(dof=5, width=16, encoder_blocks=blocks, generator_blocks=blocks, fourier_features=fourier,
+                          activation=activation, smooth_symmetric=smooth, seed=3)
+    numpy_field = NumpyTimeField(TimeField(cfg).double())
+    compiled = CompiledTimeField(numpy_field)
+    rng = np.random.default_rng(0)
+    for rows in (1, 7):
+        xs, xg = rng.random((rows, 5)) - 0.5, rng.random((rows, 5)) - 0.5
+        for ours, theirs in zip(compiled.value_and_grad(xs, xg), numpy_field.value_and_grad(xs, xg)):
+            np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "se2_line_cluttered"])
+def test_descent_matches_the_numpy_descent(name, scene_by_name):
+    scene = scene_by_name(name)
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))
+    numpy_field = planner.numpy_field
+    compiled = CompiledTimeField(numpy_field)
+    rng = np.random.default_rng(1)
+    xs, xg = rng.random((5, scene.dof)) - 0.5, rng.random((5, scene.dof)) - 0.5
+    # 60 steps: round-off (1e-15 apart: BLAS and loops add in other orders) grows along a descent
+    # that wanders in a local minimum, to 1e-9 after about 90 steps
+    a = bidirectional_descent_numpy(numpy_field, xs, xg, max_iters=60)
+    b = compiled.descend(xs, xg, alpha=0.02, tol=0.04, max_iters=60, patience=40)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    np.testing.assert_array_equal(a.converged, b.converged)
+    for k in range(len(xs)):
+        np.testing.assert_allclose(a.path(k), b.path(k), rtol=0, atol=1e-9)
