@@ -28,7 +28,7 @@ from pc_drake.benchmark import verify
 from pc_drake.benchmark.fidelity import MAX_FMM_DOF, fmm_fidelity, roadmap_fidelity
 from pc_drake.benchmark.report import write_report
 from pc_drake.data.roadmap import default_roadmap_path, load_roadmap
-from pc_drake.model.io import default_model_path, load_time_field
+from pc_drake.model.io import default_model_path
 from pc_drake.paths import REPO_ROOT
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene

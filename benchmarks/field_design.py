@@ -84,7 +84,8 @@ def main() -> None:
                  "`python benchmarks/field_design.py SCENE --variants ... --steps N` (method pc, 100,000 pairs, "
                  "one torch thread; minutes depend on the load of the other core). SR / CSR on the same held-out "
                  "pairs, every success verified by the exact Drake check.", "",
-                 "| variant | settings | parameters | steps | minutes | SR / CSR % adaptive | SR / CSR % plain descent | ms / query adaptive, plain | pairs |",
+                 "| variant | settings | parameters | steps | minutes | SR / CSR % adaptive | SR / CSR % plain descent | "
+                 "ms / query adaptive, plain | pairs |",
                  "|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
             lines.append(f"| {r['variant']} | {r['settings']} | {r['parameters']:,} | {r['steps']:,} | {r['minutes']:.1f} | "

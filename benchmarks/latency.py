@@ -78,21 +78,24 @@ def _time_rrt(scene, pairs, count: int) -> dict:
     return {"median_ms": _ms(total), "p95_ms": 1e3 * float(np.percentile(total, 95)), "sr": float(np.mean(ok))}
 
 
-def _time_batch(scene, pairs_many) -> dict:
-    planner = TimeFieldPlanner.load(scene, config=PlannerConfig())
+def _time_batch(scene, pairs_many, config: PlannerConfig) -> dict:
+    planner = TimeFieldPlanner.load(scene, config=config)
     planner.plan_many(pairs_many.q_start[:8], pairs_many.q_goal[:8])
     t0 = time.perf_counter()
     results = planner.plan_many(pairs_many.q_start, pairs_many.q_goal)
     wall = time.perf_counter() - t0
+    n = len(results)
     false_ok = sum(int(not scene.check_path(r.path).free) for r in results if r.success)
-    return {"queries": len(results), "per_query_ms": 1e3 * wall / len(results),
+    return {"queries": n, "per_query_ms": 1e3 * wall / n,
+            "descent_ms": 1e3 * results[0].descent_time_s, "check_ms": 1e3 * results[0].check_time_s,
+            "replan_ms": 1e3 * sum(r.replan_time_s for r in results) / n,
             "sr": float(np.mean([r.success for r in results])), "false_successes": false_ok}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*")
-    parser.add_argument("--queries", type=int, default=200)
+    parser.add_argument("--queries", type=int, default=100, help="single queries per scene (0: none)")
     parser.add_argument("--batch", type=int, default=1000, help="queries of the plan_many measurement (0: none)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latency"))
@@ -101,21 +104,26 @@ def main() -> int:
     rows = []
     for name in args.scenes or list_scenes("manipulator"):
         scene = Scene.load(name)
-        pairs = make_test_pairs(scene, args.queries, seed=12345)
+        pairs = make_test_pairs(scene, max(1, args.queries), seed=12345)
         row = {"scene": name, "queries": args.queries}
-        for label, config in PLANNERS.items():
-            row[label] = _time_planner(scene, TimeFieldPlanner.load(scene, config=config()), pairs, args.queries)
-        row["rrt_connect"] = _time_rrt(scene, pairs, args.queries)
+        if args.queries:
+            for label, config in PLANNERS.items():
+                row[label] = _time_planner(scene, TimeFieldPlanner.load(scene, config=config()), pairs, args.queries)
+            row["rrt_connect"] = _time_rrt(scene, pairs, args.queries)
         if args.batch:
-            row["plan_many"] = _time_batch(scene, make_test_pairs(scene, args.batch, seed=54321))
+            many = make_test_pairs(scene, args.batch, seed=54321)
+            row["plan_many"] = _time_batch(scene, many, PlannerConfig())
+            row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False))
         rows.append(row)
         print(json.dumps(row), flush=True)
     head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
             f"({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, {machine_info()['cpu_count']} cores, "
             "one query at a time, one thread)")
-    lines = [head, "", "| scene | planner | median (ms) | p95 (ms) | descent | exact checks | replanning | rest "
-             "(Python) | SR % | false successes | successes by stage | target |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
+    lines = [head, ""]
+    if args.queries:
+        lines += ["| scene | planner | median (ms) | p95 (ms) | descent | exact checks | replanning | rest (Python) | SR % | "
+                  "false successes | successes by stage | target |", "|---" * 12 + "|"]
+    for r in rows if args.queries else []:
         target = TARGET_MS.get(r["scene"], 2.0)
         for label in (*PLANNERS, "rrt_connect"):
             x = r[label]
@@ -123,18 +131,23 @@ def main() -> int:
                      if "descent_median_ms" in x else ["-"] * 4)
             verdict = ""
             if label == "default":
-                verdict = f"<= {target:g} ms: {'met' if x['median_ms'] <= target else 'missed'}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before"
+                met = "met" if x["median_ms"] <= target else "missed"
+                verdict = f"<= {target:g} ms: {met}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before"
             stages = ", ".join(f"{k} {v}" for k, v in sorted(x.get("stages", {}).items()))
             lines.append(f"| {r['scene']} | {label} | {x['median_ms']:.2f} | {x['p95_ms']:.1f} | " + " | ".join(parts)
                          + f" | {100 * x['sr']:.1f} | {x.get('false_successes', '-')} | {stages} | {verdict} |")
     if any("plan_many" in r for r in rows):
-        lines += ["", "| scene | plan_many queries | amortized per query (ms) | SR % | false successes | target |",
-                  "|---|---|---|---|---|---|"]
+        lines += ["", "| scene | plan_many of | planner | amortized per query (ms) | descent | exact checks | replanning | "
+                  "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
-            b = r.get("plan_many")
-            if b:
-                lines.append(f"| {r['scene']} | {b['queries']} | {b['per_query_ms']:.2f} | {100 * b['sr']:.1f} | "
-                             f"{b['false_successes']} | <= 1 ms: {'met' if b['per_query_ms'] <= 1.0 else 'missed'} |")
+            for label, name in (("plan_many", "default"), ("plan_many_descent", "plain descent")):
+                b = r.get(label)
+                if b:
+                    met = "met" if b["per_query_ms"] <= 1.0 else "missed"
+                    lines.append(f"| {r['scene']} | {b['queries']} | {name} | {b['per_query_ms']:.2f} | "
+                                 f"{b.get('descent_ms', float('nan')):.2f} | {b.get('check_ms', float('nan')):.2f} | "
+                                 f"{b.get('replan_ms', float('nan')):.2f} | {100 * b['sr']:.1f} | {b['false_successes']} | "
+                                 f"<= 1 ms: {met} |")
     lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
               "descent; `exact checks`: the straight segment (coarse to fine) and the descent's path, every "
               "sample at `path_resolution`; `replanning`: adaptive rounds and the "

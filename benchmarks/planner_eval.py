@@ -47,7 +47,8 @@ def run(scene_name: str, method: str, pairs_n: int, latency_queries: int, seed: 
         lengths = np.array([r.length for r in results])
         stats["amortized_ms_per_query"] = wall / n * 1e3
         stats["amortized_descent_ms_per_query"] = float(np.mean([r.descent_time_s for r in results]) * 1e3)
-        stats["length_over_straight_mean"] = float(np.mean(lengths[ok] / np.maximum(straight[:n][ok], 1e-9))) if ok.any() else None
+        stats["length_over_straight_mean"] = (float(np.mean(lengths[ok] / np.maximum(straight[:n][ok], 1e-9)))
+                                              if ok.any() else None)
         # every reported success re-verified by the exact checker, independently of the planner
         stats["successes_failing_exact_check"] = int(sum(not scene.check_path(r.path).free for r in results if r.success))
         out["adaptive" if adaptive else "no_adaptive"] = stats

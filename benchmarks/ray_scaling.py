@@ -73,7 +73,8 @@ def main() -> None:
               "(time fields aside). Trainings: " + ", ".join(TRAIN_SCENES) + " with `" + " ".join(TRAIN) + "`.", "",
               "Estimate for N nodes of C cores (one worker per core; a worker's start, about 5 s, and the slowest "
               f"chunk on top): the table's {total_query_s:.0f} s of planning take about {total_query_s:.0f} / (N C) s; "
-              f"trainings of {task_s / 60:.1f} min each (one core) take ceil(tasks / (N C)) x that. For example:", "",
+              f"a training task takes its budget (here {task_s / 60:.1f} min each, serially on 2 threads), so T tasks of one "
+              "core each take ceil(T / (N C)) budgets. For example:", "",
               "| nodes x cores | 100-pair table (s) | 14 scenes x 1 method, 30 min each (min) |", "|---|---|---|"]
     for nodes, cores in ((1, 2), (4, 8), (16, 16)):
         workers = nodes * cores

@@ -119,7 +119,8 @@ def main() -> None:
                 length = "-" if r["length_mean"] is None else f"{r['length_mean']:.3g}"
                 st = r.get("stages")
                 st = " / ".join(str(st.get(k, 0)) for k in STAGES) if st else "-"
-                lines.append(f"| {r['scene']} | {r.get('model', 'shipped')} | {r['variant']} | {r['pairs']} | {100 * r['sr']:.1f} | {csr} | {st} | {length} | "
+                lines.append(f"| {r['scene']} | {r.get('model', 'shipped')} | {r['variant']} | {r['pairs']} | "
+                             f"{100 * r['sr']:.1f} | {csr} | {st} | {length} | "
                              f"{r['time_median_ms']:.0f} / {r['time_mean_ms']:.0f} / {r['time_p95_ms']:.0f} | "
                              f"{r['git_commit']} |")
             lines += ["", "Same pairs for every variant of a scene (the first N of the 1,000-pair benchmark set, "

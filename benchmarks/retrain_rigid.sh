@@ -17,10 +17,8 @@ for item in ${PLAN:?PLAN=scene:minutes ...}; do
   sets=(); for s in $SET; do sets+=(--set "$s"); done
   .venv/bin/pc-drake train "$scene" --method pc --minutes "$minutes" --pairs 100000 --threads 1 "${sets[@]}" \
     || { echo "FAILED train $scene"; continue; }
-  rm -f "runs/bench_rigid/$scene-100/pc.json" "runs/bench_rigid/$scene-100/pc_noadapt.json" \
-        "runs/bench_rigid/$scene-1000/pc_noadapt.json" "runs/bench_rigid/$scene-pc1000/pc.json"
-  rmdir "runs/bench_rigid/$scene.lock" "runs/bench_rigid/$scene-pc1000.lock" 2> /dev/null
-  SCENES=$scene bash benchmarks/run_rigid_bench.sh
-  SCENES=$scene bash benchmarks/run_rigid_pc1000.sh
+  # the suites' run folders notice the new model (its hash) and plan its methods again
+  .venv/bin/pc-drake bench-suite rigid --scenes "$scene" --methods pc_noadapt,pc_paper,pc
+  .venv/bin/pc-drake bench-suite rigid1000 --scenes "$scene" --methods pc_noadapt,pc_paper,pc
 done
 echo "=== retrain done $(date)"

@@ -1,8 +1,7 @@
 """One table of the rigid-robot scenes: training (from the shipped manifests) and the benchmark
-runs of ``benchmarks/run_rigid_bench.sh`` (every method on 100 pairs; plain descent on 1,000) and
-``benchmarks/run_rigid_pc1000.sh`` (pc with adaptive replanning on 1,000 pairs), refreshed by
-``benchmarks/rebench.sh`` (``benchmarks/rebench_jobs.txt``: NTFields / P-NTFields, pc with the
-global replanning round, RRT* on the first 20 of the 100 pairs beside every other method).
+suites of ``benchmarks/suites.yaml``: ``rigid`` (every method but RRT* on 100 pairs),
+``rigid_rrtstar`` (RRT* on the first 20 of them beside every other method) and ``rigid1000``
+(RRT-Connect and the neural planners on 1,000 pairs), run by ``pc-drake bench-suite NAME``.
 
     python benchmarks/rigid_summary.py > benchmarks/results/rigid/summary.md
 """
@@ -80,8 +79,9 @@ def main() -> int:
         cells.insert(6, star_cell)
         print(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
     print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
-          "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see `benchmarks/field_design.py`); benchmarks: "
-          "`bash benchmarks/run_rigid_bench.sh` and `bash benchmarks/run_rigid_pc1000.sh`, refreshed by `benchmarks/rebench.sh` (10 s per query for the sampling planners; RRT*, "
+          "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see "
+          "`benchmarks/field_design.py`); benchmarks: `pc-drake bench-suite rigid`, `rigid_rrtstar` and `rigid1000` "
+          "(10 s per query for the sampling planners; RRT*, "
           "which always spends its 10 s, on the first 20 of the 100 pairs only); every "
           "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates.")
     return 0

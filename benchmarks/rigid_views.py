@@ -10,10 +10,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
 import torch
 
-from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.planning import TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.plots import plot_rigid_paths, plot_time_field_slice
 from pc_drake.scene import Scene, list_scenes
 from pc_drake.scene.viewer import SceneViewer

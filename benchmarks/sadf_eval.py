@@ -82,11 +82,13 @@ def main() -> int:
         print(json.dumps(row, indent=1), flush=True)
     head = (f"`python benchmarks/sadf_eval.py {' '.join(args.scenes)}` ({time.strftime('%Y-%m-%d %H:%M')}, "
             f"commit {git_commit()}, {machine_info()['cpu_count']} cores, torch threads {args.threads})")
-    lines = [head, "", "Held-out configurations concentrated near obstacles (as in training), and uniform ones; timings on 10,000 uniform "
+    lines = [head, "", "Held-out configurations concentrated near obstacles (as in training), and uniform ones; "
+             "timings on 10,000 uniform "
              "configurations. *SADF to d_max*: distance clipped at d_max (what the speed model needs), links "
              "certainly beyond it skipped by the exact box bound; *SADF free*: the collision check at d_min the same "
              "way, against Drake's boolean check.", "",
-             "| scene | MAE all (cm) | MAE near (cm) | agreement at d_min | agreement, is_free | agreement, uniform | paper definition vs exact MAE (cm) | "
+             "| scene | MAE all (cm) | MAE near (cm) | agreement at d_min | agreement, is_free | agreement, uniform | "
+             "paper definition vs exact MAE (cm) | "
              "10k cfg: SADF ms | SADF to d_max ms | exact clearance ms | speed-up (full / to d_max) | SADF free ms | "
              "boolean ms | speed-up |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:

@@ -56,7 +56,8 @@ def main() -> None:
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
     rows = [stats(n, args.samples, args.pairs, args.seed) for n in (args.scenes or list_scenes("manipulator"))]
-    print("| scene | dof | free fraction | challenging pairs | check cfg/s (2 threads) | clearance cfg/s (1 proc) | clearance cfg/s (2 proc) |")
+    print("| scene | dof | free fraction | challenging pairs | check cfg/s (2 threads) | clearance cfg/s (1 proc) | "
+          "clearance cfg/s (2 proc) |")
     print("|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['scene']} | {r['dof']} | {r['free_fraction']:.1%} | {r['challenging_fraction']:.1%} | "

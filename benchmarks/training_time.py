@@ -79,7 +79,8 @@ def main() -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".md").write_text(text)
-    out.with_suffix(".json").write_text(json.dumps({"machine": machine_info(), "git_commit": git_commit(), "rows": rows}, indent=1))
+    record = {"machine": machine_info(), "git_commit": git_commit(), "rows": rows}
+    out.with_suffix(".json").write_text(json.dumps(record, indent=1))
     print(text)
     return 0
 

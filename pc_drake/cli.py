@@ -322,6 +322,31 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def _names(items: list[str] | None) -> list[str] | None:
+    """``["a,b", "c"]`` -> ``["a", "b", "c"]``; None stays None."""
+    return [x for x in ",".join(items).replace(" ", ",").split(",") if x] if items else None
+
+
+@command("bench-suite")
+def _cmd_bench_suite(args) -> int:
+    from pc_drake.benchmark.suites import SUITES_FILE, load_suites, run_suite
+
+    import torch
+
+    suites = load_suites(args.file or SUITES_FILE)
+    if args.list or not args.name:
+        for suite in suites.values():
+            print(f"{suite.name}: {suite.description} ({len(suite.scenes)} scenes, {len(suite.methods)} methods, "
+                  f"{suite.pairs} pairs, seed {suite.seed}, {suite.time_limit:g} s)")
+        return 0
+    if args.name not in suites:
+        raise ConfigurationError(f"unknown suite {args.name!r}; suites: {', '.join(suites)}")
+    torch.set_num_threads(args.threads)
+    for path in run_suite(suites[args.name], scenes=_names(args.scenes), methods=_names(args.methods)):
+        print(f"wrote {path} (.md, .png)")
+    return 0
+
+
 @command("train-many")
 def _cmd_train_many(args) -> int:
     from pc_drake.cluster import connect
@@ -423,7 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", help="model file (default models/<scene>/<method>.pt: the shipped one, or beside your scene file)")
     p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
     p.add_argument("--planner", choices=["default", "paper"], default="default",
-                   help="default: descent, adaptive rounds, roadmap route; paper: descent and the paper's three adaptive rounds only")
+                   help="default: straight segment, descent, adaptive rounds, roadmap route; paper: descent and the "
+                        "paper's three adaptive rounds only")
     p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
     p.add_argument("--html", help="meshcat HTML page with the end-effector path")
     p.add_argument("--json", action="store_true")
@@ -469,6 +495,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ray", metavar="ADDRESS", help="shard the queries across a Ray cluster: local (this machine's "
                    "cores), auto (the cluster `ray start` runs here) or a head node's HOST:PORT")
     p.add_argument("--workers", type=_COUNT, help="with --ray: planner workers (default the cluster's CPUs / --threads)")
+
+    p = sub.add_parser("bench-suite", help="run a declared benchmark suite (benchmarks/suites.yaml), resumable")
+    p.add_argument("name", nargs="?", help="the suite (see --list)")
+    p.add_argument("--list", action="store_true", help="list the suites")
+    p.add_argument("--scenes", nargs="+", help="only these of the suite's scenes")
+    p.add_argument("--methods", nargs="+", help="only these of the suite's methods (the table's others are carried over "
+                   "from the table already written)")
+    p.add_argument("--threads", type=_COUNT, default=1, help="torch threads of the neural planners (default 1)")
+    p.add_argument("--file", help="another suites file (default benchmarks/suites.yaml)")
 
     p = sub.add_parser("train-many", help="train several scenes and methods as tasks of a Ray cluster")
     p.add_argument("scenes", nargs="+", metavar="SCENE", help="built-in scene names or scene .yaml files")

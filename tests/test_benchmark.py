@@ -12,9 +12,11 @@ import pytest
 from pc_drake.benchmark import METHODS, SCHEMA, make_method, plot_results, run_benchmark, to_markdown, verify
 from pc_drake.benchmark.methods import MethodUnavailable
 from pc_drake.cli import main
-from pc_drake.errors import ConfigurationError
+from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.paths import SYSTEMS_DIR
 from pc_drake.scene import Scene
+
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
 
 SUMMARY_KEYS = {"pairs", "challenging", "sr", "csr", "length_mean", "length_over_straight", "length_over_best",
                 "time_median_ms", "time_mean_ms", "time_p95_ms", "claimed_but_rejected", "solvable", "sr_solvable",
@@ -90,7 +92,7 @@ def test_resume_and_merge(tiny, arm4):
     # nothing re-planned: the same records, and the other methods merged from the run folder
     assert again["methods"]["pc"]["records"][0]["time_s"] == res["methods"]["pc"]["records"][0]["time_s"]
     assert set(again["methods"]) == set(res["methods"])
-    with pytest.raises(Exception, match="other settings"):
+    with pytest.raises(PcDrakeError, match="other settings"):
         run_benchmark(arm4, ["pc"], pairs=4, seed=8, time_limit=0.3, run_dir=run_dir, progress=False)
 
 
@@ -104,7 +106,7 @@ def test_interrupted_method_continues(arm4, tmp_path):
     assert len(more["methods"]["pc_noadapt"]["records"]) == 3
     assert more["methods"]["pc_noadapt"]["records"][:2] == first["methods"]["pc_noadapt"]["records"]
     # another pair count draws other pairs, so its records cannot be mixed into this folder
-    with pytest.raises(Exception, match="other settings"):
+    with pytest.raises(PcDrakeError, match="other settings"):
         run_benchmark(arm4, ["pc_noadapt"], pairs=4, seed=3, run_dir=tmp_path, progress=False)
 
 
@@ -261,7 +263,7 @@ def test_grid_size_only_matters_where_fmm_runs(ur5_single, arm4, tmp_path):
     assert len(again["methods"]["pc_noadapt"]["records"]) == 2
     run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "arm4", progress=False,
                   fmm_cells=14)
-    with pytest.raises(Exception, match="other settings"):  # on 4 DoF the grid is part of the result
+    with pytest.raises(PcDrakeError, match="other settings"):  # on 4 DoF the grid is part of the result
         run_benchmark(arm4, ["pc_noadapt"], pairs=2, seed=7, time_limit=0.3, run_dir=tmp_path / "arm4",
                       progress=False, fmm_cells=20)
 

@@ -19,6 +19,8 @@ from pc_drake.paths import SYSTEMS_DIR
 
 from conftest import BUILTIN_SCENES
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 
 def run_cli(capsys, *argv: str):
     """``(exit status, stdout, stderr)`` of ``pc-drake ARGV``."""

@@ -4,6 +4,7 @@ what the serial commands give; a killed worker's task resumes; a bad scene fails
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -16,6 +17,8 @@ import numpy as np
 import pytest
 import torch
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["--pairs", "2000", "--seed", "3", "--set", "build_roadmap=false", "--set", "eval_pairs=4",
         "--set", "model.width=32", "--set", "batch_size=256", "--set", "constraint_batch=128",
@@ -23,8 +26,6 @@ TINY = ["--pairs", "2000", "--seed", "3", "--set", "build_roadmap=false", "--set
 TINY_OVERRIDES = {"seed": 3, "data": {"num_pairs": 2000}, "build_roadmap": False, "eval_pairs": 4,
                   "model": {"width": 32}, "batch_size": 256, "constraint_batch": 128, "warmup_steps": 5,
                   "block_steps": 10}
-
-import importlib.util
 
 HAVE_RAY = importlib.util.find_spec("ray") is not None
 needs_ray = pytest.mark.skipif(not HAVE_RAY, reason="the 'ray' extra is not installed (pip install -e \".[ray]\")")

@@ -18,6 +18,8 @@ from pc_drake.execution.timing import shortcut_path
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner
 from tests.conftest import colliding_and_free
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 
 @pytest.fixture(scope="module")
 def planner(arm4):
@@ -152,9 +154,9 @@ def test_bad_goal_holds_and_reports(planner, arm4, tour, kind):
 
 def test_needs_state_or_initial_configuration(planner):
     builder = DiagramBuilder()
-    system = builder.AddSystem(PlannerSystem(planner, goals=[np.zeros(4)]))
+    builder.AddSystem(PlannerSystem(planner, goals=[np.zeros(4)]))
     simulator = Simulator(builder.Build())
-    with pytest.raises(Exception, match="q_initial"):
+    with pytest.raises(ConfigurationError, match="q_initial"):
         simulator.Initialize()
 
 

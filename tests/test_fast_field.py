@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from pc_drake.errors import ConfigurationError
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner
 from pc_drake.planning.descent import bidirectional_descent
@@ -57,5 +58,5 @@ def test_planner_backends_agree(arm4):
     for r in out["numpy"]:
         if r.success:
             assert arm4.check_path(r.path).free
-    with pytest.raises(Exception, match="backend"):
+    with pytest.raises(ConfigurationError, match="backend"):
         TimeFieldPlanner.load(arm4, config=PlannerConfig(backend="cuda"))

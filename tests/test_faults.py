@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 import torch
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -46,7 +48,7 @@ def test_killed_data_generation_resumes_its_chunks(arm4, env, tmp_path, monkeypa
 
     config = PairDataConfig(num_pairs=60_000, seed=11)
     code = ("from pc_drake.scene import Scene; from pc_drake.data import PairDataConfig, generate_pairs; "
-            f"generate_pairs(Scene.load('arm4_crafted'), PairDataConfig(num_pairs=60000, seed=11), progress=False)")
+            "generate_pairs(Scene.load('arm4_crafted'), PairDataConfig(num_pairs=60000, seed=11), progress=False)")
     proc = _start(code, env)
     pairs_dir = tmp_path / "cache" / "pairs"
     _kill_when(proc, lambda: len(list(pairs_dir.glob("*.partial/*.npz"))) >= 2)

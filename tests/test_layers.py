@@ -10,7 +10,8 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "pc_drake"
 BASE = {"errors", "paths", "files", "settings", "provenance", "figures"}
-STAGES = ["base", "scene", "sadf", "data", "model", "training", "planning", "pipeline", "execution", "benchmark", "cluster", "cli"]
+STAGES = ["base", "scene", "sadf", "data", "model", "training", "planning", "pipeline", "execution", "benchmark", "cluster",
+          "cli"]
 
 
 def _modules() -> dict[str, Path]:

@@ -13,6 +13,8 @@ import pytest
 from pc_drake.cli import build_parser, main
 from pc_drake.scene import Scene
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 README = Path(__file__).resolve().parents[1] / "README.md"
 RUN = {"scenes", "check", "view", "plan", "demo"}
 
@@ -51,14 +53,15 @@ DOC_COMMANDS = [argv for doc in sorted((README.parent / "docs").glob("*.md")) fo
 
 def test_the_readme_shows_commands():
     assert {argv[0] for argv in COMMANDS} >= {"scenes", "check", "view", "train", "plan", "roadmap", "train-sadf",
-                                              "demo", "bench"}
+                                              "demo", "bench", "bench-suite", "train-many"}
 
 
 @pytest.mark.parametrize("argv", COMMANDS + DOC_COMMANDS, ids=[" ".join(a)[:60] for a in COMMANDS + DOC_COMMANDS])
 def test_every_readme_command_parses_and_names_a_real_scene(argv):
     args = build_parser().parse_args(argv)
-    if getattr(args, "scene", None):
-        Scene.load(args.scene)
+    for name in [getattr(args, "scene", None), *(getattr(args, "scenes", None) or [])]:
+        if name:
+            Scene.load(name)
 
 
 @pytest.mark.parametrize("argv", [a for a in COMMANDS if a[0] in RUN], ids=lambda a: " ".join(a)[:60])

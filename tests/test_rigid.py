@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from conftest import SE2_MAP_SCENES
-from pc_drake.errors import SceneError
+from pc_drake.errors import ConfigurationError, SceneError
 from pc_drake.scene import Scene
 from pc_drake.scene.rigid import se2_pose, wrap_angle, wrap_into_box
 
@@ -44,7 +44,7 @@ def test_se2_scene_layout(scene_by_name, name):
     # a yaw outside the box wraps (same pose); x outside the box is still an error
     q = scene.validate_q([0.1, -0.2, 4.0])
     assert q[2] == pytest.approx(4.0 - 2 * math.pi)
-    with pytest.raises(Exception, match="outside the planning box"):
+    with pytest.raises(ConfigurationError, match="outside the planning box"):
         scene.validate_q([0.7, 0.0, 0.0])
     # torch kinematics of the planar chain against Drake and against the closed form
     qs = scene.sample_uniform(20, np.random.default_rng(3))

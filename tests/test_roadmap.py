@@ -19,6 +19,8 @@ from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.roadmap_route import RoadmapRouter
 from pc_drake.training.losses import anchor_loss
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 SCENE = "se2_line_cluttered"
 
 

@@ -9,6 +9,8 @@ from pc_drake.model.io import load_time_field
 from pc_drake.paths import MODELS_DIR
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 SHIPPED = sorted(p for p in MODELS_DIR.glob("*/*.pt") if p.stem != "sadf")
 SHIPPED_SADF = sorted(MODELS_DIR.glob("*/sadf.pt"))
 

@@ -9,6 +9,8 @@ from pc_drake.errors import CheckpointError, PcDrakeError
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.training import Trainer, train_config_for
 
+pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
+
 TINY = {"batch_size": 256, "constraint_batch": 128, "warmup_steps": 5, "block_steps": 10, "threads": 2,
         "model": {"width": 32, "encoder_blocks": 1, "generator_blocks": 1, "fourier_features": 8},
         "data": {"num_pairs": 3000, "seed": 7}}

@@ -90,7 +90,7 @@ class CertifiedPathCheck:
 
     def check(self, path, resolution: float | None = None):
         """The dense check's ``PathCheck`` (``num_checked``: distance queries + samples tested)."""
-        from pc_drake.scene.scene import PathCheck
+        from pc_drake.scene.path_check import PathCheck
 
         scene = self.scene
         path = scene.validate_q(np.atleast_2d(path), name="path", check_limits=False)
@@ -172,7 +172,8 @@ def main() -> None:
         t_cert = (time.perf_counter() - t0) / len(free)
         print(f"{name}: free straight paths, dense {1e3 * t_dense:.2f} ms, certified {1e3 * t_cert:.2f} ms "
               f"({check.stats['distance_queries'] / len(free):.0f} distance queries and "
-              f"{check.stats['sample_checks'] / len(free):.0f} sample checks of {check.stats['samples'] / len(free):.0f} samples)")
+              f"{check.stats['sample_checks'] / len(free):.0f} sample checks of "
+              f"{check.stats['samples'] / len(free):.0f} samples)")
 
 
 if __name__ == "__main__":

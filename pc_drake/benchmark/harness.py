@@ -423,8 +423,9 @@ def to_markdown(results: list[dict] | dict) -> str:
                  else f"{res['pairs']} pairs")
         lines += [f"### {res['scene']} ({res['dof']}-DoF): {which}, {res['challenging']} challenging, "
                   f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
-                  "", f"| method | SR % | CSR % | SR % solvable | CSR % solvable | length ({res.get('units', 'rad')}) | length / straight | "
-                  "length / best (mean, median) | time median (ms) | mean (ms) | p95 (ms) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "", f"| method | SR % | CSR % | SR % solvable | CSR % solvable | length ({res.get('units', 'rad')}) | "
+                  "length / straight | length / best (mean, median) | time median (ms) | mean (ms) | p95 (ms) |",
+                  "|---" * 11 + "|"]
         for name, entry in res["methods"].items():
             if "unavailable" in entry:
                 lines.append(f"| {name} | n/a: {entry['unavailable']} |  |  |  |  |  |  |  |  |  |")

@@ -293,7 +293,8 @@ def load_roadmap(path: str | Path, scene) -> Roadmap:
     n = len(q)
     ok = (q.ndim == 2 and n >= 1 and q.shape[1] == scene.dof and edges.ndim == 2 and edges.shape[1] == 2
           and (len(edges) == 0 or (np.all(edges[:, 0] < edges[:, 1]) and len(np.unique(edges, axis=0)) == len(edges)))
-          and len(cost) == len(edges) and len(checked) == len(edges) and len(speed) == n and (len(edges) == 0 or (edges.min() >= 0 and edges.max() < n))
+          and len(cost) == len(edges) and len(checked) == len(edges) and len(speed) == n
+          and (len(edges) == 0 or (edges.min() >= 0 and edges.max() < n))
           and np.all(np.isfinite(cost)) and np.all(cost > 0))
     if not ok:
         raise RoadmapError(f"roadmap {path} is malformed (shapes or indices do not match scene {scene.name!r})")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Literal
 
 import torch
 from torch import nn
@@ -34,7 +35,7 @@ class TimeFieldConfig:
     """Random Fourier frequencies of the input (0 = raw coordinates)."""
     fourier_scale: float = 1.0
     """Std of the Fourier frequencies (input box has side 1)."""
-    activation: str = "elu"
+    activation: Literal["elu", "softplus"] = "elu"
     """'elu' or 'softplus' (beta 10)."""
     smooth_symmetric: bool = False
     """LogSumExp (temperature 10) max/min instead of hard max/min (P-NTFields)."""

@@ -9,214 +9,22 @@ used *inside* adaptive replanning is pluggable (exact Drake by default).
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
-from enum import Enum
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import torch
 
 from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, load_roadmap
 from pc_drake.errors import ConfigurationError
-from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, POSITIVE, check, check_fields
 from pc_drake.model.io import default_model_path, load_time_field
-from pc_drake.planning.seeding import query_rng
+from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.descent import bidirectional_descent
+from pc_drake.planning.oracle import CollisionOracle, ExactOracle, first_collisions
+from pc_drake.planning.result import STAGES, Failure, PlanResult
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
+from pc_drake.planning.seeding import query_rng
 
 __all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
-
-
-@dataclass
-class PlannerConfig:
-    """Test-time planning settings (normalized units)."""
-
-    alpha: float = 0.02
-    """Descent step (each branch moves alpha * S per iteration)."""
-    tol: float = 0.04
-    """The branches meet when closer than this."""
-    max_iters: int = 300
-    """Iteration cap of one descent."""
-    patience: int = 40
-    """A descent whose gap stops shrinking for this many iterations is stuck and stops."""
-    adaptive: bool = True
-    """Adaptive replanning when the descent's path collides."""
-    rounds: list = field(default_factory=lambda: [[5, 0.05], [10, 0.075], [15, 0.1], [20, 0.15], [30, 0.25]])
-    """Adaptive rounds: [number of candidates, hypersphere radius]; the radius grows when no
-    candidate gives a valid path (the paper's 5/10/15 at 0.05/0.075/0.1, then two larger)."""
-    global_candidates: int = 512
-    """Our addition to the paper's replanning, tried only when every round above failed: draw this
-    many configurations uniformly over the whole box, keep the free ones with the smallest
-    T(s, c) + T(c, g) and plan s -> c -> g through the ``global_descents`` best. The field ranks
-    far detours that no hypersphere around the failed path reaches, which is what a descent
-    stalled in a cluttered map needs (``benchmarks/replanning_variants.py``). 0: the paper's
-    replanning alone."""
-    global_descents: int = 32
-    """Candidates of the global round that are actually descended (the best by travel time)."""
-    adaptive_time_limit: float | None = None
-    """Seconds of adaptive replanning per query after which the remaining rounds are skipped
-    (None: all rounds). A query that no detour rescues spends every round: up to several
-    seconds on the 6-DoF scenes (the p95 of ``pc`` in ``benchmarks/results/bench1000_*.md``);
-    a time-critical caller sets this, at the price of some rescues found late."""
-    seed: int = 0
-    """Seed of the candidate sampling."""
-    accept_stalled: bool = False
-    """Also accept a descent that stalled before its branches met when the joining straight
-    segment happens to be free (off by default: the paper counts only converged descents)."""
-    backend: str = "auto"
-    """Descent arithmetic: 'torch', 'numpy' (``fast_field``: the same network with a hand-written
-    backward pass, several times faster for a few rows on a CPU), 'compiled' (that descent compiled
-    with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
-    CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
-    numpy_max_batch: int = 64
-    roadmap: bool = True
-    """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
-    when the descent and the paper's rounds found no valid path: the start and goal are joined to
-    nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
-    decides. With a roadmap loaded it comes before the global round, which then runs only when the
-    start or the goal found no free segment to the roadmap; without one the global round runs."""
-    roadmap_first: bool = True
-    """With a roadmap loaded, route a descent that stalled before its branches met through the
-    roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
-    straight_first: bool = True
-    """Try the straight segment from start to goal before the descent, and return it when the exact
-    check passes (it is the shortest path there is; ``stage`` 'straight'). Off for the paper's
-    planner and for ``pc_noadapt`` in the benchmark, whose scores are the field's own."""
-    roadmap_before_rounds: bool = False
-    """Also route a descent whose path collides through the roadmap before the paper's rounds (the
-    rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
-    follow the roadmap instead of the field."""
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
-        """Raise ``ConfigurationError`` (one line) on a setting no planner can use."""
-        check_fields(self, {"alpha": POSITIVE, "tol": POSITIVE, "max_iters": COUNT, "patience": COUNT,
-                            "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
-                            "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
-                            "numpy_max_batch": COUNT}, "PlannerConfig.")
-        try:
-            rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]
-        except (TypeError, ValueError):
-            rounds = None
-        if rounds is None:
-            raise ConfigurationError(f"PlannerConfig.rounds must be [candidates >= 1, radius > 0] pairs, got {self.rounds!r}")
-        if self.backend not in ("auto", "torch", "numpy", "compiled"):
-            raise ConfigurationError("PlannerConfig.backend must be 'auto', 'torch', 'numpy' or 'compiled', "
-                                     f"got {self.backend!r}")
-
-    @classmethod
-    def paper(cls, **overrides) -> "PlannerConfig":
-        """The paper's planner: descent, then its three adaptive rounds (5/10/15 candidates at
-        radius 0.05/0.075/0.1), nothing else."""
-        return cls(**{"rounds": [[5, 0.05], [10, 0.075], [15, 0.1]], "global_candidates": 0, "roadmap": False,
-                      "straight_first": False, **overrides})
-
-    @classmethod
-    def before_fast_path(cls, **overrides) -> "PlannerConfig":
-        """The default planner without the straight segment first and with the NumPy descent (the
-        planner as it was before them: the latency benchmark measures it beside the default)."""
-        return cls(**{"straight_first": False, "backend": "numpy", **overrides})
-
-
-STAGES = ("straight", "descent", "adaptive", "global", "roadmap")
-"""What produced a successful path: the straight segment (``straight_first``), the plain descent,
-the paper's adaptive rounds, the global round, or the roadmap route (``PlanResult.stage``)."""
-
-
-class Failure(str, Enum):
-    """Why a query failed, first cause (``PlanResult.failure``; ``reason`` adds what replanning tried)."""
-
-    NONE = ""
-    START_IN_COLLISION = "start is in collision"
-    GOAL_IN_COLLISION = "goal is in collision"
-    STALLED = "descent stalled before the branches met"
-    COLLIDES = "path collides"
-
-
-@dataclass(kw_only=True)
-class PlanResult:
-    """One planning query's outcome."""
-
-    success: bool
-    path: np.ndarray
-    """Waypoints ``(N, dof)`` in radians (empty if the query was rejected)."""
-    length: float
-    """Path length in configuration space (rad, L2)."""
-    length_normalized: float
-    time_s: float
-    """Planning time, including the exact path check (amortized in ``plan_many``)."""
-    iterations: int
-    replanned: bool
-    """Whether adaptive replanning was used."""
-    reason: str = ""
-    """Why it failed ('' on success)."""
-    descent_time_s: float = 0.0
-    """Of ``time_s``: the batched gradient descent alone (amortized)."""
-    check_time_s: float = 0.0
-    """Of ``time_s``: the exact checks of the straight segment and of the descent's path (amortized)."""
-    replan_time_s: float = 0.0
-    """Of ``time_s``: adaptive replanning, its own checks included (this query's, not amortized)."""
-    stage: str = ""
-    """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
-    field's own quality, the others are what replanning rescued."""
-    failure: Failure = Failure.NONE
-    """The first cause of a failure (``Failure.NONE`` on success)."""
-
-    def to_dict(self) -> dict:
-        out = asdict(self)
-        out["path"] = np.asarray(self.path).tolist()
-        out["failure"] = self.failure.value
-        return out
-
-
-class CollisionOracle(Protocol):
-    """What adaptive replanning asks: are these configurations / paths free?"""
-
-    def configs_free(self, x: np.ndarray) -> np.ndarray:
-        """``(B, dof)`` normalized -> ``(B,)`` bool."""
-
-    def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        """Normalized waypoint arrays -> ``(len(paths),)`` bool."""
-
-
-class ExactOracle:
-    """The scene's exact Drake checker (paths densified at ``scene.path_resolution``)."""
-
-    def __init__(self, scene, *, first_stride: int = 16):
-        self.scene, self.first_stride = scene, first_stride
-
-    def configs_free(self, x: np.ndarray) -> np.ndarray:
-        return np.asarray(self.scene.is_free(self.scene.from_normalized(np.atleast_2d(x))), dtype=bool)
-
-    def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        # coarse to fine (first_stride 1: every sample in one pass); the verdict is the same
-        return self.scene.paths_free([self.scene.from_normalized(p) for p in paths], first_stride=self.first_stride)
-
-
-def _first_collisions(scene, paths_q: list[np.ndarray]):
-    """Exact check of many paths in one batched call: (free (P,), first colliding segment, last one)."""
-    samples, owner, segs = [], [], []
-    for i, path in enumerate(paths_q):
-        pts, seg = scene.densify(path)
-        samples.append(pts)
-        segs.append(seg)
-        owner.append(np.full(len(pts), i))
-    free = scene.is_free(np.concatenate(samples))
-    owner_arr, seg_arr = np.concatenate(owner), np.concatenate(segs)
-    n = len(paths_q)
-    ok = np.ones(n, dtype=bool)
-    np.logical_and.at(ok, owner_arr, free)
-    first = np.full(n, -1)
-    last = np.full(n, -1)
-    bad = np.nonzero(~free)[0]
-    for j in bad[::-1]:
-        first[owner_arr[j]] = seg_arr[j]
-    for j in bad:
-        last[owner_arr[j]] = seg_arr[j]
-    return ok, first, last
 
 
 class TimeFieldPlanner:
@@ -405,7 +213,7 @@ class TimeFieldPlanner:
             descent_s = time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
             t_check = time.perf_counter()
-            ok, first, last = _first_collisions(self.scene, paths_q)
+            ok, first, last = first_collisions(self.scene, paths_q)
             check_s += time.perf_counter() - t_check
             for m, k in enumerate(todo):
                 i = valid[k]

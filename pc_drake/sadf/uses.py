@@ -65,7 +65,7 @@ class SADFOracle:
         return self.check(x)
 
     def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        from pc_drake.scene.scene import coarse_to_fine_free
+        from pc_drake.scene.path_check import coarse_to_fine_free
 
         samples = [self.scene.to_normalized(self.scene.densify(self.scene.from_normalized(p))[0]) for p in paths]
         return coarse_to_fine_free(samples, self.check)  # same verdict as checking every sample

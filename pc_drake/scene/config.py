@@ -29,7 +29,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 
@@ -105,7 +105,7 @@ class PlanningConfig:
     """Angle joints (names) whose given values wrap into the box, e.g. ``[yaw]`` of an SE(2)
     robot: a start or goal of yaw 4.0 means 4.0 - 2 pi (see ``pc_drake.scene.rigid``). The
     joint's box must span 2 pi."""
-    speed_model: str = "clearance"
+    speed_model: Literal["clearance", "manifold"] = "clearance"
     """``clearance``: S* = clip(d, d_min, d_max) / d_max from the distance to the obstacles;
     ``manifold``: the constraint-manifold model S* = exp(-min(D, d_max)^2 / (beta d_max^2)), D the
     distance from the robot's end-effector body origin to ``manifold_mesh`` (see

@@ -14,24 +14,37 @@ Conventions:
 
 from __future__ import annotations
 
+import logging
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from pc_drake.errors import ConfigurationError, SceneError, first_line
+from pc_drake.errors import SceneError, first_line
 from pc_drake.paths import SYSTEMS_DIR
-from pc_drake.settings import NON_NEGATIVE_INT, check
-from pc_drake.scene.assets import configure_package_map, example_robot_data_dirs
+from pc_drake.scene.box import ConfigurationBox
+from pc_drake.scene.builder import start_builder
 from pc_drake.scene.clearance import batched_clearance
-from pc_drake.scene.config import SceneConfig, dump_directives, load_scene_config
+from pc_drake.scene.config import SceneConfig, load_scene_config
 from pc_drake.scene.fingerprint import scene_hash
+from pc_drake.scene.path_check import PathCheck, PathChecks
 
 __all__ = ["Scene", "Clearance", "PathCheck", "list_scenes"]
 
 # Clearances further than this are reported as this value (m): "far from everything".
 DEFAULT_INFLUENCE = 0.5
+
+
+class _UnsupportedTagFilter(logging.Filter):
+    """Drops the parser's notes on URDF tags that Drake ignores and planning never needs
+    (``safety_controller``, ``transmission``, ...): seven lines for every Panda load."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "is currently unsupported and will be ignored" not in record.getMessage()
+
+
+logging.getLogger("drake").addFilter(_UnsupportedTagFilter())
 
 
 @dataclass
@@ -49,18 +62,6 @@ class Clearance:
     @property
     def total(self) -> np.ndarray:
         return np.minimum(self.environment, self.self)
-
-
-@dataclass
-class PathCheck:
-    """Result of an exact path check."""
-
-    free: bool
-    first_collision: int | None
-    """Index of the first densified sample in collision (None if free)."""
-    segment: int | None
-    """Index ``i`` of the path segment ``path[i] -> path[i+1]`` that holds it."""
-    num_checked: int
 
 
 RIGID_PREFIXES = ("se2_", "se3_", "manifold_")
@@ -90,7 +91,7 @@ def _resolve_scene_path(name_or_path: str | Path) -> tuple[Path, str]:
     raise SceneError(f"unknown scene {text!r}; built-in scenes: {', '.join(list_scenes())} (or pass a .yaml path)")
 
 
-class Scene:
+class Scene(ConfigurationBox, PathChecks):
     """A robot in an environment, built from a scene file.
 
     Use ``Scene.load("ur5_single_cabinet")`` or ``Scene.load("my_scene.yaml")``.
@@ -101,7 +102,7 @@ class Scene:
 
         self.config = config
         self.name = config.name
-        builder, self._parser = _start_builder(config)
+        builder, self._parser = start_builder(config)
         plant = builder.plant()
         if not plant.HasModelInstanceNamed(config.robot.model_instance):
             raise SceneError(f"{config.path}: robot.model_instance {config.robot.model_instance!r} is not in the directives")
@@ -165,35 +166,6 @@ class Scene:
             for k in range(joint.num_positions()):
                 names[joint.position_start() + k] = joint.name() if joint.num_positions() == 1 else f"{joint.name()}[{k}]"
         return names
-
-    def _set_box(self) -> None:
-        lower = np.asarray(self.plant.GetPositionLowerLimits(), dtype=float)
-        upper = np.asarray(self.plant.GetPositionUpperLimits(), dtype=float)
-        planning = self.config.planning
-        q_min = np.asarray(planning.q_min, dtype=float) if planning.q_min is not None else lower
-        q_max = np.asarray(planning.q_max, dtype=float) if planning.q_max is not None else upper
-        where = self.config.path
-        if q_min.shape != (self.dof,) or q_max.shape != (self.dof,):
-            raise SceneError(f"{where}: planning.q_min/q_max must have {self.dof} entries (the robot's DoF)")
-        if not (np.all(np.isfinite(q_min)) and np.all(np.isfinite(q_max))):
-            raise SceneError(f"{where}: the planning box must be finite (set planning.q_min/q_max)")
-        if np.any(q_min >= q_max):
-            raise SceneError(f"{where}: planning.q_min must be below q_max in every joint")
-        if np.any(q_min < lower - 1e-9) or np.any(q_max > upper + 1e-9):
-            raise SceneError(f"{where}: the planning box must lie inside the joint limits")
-        self.q_min, self.q_max = q_min, q_max
-        self.periodic: list[int] = []
-        """Indices of the joints whose inputs wrap into the box (``planning.periodic``)."""
-        for joint in planning.periodic or []:
-            if joint not in self.joint_names:
-                raise SceneError(f"{where}: planning.periodic names {joint!r}, not one of the joints {self.joint_names}")
-            j = self.joint_names.index(joint)
-            if abs((q_max[j] - q_min[j]) - 2 * np.pi) > 1e-4:
-                raise SceneError(f"{where}: periodic joint {joint!r} must span 2 pi in the planning box, "
-                                 f"got [{q_min[j]:.5g}, {q_max[j]:.5g}]")
-            self.periodic.append(j)
-        self.q_center = 0.5 * (q_min + q_max)
-        self.q_span = q_max - q_min
 
     def _resolve_body(self, name: str):
         if "::" in name:
@@ -270,46 +242,6 @@ class Scene:
             self._hash = scene_hash(self)
         return self._hash
 
-    # ------------------------------------------------------------- validation
-    def validate_q(self, q, *, name: str = "configuration", check_limits: bool = True) -> np.ndarray:
-        """Return ``q`` as a float array ``(dof,)`` or ``(B, dof)`` or raise ``ConfigurationError``."""
-        try:
-            raw = np.asarray(q)
-            if raw.dtype.kind not in "biuf":  # complex, strings, objects: no silent cast to float
-                raise TypeError
-            arr = raw.astype(float)
-        except (TypeError, ValueError):
-            raise ConfigurationError(f"{name} must be real numbers, got {str(q)[:80]!r}") from None
-        if arr.ndim not in (1, 2) or arr.shape[-1] != self.dof:
-            raise ConfigurationError(f"{name} must have {self.dof} values for scene {self.name!r}, got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ConfigurationError(f"{name} contains NaN or infinity")
-        if check_limits:
-            if self.periodic:  # angles given outside the box are the same poses as inside it
-                from pc_drake.scene.rigid import wrap_into_box
-
-                arr = wrap_into_box(arr, self.periodic, self.q_min, self.q_max)
-            tol = 1e-9
-            bad = (arr < self.q_min - tol) | (arr > self.q_max + tol)
-            if np.any(bad):
-                row = np.argwhere(bad)[0]
-                j = int(row[-1])
-                value = arr[tuple(row)]
-                raise ConfigurationError(
-                    f"{name}: joint {j} ({self.joint_names[j]}) = {value:.4g} is outside the planning box "
-                    f"[{self.q_min[j]:.4g}, {self.q_max[j]:.4g}]"
-                )
-        return arr
-
-    # ---------------------------------------------------------- normalization
-    def to_normalized(self, q) -> np.ndarray:
-        """Joint positions (rad) -> network box [-0.5, 0.5]^dof."""
-        return (np.asarray(q, dtype=float) - self.q_center) / self.q_span
-
-    def from_normalized(self, x) -> np.ndarray:
-        """Network box [-0.5, 0.5]^dof -> joint positions (rad)."""
-        return self.q_center + np.asarray(x, dtype=float) * self.q_span
-
     # ------------------------------------------------------------- collisions
     def is_free(self, q, *, parallel: bool = True) -> np.ndarray | bool:
         """Boolean collision check (self-contact or closer than ``d_min`` to obstacles = not free).
@@ -384,28 +316,6 @@ class Scene:
         distance = np.where(clear.self < 0.0, self.d_min, clear.environment)
         return speed_from_distance(distance, self.d_min, self.d_max)
 
-    # --------------------------------------------------------------- sampling
-    @property
-    def joint_units(self) -> str:
-        """Units of joint-space lengths: ``rad`` for an arm of revolute joints, ``m/rad`` when
-        some coordinates are positions (rigid robots: lengths are L2 over metres and radians)."""
-        return "m/rad" if "m" in self.coordinate_units else "rad"
-
-    @property
-    def coordinate_units(self) -> list[str]:
-        """Unit of each coordinate: ``m`` for a prismatic joint's, ``rad`` otherwise."""
-        from pydrake.multibody.tree import PrismaticJoint
-
-        if not hasattr(self, "_coordinate_units"):
-            units = ["rad"] * self.dof
-            for index in self.plant.GetJointIndices(self.robot_instance):
-                joint = self.plant.get_joint(index)
-                if isinstance(joint, PrismaticJoint):
-                    start = joint.position_start()
-                    units[start:start + joint.num_positions()] = ["m"] * joint.num_positions()
-            self._coordinate_units = units
-        return list(self._coordinate_units)
-
     def speed_range(self) -> tuple[float, float]:
         """(slowest, fastest) value of the speed model."""
         if self.surface is not None:
@@ -423,105 +333,6 @@ class Scene:
                 raise SceneError(f"scene {self.name!r}: end_effector {self.end_effector!r} is not a robot body")
         poses = self._kin64(torch.as_tensor(arr))
         return poses[:, self._kin64.body_names.index(self.end_effector), :3, 3].numpy()
-
-    def sample_uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
-        """``n`` configurations uniform in the planning box, shape ``(n, dof)``."""
-        check("number of configurations", n, NON_NEGATIVE_INT)
-        return self.q_min + rng.random((n, self.dof)) * self.q_span
-
-    def sample_free(self, n: int, rng: np.random.Generator, *, max_tries: int = 200) -> np.ndarray:
-        """``n`` free configurations, uniform over the free part of the planning box."""
-        check("number of configurations", n, NON_NEGATIVE_INT)
-        if n == 0:
-            return np.zeros((0, self.dof))
-        out: list[np.ndarray] = []
-        have = 0
-        for _ in range(max_tries):
-            batch = self.sample_uniform(max(64, 2 * (n - have)), rng)
-            free = batch[self.is_free(batch)]
-            out.append(free)
-            have += len(free)
-            if have >= n:
-                return np.concatenate(out)[:n]
-        raise SceneError(f"scene {self.name!r}: could not sample {n} free configurations (the box is almost all obstacle)")
-
-    def sample_pairs(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """``n`` random (start, goal) pairs of free configurations, each ``(n, dof)``."""
-        check("number of pairs", n, NON_NEGATIVE_INT)
-        both = self.sample_free(2 * n, rng)
-        return both[:n], both[n:]
-
-    # ------------------------------------------------------------------ paths
-    def densify(self, path, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Linearly densify waypoints so consecutive samples are at most ``resolution`` apart (L2, rad).
-
-        Returns:
-            (samples ``(M, dof)``, segment index of each sample ``(M,)``).
-        """
-        path = np.atleast_2d(np.asarray(path, dtype=float))
-        res = self.path_resolution if resolution is None else float(resolution)
-        if res <= 0:
-            raise ConfigurationError("path resolution must be positive")
-        pieces, segs = [path[:1]], [np.zeros(1, dtype=int)]
-        for i in range(len(path) - 1):
-            a, b = path[i], path[i + 1]
-            steps = max(1, int(np.ceil(np.linalg.norm(b - a) / res)))
-            t = np.arange(1, steps + 1)[:, None] / steps
-            pieces.append(a + t * (b - a))
-            segs.append(np.full(steps, i))
-        return np.concatenate(pieces), np.concatenate(segs)
-
-    def check_path(self, path, resolution: float | None = None) -> PathCheck:
-        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``).
-
-        Every sample must be free (no self-contact, ``d_min`` from the environment); between samples
-        the clearance is at least ``pc_drake.scene.margin.margin_guarantee(scene).clearance``.
-        """
-        path = self.validate_q(np.atleast_2d(path), name="path", check_limits=False)
-        samples, segs = self.densify(path, resolution)
-        free = self.is_free(samples)
-        if np.all(free):
-            return PathCheck(True, None, None, len(samples))
-        first = int(np.argmin(free))
-        return PathCheck(False, first, int(segs[first]), len(samples))
-
-    def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16) -> np.ndarray:
-        """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.
-
-        Every ``first_stride``-th densified sample of every path is checked first, then the samples
-        in between (the stride halving each pass), each pass skipping the paths already found in
-        collision. The verdict is the full check's (a path is free exactly when all its samples at
-        ``resolution`` are); a colliding path usually costs a fraction of its samples.
-        """
-        samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
-                   for p in paths]
-        return coarse_to_fine_free(samples, self.is_free, first_stride)
-
-    def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:
-        """For ``(B, dof)`` endpoint arrays, whether each straight segment leaves free space, ``(B,)``."""
-        res = self.path_resolution if resolution is None else float(resolution)
-        q_a, q_b = np.atleast_2d(q_a), np.atleast_2d(q_b)
-        steps = np.maximum(1, np.ceil(np.linalg.norm(q_b - q_a, axis=1) / res).astype(int))
-        samples, owner = [], []
-        for i, k in enumerate(steps):
-            t = np.linspace(0.0, 1.0, k + 1)[:, None]
-            samples.append(q_a[i] + t * (q_b[i] - q_a[i]))
-            owner.append(np.full(k + 1, i))
-        free = self.is_free(np.concatenate(samples))
-        owner_arr = np.concatenate(owner)
-        collides = np.zeros(len(q_a), dtype=bool)
-        np.logical_or.at(collides, owner_arr, ~free)
-        return collides
-
-    @staticmethod
-    def path_length(path) -> float:
-        """Sum of L2 distances between consecutive waypoints (same units as ``path``)."""
-        path = np.atleast_2d(np.asarray(path, dtype=float))
-        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
-
-    def path_length_normalized(self, path) -> float:
-        """Path length in the network's normalized units."""
-        return self.path_length(self.to_normalized(path))
 
     # ------------------------------------------------------------- kinematics
     def torch_kinematics(self, *, device="cpu", dtype=None):
@@ -543,7 +354,7 @@ class Scene:
 
     def make_builder(self, time_step: float = 0.0):
         """A fresh ``RobotDiagramBuilder`` holding this scene's models (for viewers and simulation)."""
-        return _start_builder(self.config, time_step)
+        return start_builder(self.config, time_step)
 
     def summary(self) -> dict:
         """Name, robot, DoF and description, for listings."""
@@ -553,53 +364,6 @@ class Scene:
             "dof": self.dof,
             "description": self.config.description,
         }
-
-
-def _weld_joint(plant, instance, name: str, position: float, where) -> None:
-    """Replace the robot's revolute or prismatic joint ``name`` by a weld at ``position``."""
-    from pydrake.common.eigen_geometry import AngleAxis
-    from pydrake.math import RigidTransform
-
-    if not plant.HasJointNamed(name, instance):
-        raise SceneError(f"{where}: robot.fixed_joints: the robot has no joint {name!r}")
-    joint = plant.GetJointByName(name, instance)
-    kind = joint.type_name()
-    if kind == "revolute":
-        X_FM = RigidTransform(AngleAxis(position, np.asarray(joint.revolute_axis(), dtype=float)), np.zeros(3))
-    elif kind == "prismatic":
-        X_FM = RigidTransform(position * np.asarray(joint.translation_axis(), dtype=float))
-    else:
-        raise SceneError(f"{where}: robot.fixed_joints: {name!r} is a {kind} joint (only revolute and prismatic)")
-    parent, child = joint.frame_on_parent(), joint.frame_on_child()
-    plant.RemoveJoint(joint)
-    plant.WeldFrames(parent, child, X_FM)
-
-
-def _start_builder(config: SceneConfig, time_step: float = 0.0):
-    """A ``RobotDiagramBuilder`` with the scene's directives loaded (plant not finalized)."""
-    from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
-    from pydrake.planning import RobotDiagramBuilder
-
-    builder = RobotDiagramBuilder(time_step=time_step)
-    parser = builder.parser()
-    uses_erd = "package://example-robot-data" in config.text  # convert its meshes only when needed
-    configure_package_map(parser, example_robot_data=uses_erd, robot_dirs=example_robot_data_dirs(config.text),
-                          package_paths=config.package_paths)
-    try:
-        directives = LoadModelDirectivesFromString(dump_directives(config.directives))
-        ProcessModelDirectives(directives, builder.plant(), parser)
-    except (Exception, SystemExit) as exc:  # RuntimeError, or SystemExit for a missing key
-        raise SceneError(f"{config.path}: Drake could not load the directives: {first_line(exc)}") from None
-    plant = builder.plant()
-    if config.robot.fixed_joints and plant.HasModelInstanceNamed(config.robot.model_instance):
-        instance = plant.GetModelInstanceByName(config.robot.model_instance)
-        # a URDF's <mimic> tags become coupler constraints, which forbid removing joints; the
-        # planner ignores constraints anyway (every position is planned for independently)
-        for constraint in plant.GetConstraintIds():
-            plant.RemoveConstraint(constraint)
-        for joint_name, position in config.robot.fixed_joints.items():
-            _weld_joint(plant, instance, joint_name, float(position), config.path)
-    return builder, parser
 
 
 def speed_from_distance(distance, d_min: float, d_max: float):
@@ -614,29 +378,3 @@ def speed_from_distance(distance, d_min: float, d_max: float):
     return np.clip(distance, d_min, d_max) / d_max
 
 
-def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16) -> np.ndarray:
-    """Whether every sample of each path is free, ``(len(samples),)`` bool, checking coarse to fine.
-
-    ``samples``: one ``(M_i, dof)`` array per path; ``free_fn``: ``(N, dof) -> (N,)`` bool. Every
-    ``first_stride``-th sample of every path goes first, then the samples in between (the stride
-    halving each pass); a path found in collision is not checked further.
-    """
-    if first_stride < 1:
-        raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
-    ok = np.ones(len(samples), dtype=bool)
-    if not samples:
-        return ok
-    owner = np.concatenate([np.full(len(x), i) for i, x in enumerate(samples)])
-    local = np.concatenate([np.arange(len(x)) for x in samples])
-    flat = np.concatenate(samples)
-    done = np.zeros(len(flat), dtype=bool)
-    stride = int(first_stride)
-    while True:
-        sel = np.nonzero(~done & (local % stride == 0) & ok[owner])[0]
-        if len(sel):
-            free = np.asarray(free_fn(flat[sel]), dtype=bool)
-            done[sel] = True
-            ok[owner[sel[~free]]] = False
-        if stride == 1:
-            return ok
-        stride //= 2

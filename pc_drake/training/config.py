@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import asdict, dataclass, field
+from typing import Literal
 
 from pc_drake.data.anchors import AnchorConfig
 from pc_drake.data.pairs import PairDataConfig
@@ -22,7 +23,7 @@ METHODS = ("pc", "ntfields", "pntfields")
 class TrainConfig:
     """How a time field is trained (all three methods share one code path)."""
 
-    method: str = "pc"
+    method: Literal["pc", "ntfields", "pntfields"] = "pc"
     """'pc' (speed loss + monotonic/optimal constraints), 'ntfields' (speed loss only) or
     'pntfields' (speed loss with viscosity term, progressive speed, loss scaling)."""
     steps: int = 20_000

@@ -1,0 +1,104 @@
+"""The planner's settings: one dataclass, defaults in one place, checked on construction."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from pc_drake.errors import ConfigurationError
+from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, POSITIVE, check, check_fields
+
+__all__ = ["PlannerConfig"]
+
+
+@dataclass
+class PlannerConfig:
+    """Test-time planning settings (normalized units)."""
+
+    alpha: float = 0.02
+    """Descent step (each branch moves alpha * S per iteration)."""
+    tol: float = 0.04
+    """The branches meet when closer than this."""
+    max_iters: int = 300
+    """Iteration cap of one descent."""
+    patience: int = 40
+    """A descent whose gap stops shrinking for this many iterations is stuck and stops."""
+    adaptive: bool = True
+    """Adaptive replanning when the descent's path collides."""
+    rounds: list = field(default_factory=lambda: [[5, 0.05], [10, 0.075], [15, 0.1], [20, 0.15], [30, 0.25]])
+    """Adaptive rounds: [number of candidates, hypersphere radius]; the radius grows when no
+    candidate gives a valid path (the paper's 5/10/15 at 0.05/0.075/0.1, then two larger)."""
+    global_candidates: int = 512
+    """Our addition to the paper's replanning, tried only when every round above failed: draw this
+    many configurations uniformly over the whole box, keep the free ones with the smallest
+    T(s, c) + T(c, g) and plan s -> c -> g through the ``global_descents`` best. The field ranks
+    far detours that no hypersphere around the failed path reaches, which is what a descent
+    stalled in a cluttered map needs (``benchmarks/replanning_variants.py``). 0: the paper's
+    replanning alone."""
+    global_descents: int = 32
+    """Candidates of the global round that are actually descended (the best by travel time)."""
+    adaptive_time_limit: float | None = None
+    """Seconds of adaptive replanning per query after which the remaining rounds are skipped
+    (None: all rounds). A query that no detour rescues spends every round: up to several
+    seconds on the 6-DoF scenes (the p95 of ``pc`` in ``benchmarks/results/bench1000_*.md``);
+    a time-critical caller sets this, at the price of some rescues found late."""
+    seed: int = 0
+    """Seed of the candidate sampling."""
+    accept_stalled: bool = False
+    """Also accept a descent that stalled before its branches met when the joining straight
+    segment happens to be free (off by default: the paper counts only converged descents)."""
+    backend: Literal["auto", "torch", "numpy", "compiled"] = "auto"
+    """Descent arithmetic: 'torch', 'numpy' (``fast_field``: the same network with a hand-written
+    backward pass, several times faster for a few rows on a CPU), 'compiled' (that descent compiled
+    with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
+    CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
+    numpy_max_batch: int = 64
+    roadmap: bool = True
+    """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
+    when the descent and the paper's rounds found no valid path: the start and goal are joined to
+    nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
+    decides. With a roadmap loaded it comes before the global round, which then runs only when the
+    start or the goal found no free segment to the roadmap; without one the global round runs."""
+    roadmap_first: bool = True
+    """With a roadmap loaded, route a descent that stalled before its branches met through the
+    roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
+    straight_first: bool = True
+    """Try the straight segment from start to goal before the descent, and return it when the exact
+    check passes (it is the shortest path there is; ``stage`` 'straight'). Off for the paper's
+    planner and for ``pc_noadapt`` in the benchmark, whose scores are the field's own."""
+    roadmap_before_rounds: bool = False
+    """Also route a descent whose path collides through the roadmap before the paper's rounds (the
+    rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
+    follow the roadmap instead of the field."""
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ``ConfigurationError`` (one line) on a setting no planner can use."""
+        check_fields(self, {"alpha": POSITIVE, "tol": POSITIVE, "max_iters": COUNT, "patience": COUNT,
+                            "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
+                            "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
+                            "numpy_max_batch": COUNT}, "PlannerConfig.")
+        try:
+            rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]
+        except (TypeError, ValueError):
+            rounds = None
+        if rounds is None:
+            raise ConfigurationError(f"PlannerConfig.rounds must be [candidates >= 1, radius > 0] pairs, got {self.rounds!r}")
+        if self.backend not in ("auto", "torch", "numpy", "compiled"):
+            raise ConfigurationError("PlannerConfig.backend must be 'auto', 'torch', 'numpy' or 'compiled', "
+                                     f"got {self.backend!r}")
+
+    @classmethod
+    def paper(cls, **overrides) -> "PlannerConfig":
+        """The paper's planner: descent, then its three adaptive rounds (5/10/15 candidates at
+        radius 0.05/0.075/0.1), nothing else."""
+        return cls(**{"rounds": [[5, 0.05], [10, 0.075], [15, 0.1]], "global_candidates": 0, "roadmap": False,
+                      "straight_first": False, **overrides})
+
+    @classmethod
+    def before_fast_path(cls, **overrides) -> "PlannerConfig":
+        """The default planner without the straight segment first and with the NumPy descent (the
+        planner as it was before them: the latency benchmark measures it beside the default)."""
+        return cls(**{"straight_first": False, "backend": "numpy", **overrides})

@@ -1,0 +1,61 @@
+"""What a planning query returns: ``PlanResult``, the ``Failure`` causes and the ``STAGES`` that
+produce a success."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from enum import Enum
+
+import numpy as np
+
+__all__ = ["PlanResult", "Failure", "STAGES"]
+
+STAGES = ("straight", "descent", "adaptive", "global", "roadmap")
+"""What produced a successful path: the straight segment (``straight_first``), the plain descent,
+the paper's adaptive rounds, the global round, or the roadmap route (``PlanResult.stage``)."""
+
+
+class Failure(str, Enum):
+    """Why a query failed, first cause (``PlanResult.failure``; ``reason`` adds what replanning tried)."""
+
+    NONE = ""
+    START_IN_COLLISION = "start is in collision"
+    GOAL_IN_COLLISION = "goal is in collision"
+    STALLED = "descent stalled before the branches met"
+    COLLIDES = "path collides"
+
+
+@dataclass(kw_only=True)
+class PlanResult:
+    """One planning query's outcome."""
+
+    success: bool
+    path: np.ndarray
+    """Waypoints ``(N, dof)`` in radians (empty if the query was rejected)."""
+    length: float
+    """Path length in configuration space (rad, L2)."""
+    length_normalized: float
+    time_s: float
+    """Planning time, including the exact path check (amortized in ``plan_many``)."""
+    iterations: int
+    replanned: bool
+    """Whether adaptive replanning was used."""
+    reason: str = ""
+    """Why it failed ('' on success)."""
+    descent_time_s: float = 0.0
+    """Of ``time_s``: the batched gradient descent alone (amortized)."""
+    check_time_s: float = 0.0
+    """Of ``time_s``: the exact checks of the straight segment and of the descent's path (amortized)."""
+    replan_time_s: float = 0.0
+    """Of ``time_s``: adaptive replanning, its own checks included (this query's, not amortized)."""
+    stage: str = ""
+    """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
+    field's own quality, the others are what replanning rescued."""
+    failure: Failure = Failure.NONE
+    """The first cause of a failure (``Failure.NONE`` on success)."""
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["path"] = np.asarray(self.path).tolist()
+        out["failure"] = self.failure.value
+        return out

@@ -1,0 +1,58 @@
+"""Building a scene's Drake diagram from its file: packages, model directives, joints held fixed."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pc_drake.errors import SceneError, first_line
+from pc_drake.scene.assets import configure_package_map, example_robot_data_dirs
+from pc_drake.scene.config import SceneConfig, dump_directives
+
+__all__ = ["start_builder", "weld_joint"]
+
+
+def weld_joint(plant, instance, name: str, position: float, where) -> None:
+    """Replace the robot's revolute or prismatic joint ``name`` by a weld at ``position``."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RigidTransform
+
+    if not plant.HasJointNamed(name, instance):
+        raise SceneError(f"{where}: robot.fixed_joints: the robot has no joint {name!r}")
+    joint = plant.GetJointByName(name, instance)
+    kind = joint.type_name()
+    if kind == "revolute":
+        X_FM = RigidTransform(AngleAxis(position, np.asarray(joint.revolute_axis(), dtype=float)), np.zeros(3))
+    elif kind == "prismatic":
+        X_FM = RigidTransform(position * np.asarray(joint.translation_axis(), dtype=float))
+    else:
+        raise SceneError(f"{where}: robot.fixed_joints: {name!r} is a {kind} joint (only revolute and prismatic)")
+    parent, child = joint.frame_on_parent(), joint.frame_on_child()
+    plant.RemoveJoint(joint)
+    plant.WeldFrames(parent, child, X_FM)
+
+
+def start_builder(config: SceneConfig, time_step: float = 0.0):
+    """A ``RobotDiagramBuilder`` with the scene's directives loaded (plant not finalized)."""
+    from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessModelDirectives
+    from pydrake.planning import RobotDiagramBuilder
+
+    builder = RobotDiagramBuilder(time_step=time_step)
+    parser = builder.parser()
+    uses_erd = "package://example-robot-data" in config.text  # convert its meshes only when needed
+    configure_package_map(parser, example_robot_data=uses_erd, robot_dirs=example_robot_data_dirs(config.text),
+                          package_paths=config.package_paths)
+    try:
+        directives = LoadModelDirectivesFromString(dump_directives(config.directives))
+        ProcessModelDirectives(directives, builder.plant(), parser)
+    except (Exception, SystemExit) as exc:  # RuntimeError, or SystemExit for a missing key
+        raise SceneError(f"{config.path}: Drake could not load the directives: {first_line(exc)}") from None
+    plant = builder.plant()
+    if config.robot.fixed_joints and plant.HasModelInstanceNamed(config.robot.model_instance):
+        instance = plant.GetModelInstanceByName(config.robot.model_instance)
+        # a URDF's <mimic> tags become coupler constraints, which forbid removing joints; the
+        # planner ignores constraints anyway (every position is planned for independently)
+        for constraint in plant.GetConstraintIds():
+            plant.RemoveConstraint(constraint)
+        for joint_name, position in config.robot.fixed_joints.items():
+            weld_joint(plant, instance, joint_name, float(position), config.path)
+    return builder, parser

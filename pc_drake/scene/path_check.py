@@ -1,0 +1,129 @@
+"""Path checks against the scene's exact Drake checker: a path densified at ``path_resolution``
+passes when every sample is free (``PathChecks``, a part of ``Scene``), and the coarse-to-fine
+order that finds a collision early with the same verdict."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pc_drake.errors import ConfigurationError
+
+__all__ = ["PathCheck", "PathChecks", "coarse_to_fine_free"]
+
+
+@dataclass
+class PathCheck:
+    """Result of an exact path check."""
+
+    free: bool
+    first_collision: int | None
+    """Index of the first densified sample in collision (None if free)."""
+    segment: int | None
+    """Index ``i`` of the path segment ``path[i] -> path[i+1]`` that holds it."""
+    num_checked: int
+
+
+class PathChecks:
+    """``Scene``'s path methods (they use its ``is_free``, ``validate_q``, ``path_resolution`` and
+    normalization)."""
+
+    def densify(self, path, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Linearly densify waypoints so consecutive samples are at most ``resolution`` apart (L2, rad).
+
+        Returns:
+            (samples ``(M, dof)``, segment index of each sample ``(M,)``).
+        """
+        path = np.atleast_2d(np.asarray(path, dtype=float))
+        res = self.path_resolution if resolution is None else float(resolution)
+        if res <= 0:
+            raise ConfigurationError("path resolution must be positive")
+        pieces, segs = [path[:1]], [np.zeros(1, dtype=int)]
+        for i in range(len(path) - 1):
+            a, b = path[i], path[i + 1]
+            steps = max(1, int(np.ceil(np.linalg.norm(b - a) / res)))
+            t = np.arange(1, steps + 1)[:, None] / steps
+            pieces.append(a + t * (b - a))
+            segs.append(np.full(steps, i))
+        return np.concatenate(pieces), np.concatenate(segs)
+
+    def check_path(self, path, resolution: float | None = None) -> PathCheck:
+        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``).
+
+        Every sample must be free (no self-contact, ``d_min`` from the environment); between samples
+        the clearance is at least ``pc_drake.scene.margin.margin_guarantee(scene).clearance``.
+        """
+        path = self.validate_q(np.atleast_2d(path), name="path", check_limits=False)
+        samples, segs = self.densify(path, resolution)
+        free = self.is_free(samples)
+        if np.all(free):
+            return PathCheck(True, None, None, len(samples))
+        first = int(np.argmin(free))
+        return PathCheck(False, first, int(segs[first]), len(samples))
+
+    def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16) -> np.ndarray:
+        """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.
+
+        Every ``first_stride``-th densified sample of every path is checked first, then the samples
+        in between (the stride halving each pass), each pass skipping the paths already found in
+        collision. The verdict is the full check's (a path is free exactly when all its samples at
+        ``resolution`` are); a colliding path usually costs a fraction of its samples.
+        """
+        samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
+                   for p in paths]
+        return coarse_to_fine_free(samples, self.is_free, first_stride)
+
+    def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:
+        """For ``(B, dof)`` endpoint arrays, whether each straight segment leaves free space, ``(B,)``."""
+        res = self.path_resolution if resolution is None else float(resolution)
+        q_a, q_b = np.atleast_2d(q_a), np.atleast_2d(q_b)
+        steps = np.maximum(1, np.ceil(np.linalg.norm(q_b - q_a, axis=1) / res).astype(int))
+        samples, owner = [], []
+        for i, k in enumerate(steps):
+            t = np.linspace(0.0, 1.0, k + 1)[:, None]
+            samples.append(q_a[i] + t * (q_b[i] - q_a[i]))
+            owner.append(np.full(k + 1, i))
+        free = self.is_free(np.concatenate(samples))
+        owner_arr = np.concatenate(owner)
+        collides = np.zeros(len(q_a), dtype=bool)
+        np.logical_or.at(collides, owner_arr, ~free)
+        return collides
+
+    @staticmethod
+    def path_length(path) -> float:
+        """Sum of L2 distances between consecutive waypoints (same units as ``path``)."""
+        path = np.atleast_2d(np.asarray(path, dtype=float))
+        return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+
+    def path_length_normalized(self, path) -> float:
+        """Path length in the network's normalized units."""
+        return self.path_length(self.to_normalized(path))
+
+
+def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16) -> np.ndarray:
+    """Whether every sample of each path is free, ``(len(samples),)`` bool, checking coarse to fine.
+
+    ``samples``: one ``(M_i, dof)`` array per path; ``free_fn``: ``(N, dof) -> (N,)`` bool. Every
+    ``first_stride``-th sample of every path goes first, then the samples in between (the stride
+    halving each pass); a path found in collision is not checked further.
+    """
+    if first_stride < 1:
+        raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
+    ok = np.ones(len(samples), dtype=bool)
+    if not samples:
+        return ok
+    owner = np.concatenate([np.full(len(x), i) for i, x in enumerate(samples)])
+    local = np.concatenate([np.arange(len(x)) for x in samples])
+    flat = np.concatenate(samples)
+    done = np.zeros(len(flat), dtype=bool)
+    stride = int(first_stride)
+    while True:
+        sel = np.nonzero(~done & (local % stride == 0) & ok[owner])[0]
+        if len(sel):
+            free = np.asarray(free_fn(flat[sel]), dtype=bool)
+            done[sel] = True
+            ok[owner[sel[~free]]] = False
+        if stride == 1:
+            return ok
+        stride //= 2
