@@ -117,8 +117,8 @@ def main() -> int:
         rows.append(row)
         print(json.dumps(row), flush=True)
     head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
-            f"({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, {machine_info()['cpu_count']} cores, "
-            "one query at a time, one thread)")
+            f"({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, {machine_info()['cpu_count']} cores, one thread"
+            + (", single queries one at a time)" if args.queries else ")"))
     lines = [head, ""]
     if args.queries:
         lines += ["| scene | planner | median (ms) | p95 (ms) | descent | exact checks | replanning | rest (Python) | SR % | "
@@ -140,7 +140,7 @@ def main() -> int:
         lines += ["", "| scene | plan_many of | planner | amortized per query (ms) | descent | exact checks | replanning | "
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
-            for label, name in (("plan_many", "default"), ("plan_many_descent", "plain descent")):
+            for label, name in (("plan_many", "default"), ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:
                     met = "met" if b["per_query_ms"] <= 1.0 else "missed"

@@ -10,7 +10,7 @@
 
 manipulators:
   description: every method on 100 pairs per manipulator scene
-  scenes: [arm4_crafted, arm6_crafted, ur5_single_cabinet, ur5_dual_cabinet]
+  scenes: [arm4_crafted, arm6_crafted, ur5_single_cabinet, ur5_dual_cabinet, panda_cabinet]
   methods: [rrt_star, rrt_connect, lazy_prm_star, fmm, ntfields, pntfields, pc_noadapt, pc_paper, pc]
   pairs: 100
   seed: 12345

@@ -29,6 +29,9 @@ __all__ = ["atomic_path", "write_bytes_atomic", "write_text_atomic", "write_json
 
 T = TypeVar("T")
 
+_UMASK = os.umask(0)
+os.umask(_UMASK)  # read once, at import (changing it later, in threads, would race)
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
@@ -42,6 +45,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = Path(name)
     try:
         yield tmp
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private (0600); a plain open() would not
         os.replace(tmp, path)
     finally:
         if tmp.exists():

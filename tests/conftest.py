@@ -11,7 +11,7 @@ import pytest
 
 from pc_drake.scene import Scene, list_scenes
 
-MANIPULATOR_SCENES = ["arm4_crafted", "arm6_crafted", "ur5_dual_cabinet", "ur5_single_cabinet"]
+MANIPULATOR_SCENES = ["arm4_crafted", "arm6_crafted", "panda_cabinet", "ur5_dual_cabinet", "ur5_single_cabinet"]
 SE2_MAP_SCENES = ["se2_line_cluttered", "se2_line_fixed", "se2_triangle_cluttered", "se2_triangle_fixed"]
 ROOM_SCENES = ["se2_apartment_bear", "se2_apartment_mobile_base", "se2_house_piano", "se2_house_toy_car",
                "se3_apartment_bird", "se3_house_drone"]

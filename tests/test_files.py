@@ -213,3 +213,13 @@ def test_damaged_grid_and_pair_caches_are_rebuilt(arm4, tmp_path, monkeypatch):
     with pytest.warns(UserWarning, match="FMM grid cache"):
         FMMMethod(arm4, cells=8)
     assert np.load(grid).shape == (8,) * arm4.dof
+
+
+def test_atomic_writes_get_the_permissions_of_a_plain_open(tmp_path):
+    import os
+    import stat
+
+    write_json_atomic(tmp_path / "a.json", {"v": 1})
+    (tmp_path / "b.json").write_text("{}")
+    mode = lambda p: stat.S_IMODE(os.stat(p).st_mode)  # noqa: E731
+    assert mode(tmp_path / "a.json") == mode(tmp_path / "b.json")

@@ -40,6 +40,7 @@ def _cabinet_regions(x_sign: float, x_centre: float) -> list[tuple[str, np.ndarr
 
 REGIONS = {
     "ur5_single_cabinet": _cabinet_regions(+1.0, 0.45),
+    "panda_cabinet": _cabinet_regions(+1.0, 0.55),
     "ur5_dual_cabinet": [(f"front cabinet, {n}", lo, hi) for n, lo, hi in _cabinet_regions(+1.0, 0.45)[:2]]
     + [(f"back cabinet, {n}", lo, hi) for n, lo, hi in _cabinet_regions(-1.0, -0.5)[:2]],
 }

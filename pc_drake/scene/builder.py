@@ -8,7 +8,7 @@ from pc_drake.errors import SceneError, first_line
 from pc_drake.scene.assets import configure_package_map, example_robot_data_dirs
 from pc_drake.scene.config import SceneConfig, dump_directives
 
-__all__ = ["start_builder", "weld_joint"]
+__all__ = ["start_builder", "weld_joint", "add_missing_actuators"]
 
 
 def weld_joint(plant, instance, name: str, position: float, where) -> None:
@@ -55,4 +55,18 @@ def start_builder(config: SceneConfig, time_step: float = 0.0):
             plant.RemoveConstraint(constraint)
         for joint_name, position in config.robot.fixed_joints.items():
             weld_joint(plant, instance, joint_name, float(position), config.path)
+    if plant.HasModelInstanceNamed(config.robot.model_instance):
+        add_missing_actuators(plant, plant.GetModelInstanceByName(config.robot.model_instance))
     return builder, parser
+
+
+def add_missing_actuators(plant, instance) -> None:
+    """An actuator for every revolute or prismatic joint of the robot that has none (a URDF without
+    ``<transmission>`` tags, such as example-robot-data's Panda): the simulated execution drives the
+    joints with an inverse-dynamics controller, which needs a fully actuated robot."""
+    # all actuators: before Finalize the per-instance list is empty
+    actuated = {int(plant.get_joint_actuator(a).joint().index()) for a in plant.GetJointActuatorIndices()}
+    for index in plant.GetJointIndices(instance):
+        joint = plant.get_joint(index)
+        if joint.type_name() in ("revolute", "prismatic") and int(index) not in actuated:
+            plant.AddJointActuator(f"{joint.name()}_actuator", joint)
