@@ -202,3 +202,14 @@ def test_a_killed_workers_task_resumes_from_its_checkpoint(tmp_path):
     manifest = json.loads((out / "arm4_crafted" / "ntfields.json").read_text())
     assert manifest["resumed"] and manifest["training"]["steps"] == 900
     assert killed_at >= 30 and np.isfinite(manifest["training"]["final_loss"])
+
+
+@needs_ray
+@pytest.mark.parametrize("address,needle", [("127.0.0.1:1", "cannot reach"), ("nonsense", "HOST:PORT")])
+def test_a_bad_cluster_address_is_a_one_line_error_at_once(address, needle, tmp_path, capsys):
+    from pc_drake.cli import main
+
+    t0 = time.time()
+    assert main(["bench", "arm4_crafted", "--pairs", "2", "--ray", address, "--run-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0] and time.time() - t0 < 30  # not Ray's minutes of retries

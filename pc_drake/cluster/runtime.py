@@ -41,6 +41,8 @@ def connect(address: str, *, num_cpus: int | None = None):
     ray = import_ray()
     if not isinstance(address, str) or not address.strip():
         raise RayUnavailable("--ray expects local, auto or a head node's HOST:PORT")
+    if address not in ("local", "auto"):
+        _probe(address)  # Ray itself retries an unreachable head for minutes
     options = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING}
     try:
         if address == "local":
@@ -55,6 +57,19 @@ def connect(address: str, *, num_cpus: int | None = None):
         yield ray
     finally:
         ray.shutdown()
+
+
+def _probe(address: str, timeout: float = 5.0) -> None:
+    """A one-line ``RayUnavailable`` unless a TCP connection to ``[ray://]HOST:PORT`` opens."""
+    import socket
+
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise RayUnavailable(f"--ray expects local, auto or a head node's HOST:PORT, got {address!r}")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise RayUnavailable(f"cannot reach the Ray cluster at {address!r}: {first_line(exc, 120)}") from None
 
 
 def cluster_cpus(ray) -> int:
