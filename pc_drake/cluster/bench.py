@@ -8,6 +8,8 @@ serial ones. A worker that dies is restarted and its chunk planned again.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 
 from pc_drake.benchmark.harness import LocalPlanners
@@ -53,6 +55,20 @@ class _Worker:
         self.planners.close(name)
 
 
+@contextmanager
+def _one_line_errors():
+    """A ``PcDrakeError`` raised in a worker surfaces as its one line, not as Ray's traceback."""
+    from ray.exceptions import RayTaskError
+
+    try:
+        yield
+    except RayTaskError as exc:
+        cause = exc.as_instanceof_cause()
+        if isinstance(cause, PcDrakeError):
+            raise PcDrakeError(str(cause).splitlines()[0]) from None
+        raise
+
+
 class RayPlanners:
     """``LocalPlanners``' interface over ``workers`` Ray actors of ``threads`` CPUs each."""
 
@@ -71,15 +87,8 @@ class RayPlanners:
                                f"here {scene.hash}): every node needs the same scene files")
 
     def _get(self, refs):
-        from ray.exceptions import RayTaskError
-
-        try:
+        with _one_line_errors():
             return self.ray.get(refs)
-        except RayTaskError as exc:  # a PcDrakeError in a worker: its one line, not Ray's traceback
-            cause = exc.as_instanceof_cause()
-            if isinstance(cause, PcDrakeError):
-                raise PcDrakeError(str(cause).splitlines()[0]) from None
-            raise
 
     def open(self, name: str) -> dict:
         answers = self._get([a.open.remote(name) for a in self.actors])
@@ -97,8 +106,9 @@ class RayPlanners:
         indices = list(indices)
         chunks = [(indices[k:k + CHUNK], q_start[k:k + CHUNK], q_goal[k:k + CHUNK])
                   for k in range(0, len(indices), CHUNK)]
-        for records in self.pool.map(lambda actor, c: actor.plan.remote(name, *c), chunks):
-            yield from records
+        with _one_line_errors():
+            for records in self.pool.map(lambda actor, c: actor.plan.remote(name, *c), chunks):
+                yield from records
 
     def close(self, name: str) -> None:
         self._get([a.close.remote(name) for a in self.actors])

@@ -11,7 +11,6 @@ and the models that ``--init`` names are sent with the task.
 
 from __future__ import annotations
 
-import os
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -96,7 +95,7 @@ class CheckpointStore:
         write_bytes_atomic(self.run_dirs[key] / "checkpoint.pt", data)
         self.fresh.discard(key)
 
-    def started(self, key: str, pid: int) -> int:
+    def started(self, key: str) -> int:
         self.attempts[key] = self.attempts.get(key, 0) + 1
         self.running.add(key)
         return self.attempts[key]
@@ -119,7 +118,7 @@ def _train_task(task: TrainTask, store, init: bytes | None, roadmap: bytes | Non
     from pc_drake.scene import Scene
 
     logging.getLogger("drake").setLevel(logging.WARNING)
-    ray.get(store.started.remote(task.key, os.getpid()))
+    ray.get(store.started.remote(task.key))
     try:
         with tempfile.TemporaryDirectory(prefix="pc_drake_task_") as tmp:
             tmp = Path(tmp)

@@ -50,10 +50,6 @@ class TimeFieldPlanner:
         self.oracle = oracle or ExactOracle(scene)
         self.manifest = manifest or {}
         self.device = torch.device(device)
-        # replanning's random draws are seeded per query (in _adaptive): an answer never depends on
-        # the queries planned before it, nor on the process or cluster worker that plans it
-        self.rng = np.random.default_rng(self.config.seed)
-        self.global_rng = np.random.default_rng([self.config.seed, 1])
         self._numpy_field = None
         self._compiled_field = None
         if roadmap is not None and roadmap.scene_hash != scene.hash:
@@ -275,9 +271,10 @@ class TimeFieldPlanner:
         c = self.config
         limit = c.adaptive_time_limit
         started = time.perf_counter()
-        # seeded by the query; the global round has its own stream, so that the paper's rounds draw
-        # the same candidates with or without it
-        self.rng, self.global_rng = query_rng(c.seed, xs, xg), query_rng(c.seed, xs, xg, 1)
+        # seeded by the query, so that an answer never depends on the queries planned before it (nor
+        # on the process or cluster worker); the global round has its own stream, so that the paper's
+        # rounds draw the same candidates with or without it
+        rng, global_rng = query_rng(c.seed, xs, xg), query_rng(c.seed, xs, xg, 1)
 
         def out_of_time() -> bool:
             return limit is not None and time.perf_counter() - started > limit
@@ -300,12 +297,12 @@ class TimeFieldPlanner:
                 return None, ""
             centres = []
             for _ in range(int(count)):
-                side = prefix if (self.rng.random() < 0.5 or len(suffix) == 0) else suffix
-                centres.append(side[self.rng.integers(len(side))])
+                side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
+                centres.append(side[rng.integers(len(side))])
             centres = np.asarray(centres)
-            d = self.rng.normal(size=(len(centres), dof))
+            d = rng.normal(size=(len(centres), dof))
             d /= np.linalg.norm(d, axis=1, keepdims=True)
-            cand = np.clip(centres + d * self.rng.random((len(centres), 1)) * radius, -0.5, 0.5)
+            cand = np.clip(centres + d * rng.random((len(centres), 1)) * radius, -0.5, 0.5)
             detour = self._through_candidates(xs, xg, cand[self.oracle.configs_free(cand)])
             if detour is not None:
                 return detour, "adaptive"
@@ -319,7 +316,7 @@ class TimeFieldPlanner:
         # free attachment (not when the roadmap puts them in different components)
         backstop = self.router is None or self.router.last_failure == "attach"
         if c.global_candidates > 0 and backstop and not out_of_time():
-            cand = self.global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
+            cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):
                 cost = self._detour_cost(xs, xg, cand)
