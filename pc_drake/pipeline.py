@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from pc_drake.data.anchors import roadmap_anchors
+from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, save_time_field
@@ -64,10 +64,11 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or scene_runs_dir(scene) / method)
     out_path = Path(out or default_model_path(scene, method))
-    roadmap, roadmap_info, anchors = None, None, None
+    roadmap, roadmap_info, anchors, directions = None, None, None, None
     if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
         config.anchor_weight = 0.0
-    if method == "pc" and (config.build_roadmap or config.anchor_weight > 0):
+        config.direction_weight = 0.0
+    if method == "pc" and (config.build_roadmap or config.anchor_weight > 0 or config.direction_weight > 0):
         if config.roadmap.minutes is None:  # the edge-check budget: bounded, the rest checked lazily
             caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]
             caps = [c for c in caps if c is not None]
@@ -78,10 +79,16 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
             anchors = roadmap_anchors(roadmap, config.anchors, progress=progress)
             roadmap_info["anchors"] = len(anchors)
             roadmap_info["anchor_s"] = time.perf_counter() - t_anchor
+        if config.direction_weight > 0:
+            t_direction = time.perf_counter()
+            directions = roadmap_directions(roadmap, config.directions, progress=progress)
+            roadmap_info["directions"] = len(directions)
+            roadmap_info["direction_s"] = time.perf_counter() - t_direction
         if config.minutes is not None:
             # the roadmap and the anchors are part of the training budget (a reused roadmap's build
             # time too, so that a budget means the same with and without a roadmap on disk)
-            spent = (roadmap_info.get("build_s") or 0.0) + roadmap_info.get("anchor_s", 0.0)
+            spent = ((roadmap_info.get("build_s") or 0.0) + roadmap_info.get("anchor_s", 0.0)
+                     + roadmap_info.get("direction_s", 0.0))
             roadmap_info["budget_minutes"] = config.minutes
             config.minutes = max(0.05 * config.minutes, config.minutes - spent / 60.0)
     data, oracle = None, None
@@ -104,7 +111,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
 
         oracle = sadf_waypoint_check(sadf)
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
-                      anchors=anchors, on_checkpoint=on_checkpoint)
+                      anchors=anchors, directions=directions, on_checkpoint=on_checkpoint)
     resumed = trainer.load_checkpoint() if resume else False
     warm_start = None
     if init is not None and not resumed:

@@ -18,9 +18,10 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from pc_drake.data.roadmap import Roadmap
-from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, check_fields
+from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, POSITIVE, check_fields
 
-__all__ = ["AnchorConfig", "AnchorData", "roadmap_anchors"]
+__all__ = ["AnchorConfig", "AnchorData", "roadmap_anchors", "DirectionConfig", "DirectionData", "roadmap_directions",
+           "route_directions"]
 
 
 @dataclass
@@ -70,15 +71,7 @@ def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, pro
         reach = np.nonzero(np.isfinite(times) & (np.arange(n) != src))[0]
         if len(reach) == 0:
             continue
-        k = min(per_source, len(reach))
-        n_detour = int(round(config.detour_share * k))
-        straight = np.linalg.norm(roadmap.x[reach] - roadmap.x[src], axis=1)
-        straight_time = straight * 0.5 * (1.0 / roadmap.speed[reach] + 1.0 / roadmap.speed[src])
-        detour = np.maximum(times[reach] / np.maximum(straight_time, 1e-12) - 1.0, 0.0)
-        weighted = (rng.choice(reach, size=n_detour, replace=False, p=detour / detour.sum())
-                    if n_detour and detour.sum() > 0 and np.count_nonzero(detour) >= n_detour else reach[:0])
-        rest = np.setdiff1d(reach, weighted)
-        pick = np.concatenate([weighted, rng.choice(rest, size=min(k - len(weighted), len(rest)), replace=False)])
+        pick = _pick_by_detour(rng, roadmap, reach, src, times, min(per_source, len(reach)), config.detour_share)
         xs.append(np.repeat(roadmap.x[src][None], len(pick), 0))
         xg.append(roadmap.x[pick])
         tt.append(times[pick])
@@ -91,3 +84,108 @@ def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, pro
     xs[flip], xg[flip] = xg[flip].copy(), xs[flip].copy()
     order = rng.permutation(len(xs))[: int(config.pairs)]
     return AnchorData(xs[order].astype(np.float32), xg[order].astype(np.float32), tt[order].astype(np.float32))
+
+
+@dataclass
+class DirectionConfig:
+    """How direction anchors are drawn from the roadmap's shortest-path trees."""
+
+    pairs: int = 200_000
+    """Direction anchors (start node, goal node, unit direction of the route's first stretch)."""
+    sources: int = 400
+    """Goal nodes whose shortest-path trees are read (Dijkstra each)."""
+    lookahead: float = 0.08
+    """Arc length along the route (normalized units) to the point the direction aims at: a few
+    roadmap hops, so the direction follows the route round walls but not each node's jitter."""
+    detour_share: float = 0.5
+    """Share of the pairs drawn in proportion to their detour (as ``AnchorConfig.detour_share``):
+    where the straight direction is most wrong."""
+    seed: int = 1
+    """Sampling seed."""
+
+    def __post_init__(self) -> None:
+        check_fields(self, {"pairs": COUNT, "sources": COUNT, "lookahead": POSITIVE, "detour_share": FRACTION,
+                            "seed": NON_NEGATIVE_INT}, "directions.")
+
+
+@dataclass
+class DirectionData:
+    """Normalized starts and goals ``(N, dof)`` and the unit direction ``(N, dof)`` in which the
+    roadmap's shortest route leaves the start towards the goal, all float32."""
+
+    xs: np.ndarray
+    xg: np.ndarray
+    direction: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.xs)
+
+
+def route_directions(x: np.ndarray, pred: np.ndarray, starts: np.ndarray, goal: int, lookahead: float) -> np.ndarray:
+    """Unit directions ``(len(starts), dof)`` from each start node towards the point ``lookahead``
+    along its shortest route to ``goal`` (the predecessor array of the goal's tree), walked for all
+    starts at once; a route shorter than ``lookahead`` aims at the goal."""
+    starts = np.asarray(starts, dtype=np.int64)
+    cur = starts.copy()
+    aim = x[goal][None].repeat(len(starts), 0)
+    walked = np.zeros(len(starts))
+    active = np.ones(len(starts), dtype=bool)
+    while active.any():
+        idx = np.nonzero(active)[0]
+        nxt = pred[cur[idx]]
+        ended = nxt < 0  # at the goal: aim stays there
+        active[idx[ended]] = False
+        idx, nxt = idx[~ended], nxt[~ended]
+        step = np.linalg.norm(x[nxt] - x[cur[idx]], axis=1)
+        reach = walked[idx] + step >= lookahead
+        # the point at exactly ``lookahead`` on the segment that crosses it
+        t = np.clip((lookahead - walked[idx]) / np.maximum(step, 1e-12), 0.0, 1.0)[:, None]
+        hit = idx[reach]
+        aim[hit] = x[cur[hit]] + t[reach] * (x[nxt[reach]] - x[cur[hit]])
+        active[hit] = False
+        walked[idx] += step
+        cur[idx] = nxt
+    d = aim - x[starts]
+    return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+
+
+def roadmap_directions(roadmap: Roadmap, config: DirectionConfig | None = None, *,
+                       progress: bool = True) -> DirectionData:
+    """Pairs of connected roadmap nodes with the direction of the roadmap's route between them:
+    what -grad_s T(s, g) should point along where the route bends round obstacles."""
+    roadmap = roadmap.verified()
+    config = config or DirectionConfig()
+    rng = np.random.default_rng(config.seed)
+    n = len(roadmap)
+    goals = rng.choice(n, size=min(int(config.sources), n), replace=False)
+    per_goal = int(np.ceil(config.pairs / max(1, len(goals))))
+    xs, xg, dd = [], [], []
+    for goal in tqdm(goals, desc="roadmap directions", unit="goal", disable=not progress):
+        times, pred = roadmap.shortest_path_tree(goal)
+        reach = np.nonzero(np.isfinite(times) & (np.arange(n) != goal))[0]
+        if len(reach) == 0:
+            continue
+        pick = _pick_by_detour(rng, roadmap, reach, goal, times, min(per_goal, len(reach)), config.detour_share)
+        xs.append(roadmap.x[pick])
+        xg.append(np.repeat(roadmap.x[goal][None], len(pick), 0))
+        dd.append(route_directions(roadmap.x, pred, pick, goal, config.lookahead))
+    dof = roadmap.x.shape[1]
+    if not xs:
+        empty = np.zeros((0, dof), np.float32)
+        return DirectionData(empty, empty.copy(), empty.copy())
+    order = rng.permutation(sum(len(a) for a in xs))[: int(config.pairs)]
+    return DirectionData(*(np.concatenate(a)[order].astype(np.float32) for a in (xs, xg, dd)))
+
+
+def _pick_by_detour(rng, roadmap: Roadmap, reach: np.ndarray, src: int, times: np.ndarray, k: int,
+                    detour_share: float) -> np.ndarray:
+    """``k`` of the ``reach``able nodes: a ``detour_share`` in proportion to their detour (the route's
+    time over the straight segment's, minus 1), the rest uniformly."""
+    n_detour = int(round(detour_share * k))
+    straight = np.linalg.norm(roadmap.x[reach] - roadmap.x[src], axis=1)
+    straight_time = straight * 0.5 * (1.0 / roadmap.speed[reach] + 1.0 / roadmap.speed[src])
+    detour = np.maximum(times[reach] / np.maximum(straight_time, 1e-12) - 1.0, 0.0)
+    weighted = (rng.choice(reach, size=n_detour, replace=False, p=detour / detour.sum())
+                if n_detour and detour.sum() > 0 and np.count_nonzero(detour) >= n_detour else reach[:0])
+    rest = np.setdiff1d(reach, weighted)
+    return np.concatenate([weighted, rng.choice(rest, size=min(k - len(weighted), len(rest)), replace=False)])

@@ -149,6 +149,12 @@ class Roadmap:
         """Shortest-path travel times from each source node to every node, ``(len(sources), N)`` (inf: unreachable)."""
         return dijkstra(self.graph, directed=False, indices=np.asarray(sources, dtype=np.int64))
 
+    def shortest_path_tree(self, source: int) -> tuple[np.ndarray, np.ndarray]:
+        """Travel times from ``source`` to every node ``(N,)`` and each node's predecessor on its
+        shortest path from ``source`` ``(N,)``, i.e. its next hop towards ``source`` (-9999: none)."""
+        times, pred = dijkstra(self.graph, directed=False, indices=int(source), return_predecessors=True)
+        return times, pred
+
 
 def _edge_candidates(x: np.ndarray, k: int) -> np.ndarray:
     """Undirected k-nearest-neighbour pairs ``(E, 2)`` with i < j, each once."""

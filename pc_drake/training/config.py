@@ -6,7 +6,7 @@ import dataclasses
 from dataclasses import asdict, dataclass, field
 from typing import Literal
 
-from pc_drake.data.anchors import AnchorConfig
+from pc_drake.data.anchors import AnchorConfig, DirectionConfig
 from pc_drake.data.pairs import PairDataConfig
 from pc_drake.data.roadmap import RoadmapConfig
 from pc_drake.errors import ConfigurationError, PcDrakeError
@@ -88,10 +88,18 @@ class TrainConfig:
     2D maps are 1.07-1.36x longer (median per start), so 0.25 would push T above the truth there."""
     anchors: AnchorConfig = field(default_factory=AnchorConfig)
     """How anchor pairs are drawn from the roadmap."""
+    direction_weight: float = 0.0
+    """pc: weight of the roadmap's direction anchors (``pc_drake.data.anchors.roadmap_directions``):
+    1 - cos between the descent direction -grad_s T(s, g) and the direction in which the roadmap's
+    shortest route from s to g leaves s, on from the first step (0: off)."""
+    direction_batch: int = 512
+    """Direction anchors per step (one double backward, like the speed term's, on this many pairs)."""
+    directions: DirectionConfig = field(default_factory=DirectionConfig)
+    """How direction anchors are drawn from the roadmap."""
     build_roadmap: bool = True
     """pc: build (or reuse) the scene's roadmap first and save it beside the model as
     ``roadmap.npz``, for the planner's roadmap tier; its time is taken from ``minutes``.
-    The anchors need it, so ``anchor_weight > 0`` builds it regardless."""
+    The anchors need it, so ``anchor_weight > 0`` or ``direction_weight > 0`` builds it regardless."""
     roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
     """How the roadmap is built."""
     roadmap_share: float = 0.15
@@ -162,7 +170,8 @@ _RULES = {
     "constraint_start": FRACTION, "eval_pairs": COUNT, "rollback_ratio": POSITIVE, "checkpoint_minutes": POSITIVE,
     "seed": NON_NEGATIVE_INT, "data.num_pairs": COUNT, "data.seed": NON_NEGATIVE_INT, "model.width": COUNT,
     "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
-    "anchors.sources": COUNT, "anchors.detour_share": FRACTION, "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
+    "anchors.sources": COUNT, "anchors.detour_share": FRACTION,
+    "direction_weight": NON_NEGATIVE, "direction_batch": COUNT, "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
     "roadmap_minutes": OPTIONAL_POSITIVE,
 }
 """What each numeric training setting must be (``pc_drake.settings``)."""

@@ -15,7 +15,7 @@ import torch
 
 __all__ = [
     "tau_and_gradients", "eikonal_speeds", "speed_loss", "monotonic_loss", "optimal_loss",
-    "laplacian", "viscous_speed", "anchor_loss",
+    "laplacian", "viscous_speed", "anchor_loss", "direction_loss",
 ]
 
 _EPS = 1e-8
@@ -102,3 +102,12 @@ def anchor_loss(T, upper, slack: float):
         return T.sum()
     log_t, log_u = torch.log(T.clamp_min(_EPS)), torch.log(upper.clamp_min(_EPS))
     return (torch.relu(log_t - log_u) + torch.relu(log_u - math.log1p(slack) - log_t)).mean()
+
+
+def direction_loss(grad_s, direction):
+    """Mean of 1 - cos(-grad_s T, d): the descent direction at the start kept along the unit
+    direction ``d`` in which the roadmap's route leaves it (``pc_drake.data.anchors.roadmap_directions``)."""
+    if grad_s.numel() == 0:
+        return grad_s.sum()
+    cos = -(grad_s * direction).sum(-1) / grad_s.norm(dim=-1).clamp_min(_EPS)
+    return (1.0 - cos).mean()

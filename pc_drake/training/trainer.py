@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from pc_drake.data.anchors import AnchorData
+from pc_drake.data.anchors import AnchorData, DirectionData
 from pc_drake.data.pairs import PairData, generate_pairs
 from pc_drake.errors import CheckpointError, ConfigurationError, first_line
 from pc_drake.files import atomic_path, load_tensors, write_json_atomic
@@ -31,8 +31,8 @@ from pc_drake.model.time_field import TimeField
 from pc_drake.model.velocity import descent_velocities
 from pc_drake.training.config import TrainConfig
 from pc_drake.training.losses import (
-    anchor_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss, tau_and_gradients,
-    viscous_speed,
+    anchor_loss, direction_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss,
+    tau_and_gradients, viscous_speed,
 )
 
 __all__ = ["Trainer", "TRIVIAL_MARGIN"]
@@ -54,13 +54,16 @@ class Trainer:
         data: pre-computed ``PairData`` (default: generated/cached from ``config.data``).
         anchors: roadmap travel-time anchors (``pc_drake.data.anchors``); used by ``pc`` when
             ``config.anchor_weight > 0``.
+        directions: roadmap direction anchors (``roadmap_directions``); used by ``pc`` when
+            ``config.direction_weight > 0``.
         on_checkpoint: called with the checkpoint's path after each checkpoint is written (a
             cluster task copies it to the driver's run folder, so a retried task resumes there).
     """
 
     def __init__(self, scene, config: TrainConfig, run_dir: str | Path, *, device=None,
                  collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True,
-                 anchors: AnchorData | None = None, on_checkpoint: Callable[[Path], None] | None = None):
+                 anchors: AnchorData | None = None, on_checkpoint: Callable[[Path], None] | None = None,
+                 directions: DirectionData | None = None):
         self.scene = scene
         self.on_checkpoint = on_checkpoint
         self.config = config
@@ -106,6 +109,10 @@ class Trainer:
         self.anchor_xs = torch.as_tensor(anchors.xs, device=dev) if use_anchors else None
         self.anchor_xg = torch.as_tensor(anchors.xg, device=dev) if use_anchors else None
         self.anchor_time = torch.as_tensor(anchors.time, device=dev) if use_anchors else None
+        use_directions = (config.method == "pc" and config.direction_weight > 0 and directions is not None
+                          and len(directions))
+        self.direction_data = (tuple(torch.as_tensor(a, device=dev) for a in
+                                     (directions.xs, directions.xg, directions.direction)) if use_directions else None)
 
     # ------------------------------------------------------------ schedule
     def lr_at(self, step: int) -> float:
@@ -176,6 +183,16 @@ class Trainer:
         T = self.model.travel_time(self.anchor_xs[idx], self.anchor_xg[idx])
         return anchor_loss(T, self.anchor_time[idx], c.anchor_slack)
 
+    def direction_term(self) -> torch.Tensor:
+        """The direction anchors' loss on a random batch: the descent direction at each start against
+        the roadmap route's."""
+        xs, xg, d = self.direction_data
+        idx = torch.randint(0, len(d), (self.config.direction_batch,), generator=self.generator).to(self.device)
+        x = xs[idx].clone().requires_grad_(True)
+        T = self.model.travel_time(x, xg[idx])
+        grad_s = torch.autograd.grad(T.sum(), x, create_graph=True)[0]
+        return direction_loss(grad_s, d[idx])
+
     def train_step(self) -> dict:
         c = self.config
         for group in self.optimizer.param_groups:
@@ -187,6 +204,10 @@ class Trainer:
         if self.anchor_time is not None:
             l_a = self.anchor_term()
             loss = loss + c.anchor_weight * l_a
+        l_d = torch.zeros((), device=self.device)
+        if self.direction_data is not None:
+            l_d = self.direction_term()
+            loss = loss + c.direction_weight * l_d
         l_m = l_o = torch.zeros((), device=self.device)
         if self.constraints_on():
             l_m, l_o = self.constraint_terms()
@@ -199,7 +220,7 @@ class Trainer:
         self.optimizer.step()
         self.step += 1
         return {"loss": loss.item(), "speed": loss_speed.item(), "monotonic": l_m.item(), "optimal": l_o.item(),
-                "anchor": l_a.item()}
+                "anchor": l_a.item(), "direction": l_d.item()}
 
     # ----------------------------------------------------------- checkpoint
     @property
@@ -251,10 +272,14 @@ class Trainer:
         old_weight = state["config"].get("anchor_weight", 0.0)  # checkpoints from before the anchors: none
         same_objective = old_weight == self.config.anchor_weight and (old_weight == 0 or all(
             state["config"].get(k) == getattr(self.config, k) for k in ("anchor_slack", "anchor_batch")))
+        old_direction = state["config"].get("direction_weight", 0.0)
+        same_objective = same_objective and old_direction == self.config.direction_weight and (
+            old_direction == 0 or state["config"].get("direction_batch") == self.config.direction_batch)
         if not same_objective:
             raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
-                                  f"{old_weight}, not {self.config.anchor_weight}); resume with the same "
-                                  "settings or use another --run-dir")
+                                  f"{old_weight}, direction_weight {old_direction}, not {self.config.anchor_weight}, "
+                                  f"{self.config.direction_weight}); resume with the same settings or use another "
+                                  "--run-dir")
         if state["config"]["method"] != self.config.method:
             raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
                                   f"not {self.config.method!r}")
@@ -330,7 +355,7 @@ class Trainer:
                 block, block_parts = [], []
                 continue
             block.append(stats["loss"])
-            block_parts.append((stats["speed"], stats["anchor"]))
+            block_parts.append((stats["speed"], stats["anchor"], stats["direction"]))
             bar.update(1)
             if len(block) >= c.block_steps:
                 mean = float(np.mean(block))
@@ -341,7 +366,8 @@ class Trainer:
                     self.prev_block_loss = mean
                     parts = np.mean(block_parts, axis=0)
                     self.history.append({"step": self.step, "loss": mean, "speed_loss": float(parts[0]),
-                                         "anchor_loss": float(parts[1]), "lr": self.lr_at(self.step),
+                                         "anchor_loss": float(parts[1]), "direction_loss": float(parts[2]),
+                                         "lr": self.lr_at(self.step),
                                          "time_s": self.elapsed + time.perf_counter() - session_start})
                 bar.set_postfix(loss=f"{mean:.4f}", lr=f"{self.lr_at(self.step):.1e}",
                                 pc="on" if self.constraints_on() else "off")
