@@ -151,6 +151,8 @@ def _cmd_train(args) -> int:
         overrides["seed"] = args.seed
     if args.threads is not None:
         overrides["threads"] = args.threads
+    if args.early_stop is not None:
+        overrides["early_stop_patience"] = args.early_stop
     for item in args.set or []:
         merge_settings(overrides, parse_setting(item))
     path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
@@ -166,6 +168,10 @@ def _cmd_train(args) -> int:
         verdict = "" if t["learned_beyond_trivial"] else " -- WARNING: barely better than a field that learned nothing"
         print(f"final speed loss {t['final_speed_loss']:.3f}, trivial field (speed 1 everywhere) "
               f"{t['trivial_speed_loss']:.3f}{verdict}")
+    if t.get("probes"):
+        stop = f"; stopped early at step {t['early_stopped_at']}" if t.get("early_stopped_at") is not None else ""
+        print("training probe (plain descent, held-out pairs), SR by minute: "
+              + " ".join(f"{p['time_s'] / 60:.0f}:{p['sr']:.0%}" for p in t["probes"]) + stop)
     return 0
 
 
@@ -414,6 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "network (for a scene whose obstacles changed)")
     p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint (a checkpoint "
                    "is written every 2 minutes, and at least ten times within a --minutes budget)")
+    p.add_argument("--early-stop", type=_COUNT, metavar="N", help="stop once N probes in a row (one a minute, "
+                   "the plain descent on 50 held-out pairs) have not raised the best SR by a point")
     p.add_argument("--batch-size", type=_COUNT)
     p.add_argument("--pairs", type=_COUNT, help="number of training pairs")
     p.add_argument("--seed", type=_NON_NEGATIVE_INT)

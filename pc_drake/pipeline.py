@@ -5,6 +5,7 @@ It crosses stages (training, then planning to score the new field), so it sits a
 
 from __future__ import annotations
 
+import copy
 import time
 from pathlib import Path
 
@@ -111,7 +112,8 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
 
         oracle = sadf_waypoint_check(sadf)
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
-                      anchors=anchors, directions=directions, on_checkpoint=on_checkpoint)
+                      anchors=anchors, directions=directions, on_checkpoint=on_checkpoint,
+                      probe=descent_probe(scene, config.probe_pairs) if config.probe_pairs else None)
     resumed = trainer.load_checkpoint() if resume else False
     warm_start = None
     if init is not None and not resumed:
@@ -146,6 +148,26 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     plot_training_curve(trainer.history, path.with_name(f"{path.stem}_loss.png"),
                         title=f"{method} on {scene.name}: {summary['steps']} steps, {summary['wall_time_s'] / 60:.1f} min")
     return path, manifest
+
+
+PROBE_SEED = 24680
+"""Seed of the training probe's pairs: not the final evaluation's (12345) nor the benchmarks'."""
+
+
+def descent_probe(scene, pairs: int):
+    """``model -> {"sr", "csr"}``: the plain descent (no replanning, no straight-segment shortcut)
+    on ``pairs`` held-out random free pairs, every success passing the exact check."""
+    test_pairs = make_test_pairs(scene, pairs, seed=PROBE_SEED)
+
+    def probe(model) -> dict:
+        # a copy: the planner freezes its model's parameters, and this one is still training
+        frozen = copy.deepcopy(model)
+        planner = TimeFieldPlanner(scene, frozen, PlannerConfig(adaptive=False, straight_first=False, backend="torch"),
+                                   device=next(frozen.parameters()).device)
+        stats, _ = evaluate_planner(planner, test_pairs)
+        return {"sr": stats["sr"], "csr": stats["csr"]}
+
+    return probe
 
 
 def _warm_start(trainer, init) -> dict:

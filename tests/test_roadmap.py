@@ -12,12 +12,12 @@ import pytest
 import torch
 
 from pc_drake.benchmark.fidelity import _compare, fmm_fidelity, roadmap_fidelity
-from pc_drake.data.anchors import AnchorConfig, roadmap_anchors
+from pc_drake.data.anchors import AnchorConfig, DirectionConfig, roadmap_anchors, roadmap_directions
 from pc_drake.data.roadmap import RoadmapConfig, RoadmapError, build_roadmap, load_roadmap, save_roadmap
 from pc_drake.model import TimeField, TimeFieldConfig
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.roadmap_route import RoadmapRouter
-from pc_drake.training.losses import anchor_loss
+from pc_drake.training.losses import anchor_loss, direction_loss
 
 pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
 
@@ -89,6 +89,45 @@ def test_anchors_are_shortest_roadmap_times(roadmap):
     assert checked >= 8
     # roadmap times bound the straight-line time from above (speed <= 1)
     assert np.all(anchors.time >= np.linalg.norm(anchors.xg - anchors.xs, axis=1) - 1e-5)
+
+
+def test_directions_follow_the_shortest_route_walked_in_python(roadmap):
+    """Each direction against a slow walk: from the start, the neighbour on a shortest path to the
+    goal (Python Dijkstra from the goal), hop by hop, to the point ``lookahead`` along the route."""
+    config = DirectionConfig(pairs=200, sources=4, seed=3, lookahead=0.08)
+    data = roadmap_directions(roadmap, config, progress=False)
+    assert len(data) == 200 and np.allclose(np.linalg.norm(data.direction, axis=1), 1.0, atol=1e-5)
+    index = {tuple(np.round(x, 6)): i for i, x in enumerate(roadmap.x.astype(np.float32))}
+    adj = {}
+    for (u, v), w in zip(roadmap.edges, roadmap.cost):
+        adj.setdefault(int(u), []).append((int(v), float(w)))
+        adj.setdefault(int(v), []).append((int(u), float(w)))
+    dist_by_goal, agree, checked = {}, 0, 0
+    for k in range(0, 200, 9):
+        s, g = index[tuple(np.round(data.xs[k], 6))], index[tuple(np.round(data.xg[k], 6))]
+        dist = dist_by_goal.setdefault(g, _python_dijkstra(roadmap, g))
+        node, walked, aim = s, 0.0, roadmap.x[g]
+        while node != g:
+            nxt = min(adj[node], key=lambda vw: vw[1] + dist.get(vw[0], np.inf))[0]
+            step = float(np.linalg.norm(roadmap.x[nxt] - roadmap.x[node]))
+            if walked + step >= config.lookahead:
+                aim = roadmap.x[node] + (config.lookahead - walked) / step * (roadmap.x[nxt] - roadmap.x[node])
+                break
+            walked, node = walked + step, nxt
+        expected = (aim - roadmap.x[s]) / np.linalg.norm(aim - roadmap.x[s])
+        agree += float(np.dot(expected, data.direction[k])) > 0.999
+        checked += 1
+    assert agree >= checked - 1  # a tie between two shortest routes may pick the other one
+
+
+def test_direction_loss_is_zero_along_the_direction_and_its_gradient_turns_towards_it():
+    d = torch.tensor([[1.0, 0.0], [1.0, 0.0]])
+    grad = torch.tensor([[-2.0, 0.0], [0.0, -1.0]], requires_grad=True)  # descent along d; at 90 degrees
+    loss = direction_loss(grad, d)
+    assert loss.item() == pytest.approx(0.5)  # (0 + 1) / 2
+    loss.backward()
+    assert torch.allclose(grad.grad[0], torch.zeros(2), atol=1e-7)
+    assert grad.grad[1, 0] > 0  # a larger x component turns -grad away from d: the loss rises
 
 
 def test_anchor_loss_is_zero_inside_the_band_and_pushes_towards_it():

@@ -1,5 +1,7 @@
 """Trainer: the three methods run, resume continues exactly, data caching, a tiny trained planner."""
 
+import itertools
+
 import numpy as np
 import pytest
 import torch
@@ -230,3 +232,71 @@ def test_warm_start_begins_from_another_scenes_model(arm4, tmp_path, monkeypatch
         assert torch.allclose(a, b, atol=1e-6)
     with pytest.raises(PcDrakeError, match="not the one this training builds"):
         train(scene, "pc", steps=2, init=shipped, overrides=settings, progress=False, run_dir=tmp_path / "run2")
+
+
+def test_the_training_probe_plans_held_out_pairs_and_stops_on_a_plateau(arm4, tiny_data, tmp_path):
+    """The probe is the plain descent on held-out pairs, each success exact-checked: its SR equals
+    an independent run of the planner on the same pairs; an SR that stops rising stops the fitting
+    once the constraints are on, and not before."""
+    from pc_drake.pipeline import PROBE_SEED, descent_probe
+
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 60, "probe_pairs": 10, "probe_minutes": 1e-4})
+    trainer = Trainer(arm4, config, tmp_path / "probe", data=tiny_data, progress=False,
+                      probe=descent_probe(arm4, 10))
+    summary = trainer.fit()
+    assert len(summary["probes"]) >= 5 and summary["early_stopped_at"] is None
+    assert [p["step"] for p in summary["probes"]] == sorted(p["step"] for p in summary["probes"])
+    assert all(0.0 <= p["sr"] <= 1.0 for p in summary["probes"])
+    assert any(h.get("loss") for h in trainer.history)  # the probes left the model trainable
+    assert all(p.requires_grad for p in trainer.model.parameters())
+    probed = descent_probe(arm4, 10)(trainer.model)
+    pairs = make_test_pairs(arm4, 10, seed=PROBE_SEED)
+    planner = TimeFieldPlanner(arm4, trainer.model, PlannerConfig(adaptive=False, straight_first=False))
+    again = planner.plan_many(pairs.q_start, pairs.q_goal)
+    assert probed["sr"] == pytest.approx(np.mean([r.success for r in again]))
+    assert all(arm4.check_path(r.path).free for r in again if r.success)
+
+    # the stopping rule, on a scripted SR sequence: it waits for the constraints, then for
+    # `patience` probes without a gain of a point over the best before them
+    scripted = itertools.chain([0.2, 0.5, 0.5, 0.505], itertools.repeat(0.5))
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 400, "probe_pairs": 10, "probe_minutes": 1e-4,
+                                           "early_stop_patience": 3, "constraint_start": 0.5})
+    trainer = Trainer(arm4, config, tmp_path / "stop", data=tiny_data, progress=False,
+                      probe=lambda model: {"sr": next(scripted), "csr": 0.0})
+    summary = trainer.fit()
+    stop = summary["early_stopped_at"]
+    assert stop is not None and 200 <= stop < 400 and summary["steps"] == stop
+    srs = [p["sr"] for p in summary["probes"]]
+    assert max(srs[:-3]) == 0.505 and all(s < 0.515 for s in srs[-3:])
+
+
+def test_early_stop_option(arm4):
+    from pc_drake.cli import main
+
+    assert train_config_for(arm4, "pc", {"early_stop_patience": 4}).early_stop_patience == 4
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "arm4_crafted", "--early-stop", "0"])
+    assert exc.value.code == 2
+
+
+def test_direction_anchors_turn_the_descent_along_the_roadmaps_routes(arm4, tiny_data, tmp_path):
+    from pc_drake.data.anchors import DirectionConfig, roadmap_directions
+    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap
+    from pc_drake.model.velocity import descent_velocities
+
+    roadmap = build_roadmap(arm4, RoadmapConfig(nodes=300, max_nodes=400, seed=2), progress=False)
+    train_set = roadmap_directions(roadmap, DirectionConfig(pairs=4000, sources=40, seed=0), progress=False)
+    held_out = roadmap_directions(roadmap, DirectionConfig(pairs=1000, sources=40, seed=1), progress=False)
+    agreement = {}
+    for weight in (0.0, 2.0):
+        config = train_config_for(arm4, "pc", {**TINY, "steps": 80, "direction_weight": weight})
+        trainer = Trainer(arm4, config, tmp_path / f"d{weight}", data=tiny_data, progress=False, directions=train_set)
+        assert (trainer.direction_data is None) == (weight == 0.0)
+        trainer.fit()
+        _, v, _ = descent_velocities(trainer.model, torch.as_tensor(held_out.xs), torch.as_tensor(held_out.xg))
+        v = v.numpy()
+        agreement[weight] = float(np.mean(np.sum(v * held_out.direction, 1) / np.linalg.norm(v, axis=1)))
+        parts = [h["direction_loss"] for h in trainer.history if "direction_loss" in h]
+        assert (max(parts) == 0.0) == (weight == 0.0)
+    # the descent's direction at held-out node pairs follows the route's more closely
+    assert agreement[2.0] > agreement[0.0] + 0.05

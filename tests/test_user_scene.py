@@ -176,3 +176,55 @@ def test_fixed_joints_are_welded_where_the_scene_says(tmp_path):
             "{panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}", bad))
         with pytest.raises(SceneError, match=match):
             Scene.load(tmp_path / "bad.yaml")
+
+
+def test_an_srdf_planning_group_plans_its_joints_and_holds_the_rest(tmp_path):
+    """`robot.group: arm` (the Panda SRDF's group of 7 joints): the fingers are held at the SRDF's
+    'default' group state (finger 1 at 0.001 m), a finger without a stored value at 0 clipped into
+    its limits, a `fixed_joints` entry over the state; a group state by name; a chain group; errors."""
+    (tmp_path / "cell").mkdir()
+    (tmp_path / "cell" / "table.sdf").write_text(BOX_SDF.format(x=0.6, z=0.2, s=0.3))
+    text = PANDA_SCENE.replace("  srdf:", "  group: arm\n  srdf:")
+    (tmp_path / "group.yaml").write_text(text)
+    scene = Scene.load(tmp_path / "group.yaml")
+    assert scene.joint_names == [f"panda_joint{i}" for i in range(1, 8)]
+    q = np.array([0, 0, 0, -1.5, 0, 1.5, 0.7])
+    poses = scene.body_poses(q)
+    left = np.linalg.inv(poses["panda_hand"]) @ poses["panda_leftfinger"]
+    right = np.linalg.inv(poses["panda_hand"]) @ poses["panda_rightfinger"]
+    np.testing.assert_allclose([left[1, 3], right[1, 3]], [0.001, 0.0], atol=1e-9)
+    # the same robot as welding the fingers by hand at those positions
+    by_hand = PANDA_SCENE.replace("  srdf:", "  fixed_joints: {panda_finger_joint1: 0.001, panda_finger_joint2: 0.0}\n"
+                                              "  srdf:")
+    (tmp_path / "by_hand.yaml").write_text(by_hand)
+    other = Scene.load(tmp_path / "by_hand.yaml")
+    for name, pose in other.body_poses(q).items():
+        np.testing.assert_allclose(poses[name], pose, atol=1e-12)
+    assert scene.clearance(q[None]).environment[0] == pytest.approx(other.clearance(q[None]).environment[0])
+    # fixed_joints overrides the state for a joint outside the group, and may not hold a group joint
+    (tmp_path / "over.yaml").write_text(text.replace("  group: arm\n", "  group: arm\n  fixed_joints: "
+                                                     "{panda_finger_joint2: 0.03}\n"))
+    poses = Scene.load(tmp_path / "over.yaml").body_poses(q)
+    right = np.linalg.inv(poses["panda_hand"]) @ poses["panda_rightfinger"]
+    assert right[1, 3] == pytest.approx(-0.03)
+    srdf = tmp_path / "chain.srdf"
+    srdf.write_text('<robot name="panda"><group name="shoulder"><chain base_link="panda_link0" '
+                    'tip_link="panda_link3"/></group><group name="wrist"><joint name="panda_joint7"/>'
+                    '<group name="shoulder"/></group><group_state name="ready" group="wrist">'
+                    '<joint name="panda_joint4" value="-2.0"/></group_state></robot>')
+    chain = text.replace("  group: arm\n", "  group: wrist\n  group_state: ready\n").replace(
+        "package://example-robot-data/robots/panda_description/srdf/panda.srdf", str(srdf))
+    (tmp_path / "chain.yaml").write_text(chain)
+    wrist = Scene.load(tmp_path / "chain.yaml")
+    assert wrist.joint_names == ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint7"]  # the plant's order
+    for bad, match in (("  group: hands\n", "not a group of the SRDF .*arm"),
+                       ("  group: arm\n  group_state: nope\n", "not a group state"),
+                       ("  group: arm\n  fixed_joints: {panda_joint1: 0.1}\n", "holds joints of the planning group")):
+        (tmp_path / "bad.yaml").write_text(text.replace("  group: arm\n", bad))
+        with pytest.raises(SceneError, match=match) as info:
+            Scene.load(tmp_path / "bad.yaml")
+        assert "\n" not in str(info.value)
+    (tmp_path / "nosrdf.yaml").write_text(text.replace(
+        "  srdf: package://example-robot-data/robots/panda_description/srdf/panda.srdf\n", ""))
+    with pytest.raises(SceneError, match="needs robot.srdf"):
+        Scene.load(tmp_path / "nosrdf.yaml")

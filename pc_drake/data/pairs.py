@@ -15,19 +15,23 @@ import json
 import shutil
 import time
 from dataclasses import asdict, dataclass
-from typing import Callable
 from pathlib import Path
+from typing import Callable, Literal
 
 import numpy as np
 from tqdm.auto import tqdm
 
-from pc_drake.errors import SceneError
+from pc_drake.data.band_walk import band_walk, walk_queries_per_sample
+from pc_drake.errors import ConfigurationError, SceneError
 from pc_drake.files import atomic_path, read_cache
 from pc_drake.paths import cache_dir
+from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, check_fields
 
 __all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source", "data_estimate"]
 
 _CHUNK = 20_000
+_WALK_PILOT = 4
+"""Unrecorded steps in which each band walk tunes its step size."""
 
 
 @dataclass
@@ -42,10 +46,33 @@ class PairDataConfig:
     """Sampling seed."""
     source: str = "exact"
     """Name of the speed source (part of the cache key)."""
+    band_sampler: Literal["auto", "rejection", "walk"] = "auto"
+    """How band starts are drawn: 'rejection' from uniform configurations (1 / p speed queries per
+    sample where a share p of the box is in the band), 'walk' (each rejection sample starts a
+    random walk that stays in the band, ``pc_drake.data.band_walk``: the same distribution at about
+    one query per sample), or 'auto': 'walk' when the first chunk finds less than ``walk_below`` of
+    the box in the band, else 'rejection'."""
+    walk_below: float = 0.05
+    """'auto' walks where the band holds less than this share of the box."""
+    walk_steps: int = 20
+    """Recorded steps of each band walk (longer: cheaper per sample, more correlated)."""
 
     def key(self, scene_hash: str) -> str:
-        text = json.dumps({"scene": scene_hash, **asdict(self)}, sort_keys=True)
+        settings = asdict(self)
+        if self.band_sampler == "auto":  # both samplers draw the same distribution: caches stay valid
+            for name in ("band_sampler", "walk_below", "walk_steps"):
+                settings.pop(name)
+        text = json.dumps({"scene": scene_hash, **settings}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def validate(self) -> None:
+        check_fields(self, {"num_pairs": COUNT, "seed": NON_NEGATIVE_INT, "walk_below": FRACTION,
+                            "walk_steps": COUNT}, "data.")
+        if not 0.0 < self.near_fraction <= 1.0:
+            raise ConfigurationError(f"data.near_fraction must lie in (0, 1], got {self.near_fraction!r}")
+        if self.band_sampler not in ("auto", "rejection", "walk"):
+            raise ConfigurationError(f"data.band_sampler must be 'auto', 'rejection' or 'walk', "
+                                     f"got {self.band_sampler!r}")
 
 
 @dataclass
@@ -134,28 +161,49 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
     n_near = int(round(config.near_fraction * n))
     bar = tqdm(total=None, desc=f"speeds {scene.name}", unit="cfg", disable=not progress, smoothing=0.1)
 
+    def in_band(sp: np.ndarray) -> np.ndarray:
+        return (sp > s_low + 1e-6) & (sp < s_high - 1e-6)
+
     def near_chunk(k: int) -> dict[str, np.ndarray]:
         cand = np.random.default_rng([config.seed, 1, k]).random((_CHUNK, dof)) - 0.5
         sp = _speeds(source, scene, cand, bar)
-        keep = (sp > s_low + 1e-6) & (sp < s_high - 1e-6)
+        keep = in_band(sp)
         return {"x": cand[keep], "s": sp[keep]}
 
+    def walk_chunk(k: int, seeds: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        seeds = seeds if seeds is not None else near_chunk(k)
+
+        def speed_of(x: np.ndarray) -> np.ndarray:
+            return _speeds(source, scene, x, bar)
+
+        wx, ws, _ = band_walk(speed_of, in_band, seeds["x"], seeds["s"], config.walk_steps,
+                              np.random.default_rng([config.seed, 4, k]), pilot=_WALK_PILOT)
+        return {"x": np.concatenate([seeds["x"], wx]), "s": np.concatenate([seeds["s"], ws])}
+
     near_x, near_s, have = [], [], 0
+    walk = config.band_sampler == "walk"
     max_chunks = max(1000, int(np.ceil(50 * n_near / _CHUNK)))
     for k in range(max_chunks):
         if have >= n_near:
             break
-        fresh, t_start = not chunks.has(f"near_{k:05d}"), time.perf_counter()
-        part = chunks.get(f"near_{k:05d}", lambda k=k: near_chunk(k))
+        name = f"{'walk' if walk else 'near'}_{k:05d}"
+        fresh, t_start = not chunks.has(name), time.perf_counter()
+        part = chunks.get(name, lambda k=k: walk_chunk(k) if walk else near_chunk(k))
+        if k == 0:
+            band_fraction = (len(part["x"]) / (1 + config.walk_steps) if walk else len(part["x"])) / _CHUNK
+            if config.band_sampler == "auto" and band_fraction < config.walk_below:
+                walk = True  # this chunk's band samples start the first walks
+                part = chunks.get("walk_00000", lambda part=part: walk_chunk(0, part))
         near_x.append(part["x"])
         near_s.append(part["s"])
         have += len(part["x"])
         if k == 0 and fresh and progress and have < n_near:  # the first chunk says what the whole will cost
-            estimate = data_estimate(len(part["x"]) / _CHUNK, time.perf_counter() - t_start, n, n_near)
+            estimate = data_estimate(band_fraction, time.perf_counter() - t_start, n, n_near,
+                                     walk_steps=config.walk_steps if walk else 0)
             tqdm.write(f"{scene.name}: {100 * estimate['band_fraction']:.1f} % of uniform configurations lie in the "
-                       f"d_min..d_max band; about {estimate['queries'] / 1e6:.2f} M speed queries, "
-                       f"~{estimate['minutes']:.0f} min for the training data"
-                       + (" (lower data.near_fraction to cut it)" if estimate["minutes"] > 10 else ""))
+                       f"d_min..d_max band ({'band walks' if walk else 'rejection sampling'}); about "
+                       f"{estimate['queries'] / 1e6:.2f} M speed queries, ~{estimate['minutes']:.0f} min for the "
+                       "training data" + (" (lower data.near_fraction to cut it)" if estimate["minutes"] > 10 else ""))
     if have < n_near:
         raise SceneError(f"scene {scene.name!r}: too few configurations lie between d_min and d_max from the "
                          f"obstacles ({have} of {n_near} wanted); lower data.near_fraction")
@@ -189,12 +237,16 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
     return data
 
 
-def data_estimate(band_fraction: float, first_chunk_s: float, num_pairs: int, n_near: int) -> dict:
+def data_estimate(band_fraction: float, first_chunk_s: float, num_pairs: int, n_near: int, *,
+                  walk_steps: int = 0) -> dict:
     """Speed queries and minutes a generation will take, from its first chunk (``_CHUNK`` uniform
-    configurations, ``band_fraction`` of them in the band, ``first_chunk_s`` seconds): the
-    rejection sampling of ``n_near`` band starts, the uniform starts and one goal per pair."""
-    per_query = first_chunk_s / _CHUNK
-    near_queries = n_near / max(band_fraction, 1e-6)
+    configurations, ``band_fraction`` of them in the band, ``first_chunk_s`` seconds, its walks
+    included when ``walk_steps``): the ``n_near`` band starts (by rejection, or by band walks of
+    ``walk_steps``), the uniform starts and one goal per pair."""
+    per_sample = (walk_queries_per_sample(band_fraction, walk_steps, _WALK_PILOT) if walk_steps
+                  else 1.0 / max(band_fraction, 1e-6))
+    per_query = first_chunk_s / (_CHUNK * band_fraction * per_sample * (1 + walk_steps) if walk_steps else _CHUNK)
+    near_queries = n_near * per_sample
     queries = near_queries + (num_pairs - n_near) + num_pairs
     return {"band_fraction": band_fraction, "queries": queries, "minutes": queries * per_query / 60.0}
 

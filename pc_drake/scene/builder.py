@@ -47,17 +47,38 @@ def start_builder(config: SceneConfig, time_step: float = 0.0):
     except (Exception, SystemExit) as exc:  # RuntimeError, or SystemExit for a missing key
         raise SceneError(f"{config.path}: Drake could not load the directives: {first_line(exc)}") from None
     plant = builder.plant()
-    if config.robot.fixed_joints and plant.HasModelInstanceNamed(config.robot.model_instance):
+    held = dict(config.robot.fixed_joints or {})
+    if config.robot.group and plant.HasModelInstanceNamed(config.robot.model_instance):
+        held = _group_held_joints(config, parser, plant)
+    if held and plant.HasModelInstanceNamed(config.robot.model_instance):
         instance = plant.GetModelInstanceByName(config.robot.model_instance)
         # a URDF's <mimic> tags become coupler constraints, which forbid removing joints; the
         # planner ignores constraints anyway (every position is planned for independently)
         for constraint in plant.GetConstraintIds():
             plant.RemoveConstraint(constraint)
-        for joint_name, position in config.robot.fixed_joints.items():
+        for joint_name, position in held.items():
             weld_joint(plant, instance, joint_name, float(position), config.path)
     if plant.HasModelInstanceNamed(config.robot.model_instance):
         add_missing_actuators(plant, plant.GetModelInstanceByName(config.robot.model_instance))
     return builder, parser
+
+
+def _group_held_joints(config: SceneConfig, parser, plant) -> dict[str, float]:
+    """The joints outside the scene's SRDF planning group, with the positions they are held at."""
+    from pathlib import Path
+
+    from pc_drake.scene.srdf import held_joints, read_srdf
+
+    url = config.robot.srdf
+    try:
+        path = (parser.package_map().ResolveUrl(url) if url.startswith("package://")
+                else url[len("file://"):] if url.startswith("file://") else url)
+    except Exception as exc:  # noqa: BLE001 - an unknown package: one line
+        raise SceneError(f"{config.path}: cannot resolve robot.srdf {url!r}: {first_line(exc)}") from None
+    root = read_srdf(Path(path), config.path)
+    instance = plant.GetModelInstanceByName(config.robot.model_instance)
+    return held_joints(root, config.robot.group, config.robot.group_state, config.robot.fixed_joints, plant,
+                       instance, config.path)
 
 
 def add_missing_actuators(plant, instance) -> None:

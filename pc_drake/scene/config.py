@@ -9,6 +9,7 @@ A scene file (``systems/<name>.yaml``) is YAML with these top-level keys::
       end_effector: tool0          # optional: body drawn as a path in the viewer
       filtered_pairs: [[a, b]]     # optional: extra collision filters (see RobotConfig)
       fixed_joints: {finger: 0.02} # optional: joints welded at a position (not planned for)
+      group: arm                   # optional: plan for this SRDF group only (the others held)
     planning:
       q_min: [...]                 # optional: the planning box (default: joint limits)
       q_max: [...]
@@ -85,6 +86,12 @@ class RobotConfig:
     """Robot joints held at a fixed position, ``{name: position}`` (rad or m): welded before the
     plant is finalized, so the planner plans for the other joints (e.g. a gripper's fingers). The
     plant's coupler constraints (a URDF's ``<mimic>`` tags) are dropped with them."""
+    group: str | None = None
+    """Optional SRDF planning group (needs ``srdf``): plan for its joints only; the robot's other
+    joints are held at their ``fixed_joints`` position, else at the SRDF's ``group_state``, else
+    at 0 clipped into their limits (``pc_drake.scene.srdf``)."""
+    group_state: str | None = None
+    """SRDF group state that holds the joints outside ``group`` (default: 'default' if present)."""
 
 
 @dataclass
@@ -201,6 +208,11 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
     if robot.fixed_joints is not None and not (isinstance(robot.fixed_joints, dict) and all(
             isinstance(k, str) and _is_number(v) and math.isfinite(v) for k, v in robot.fixed_joints.items())):
         raise SceneError(f"{path}: robot.fixed_joints must map joint names to finite positions")
+    for key in ("group", "group_state"):
+        if getattr(robot, key) is not None and (not isinstance(getattr(robot, key), str) or not getattr(robot, key)):
+            raise SceneError(f"{path}: robot.{key} must be the name of an SRDF {key.replace('_', ' ')}")
+    if robot.group is not None and not robot.srdf:
+        raise SceneError(f"{path}: robot.group needs robot.srdf (the SRDF that defines the group)")
     if not isinstance(robot.model_instance, str) or not robot.model_instance:
         raise SceneError(f"{path}: robot.model_instance must be a non-empty string")
     planning = _typed(PlanningConfig, data.get("planning") or {}, f"{path}: planning")

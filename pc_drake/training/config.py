@@ -74,6 +74,15 @@ class TrainConfig:
     """Seed of data order, waypoints and initialization."""
     eval_pairs: int = 100
     """Random free pairs evaluated at the end of training (SR/CSR in the manifest)."""
+    probe_pairs: int = 50
+    """Held-out random free pairs (their own seed, not the final evaluation's) that the plain
+    descent plans during training, every ``probe_minutes``: its SR shows in the progress bar and
+    each probe in the history (0: no probe)."""
+    probe_minutes: float = 1.0
+    """Minutes between probes (with a ``minutes`` budget: at most a tenth of it)."""
+    early_stop_patience: int = 0
+    """Stop the fitting once this many probes in a row have not raised the probe's best SR by a
+    point (after the physics constraints switched on; 0: never). CLI ``--early-stop N``."""
     anchor_weight: float = 0.0
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
     step (0: the paper's losses). Opt-in (e.g. 0.5): measured on the piano and the cluttered line
@@ -91,7 +100,9 @@ class TrainConfig:
     direction_weight: float = 0.0
     """pc: weight of the roadmap's direction anchors (``pc_drake.data.anchors.roadmap_directions``):
     1 - cos between the descent direction -grad_s T(s, g) and the direction in which the roadmap's
-    shortest route from s to g leaves s, on from the first step (0: off)."""
+    shortest route from s to g leaves s, on from the first step (0: off). Opt-in (e.g. 0.5): at equal
+    wall time it raised the plain descent's SR on the cluttered line map (32.7 -> 40.0 %) and left the
+    triangle map and the piano within noise (``docs/global_structure.md``)."""
     direction_batch: int = 512
     """Direction anchors per step (one double backward, like the speed term's, on this many pairs)."""
     directions: DirectionConfig = field(default_factory=DirectionConfig)
@@ -171,7 +182,9 @@ _RULES = {
     "seed": NON_NEGATIVE_INT, "data.num_pairs": COUNT, "data.seed": NON_NEGATIVE_INT, "model.width": COUNT,
     "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
     "anchors.sources": COUNT, "anchors.detour_share": FRACTION,
-    "direction_weight": NON_NEGATIVE, "direction_batch": COUNT, "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
+    "direction_weight": NON_NEGATIVE, "direction_batch": COUNT, "probe_pairs": NON_NEGATIVE_INT,
+    "probe_minutes": POSITIVE, "early_stop_patience": NON_NEGATIVE_INT,
+    "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
     "roadmap_minutes": OPTIONAL_POSITIVE,
 }
 """What each numeric training setting must be (``pc_drake.settings``)."""
@@ -182,8 +195,10 @@ def _validate(c: TrainConfig) -> None:
         check_fields(c, _RULES)
     except ConfigurationError as exc:
         raise PcDrakeError(f"training settings: {exc}") from None
-    if not 0.0 < c.data.near_fraction <= 1.0:
-        raise PcDrakeError(f"training settings: data.near_fraction must lie in (0, 1], got {c.data.near_fraction!r}")
+    try:
+        c.data.validate()
+    except ConfigurationError as exc:
+        raise PcDrakeError(f"training settings: {exc}") from None
     from pc_drake.data.roadmap import RoadmapError
 
     try:

@@ -58,14 +58,20 @@ class Trainer:
             ``config.direction_weight > 0``.
         on_checkpoint: called with the checkpoint's path after each checkpoint is written (a
             cluster task copies it to the driver's run folder, so a retried task resumes there).
+        probe: ``model -> {"sr": ..., "csr": ...}``, the plain descent's success on held-out pairs
+            (``pc_drake.pipeline`` builds it from the planner, a later stage); run every
+            ``config.probe_minutes`` and for ``config.early_stop_patience``.
     """
 
     def __init__(self, scene, config: TrainConfig, run_dir: str | Path, *, device=None,
                  collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True,
                  anchors: AnchorData | None = None, on_checkpoint: Callable[[Path], None] | None = None,
-                 directions: DirectionData | None = None):
+                 directions: DirectionData | None = None, probe: Callable[[TimeField], dict] | None = None):
         self.scene = scene
         self.on_checkpoint = on_checkpoint
+        self.probe = probe if config.probe_pairs > 0 else None
+        self.probes: list[dict] = []
+        self.early_stopped: int | None = None
         self.config = config
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -237,6 +243,7 @@ class Trainer:
             "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
             "history": self.history, "rollbacks": self.rollbacks, "prev_block_loss": self.prev_block_loss,
             "constraint_stats": self.constraint_stats, "data_seconds": self.data_seconds,
+            "probes": self.probes,
         }
 
     @property
@@ -247,6 +254,32 @@ class Trainer:
         if self.config.minutes is not None:
             interval = min(interval, max(10.0, 6.0 * float(self.config.minutes)))
         return interval
+
+    @property
+    def probe_interval_s(self) -> float:
+        interval = 60.0 * float(self.config.probe_minutes)
+        if self.config.minutes is not None:
+            interval = min(interval, max(10.0, 6.0 * float(self.config.minutes)))
+        return interval
+
+    def run_probe(self) -> dict:
+        """Probe the plain descent now; record it in ``probes`` (with its own time, which counts
+        in the training's wall time) and return it."""
+        t0 = time.perf_counter()
+        result = dict(self.probe(self.model))
+        record = {"step": self.step, "time_s": self.elapsed, "sr": float(result["sr"]),
+                  "csr": float(result.get("csr", float("nan"))), "probe_s": time.perf_counter() - t0}
+        self.probes.append(record)
+        return record
+
+    def plateaued(self) -> bool:
+        """Whether the last ``early_stop_patience`` probes (after the constraints switched on) all
+        failed to raise the best SR seen before them by a point."""
+        k = self.config.early_stop_patience
+        if not k or len(self.probes) <= k or not self.constraints_on():
+            return False
+        best_before = max(p["sr"] for p in self.probes[:-k])
+        return all(p["sr"] < best_before + 0.01 for p in self.probes[-k:])
 
     def save_checkpoint(self) -> None:
         with atomic_path(self.checkpoint_path) as tmp:
@@ -296,6 +329,7 @@ class Trainer:
         self.history, self.rollbacks = state["history"], state["rollbacks"]
         self.prev_block_loss = state.get("prev_block_loss")
         self.constraint_stats = state.get("constraint_stats") or {"waypoints": 0, "kept": 0}
+        self.probes = list(state.get("probes") or [])
         return True
 
     # ------------------------------------------------------------------ run
@@ -329,7 +363,7 @@ class Trainer:
 
     def _fit(self, stop_at: int | None) -> dict:
         c = self.config
-        last_ckpt = time.perf_counter()
+        last_ckpt = last_probe = time.perf_counter()
         block: list[float] = []
         block_parts: list[tuple[float, float]] = []
         bar = tqdm(total=self.total_steps or c.steps, initial=self.step, desc=f"{c.method} {self.scene.name}",
@@ -370,13 +404,24 @@ class Trainer:
                                          "lr": self.lr_at(self.step),
                                          "time_s": self.elapsed + time.perf_counter() - session_start})
                 bar.set_postfix(loss=f"{mean:.4f}", lr=f"{self.lr_at(self.step):.1e}",
-                                pc="on" if self.constraints_on() else "off")
+                                pc="on" if self.constraints_on() else "off",
+                                **({"probe_sr": f"{self.probes[-1]['sr']:.0%}"} if self.probes else {}))
                 block, block_parts = [], []
             self.elapsed = elapsed_at_start + time.perf_counter() - session_start
             if c.minutes is not None and self.elapsed > c.minutes * 60.0:
                 break
             if stop_at is not None and self.step >= stop_at:
                 break
+            if self.probe is not None and time.perf_counter() - last_probe > self.probe_interval_s:
+                record = self.run_probe()
+                last_probe = time.perf_counter()
+                bar.set_postfix(loss=f"{self.prev_block_loss or float('nan'):.4f}", probe_sr=f"{record['sr']:.0%}",
+                                pc="on" if self.constraints_on() else "off")
+                if self.plateaued():
+                    self.early_stopped = self.step
+                    tqdm.write(f"{c.method} {self.scene.name}: early stop at step {self.step}: the probe's SR "
+                               f"({record['sr']:.0%}) has not risen for {c.early_stop_patience} probes")
+                    break
             if time.perf_counter() - last_ckpt > self.checkpoint_interval_s:
                 self.save_checkpoint()
                 last_ckpt = time.perf_counter()
@@ -393,7 +438,8 @@ class Trainer:
         return {"steps": self.step, "wall_time_s": self.elapsed, "rollbacks": self.rollbacks,
                 "final_loss": next((h["loss"] for h in reversed(self.history) if "loss" in h), None),
                 "final_speed_loss": final_speed, "trivial_speed_loss": trivial, "learned_beyond_trivial": learned,
-                "data_seconds": self.data_seconds, "constraint_stats": self.constraint_stats}
+                "data_seconds": self.data_seconds, "constraint_stats": self.constraint_stats,
+                "probes": self.probes, "early_stopped_at": self.early_stopped}
 
     def trivial_speed_loss(self) -> float:
         """The speed loss, over the whole training set as the batches draw it, of the trivial field
