@@ -27,7 +27,8 @@ from pc_drake.scene import Scene
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
-SCENES = [str(HERE / "scenes" / "ur5_pedestal_shelf.yaml"), "ur5_single_cabinet", "arm4_crafted"]
+SCENES = [str(HERE / "scenes" / "arm4_sparse.yaml"), str(HERE / "scenes" / "ur5_pedestal_shelf.yaml"),
+          "ur5_single_cabinet", "arm4_crafted"]
 
 
 def draw(scene, sampler: str, n: int) -> dict:
@@ -50,7 +51,7 @@ def draw(scene, sampler: str, n: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scenes", nargs="+", default=SCENES)
-    parser.add_argument("--samples", type=int, default=10_000)
+    parser.add_argument("--samples", type=int, default=30_000)
     args = parser.parse_args()
     rows, curves = [], {}
     for name in args.scenes:

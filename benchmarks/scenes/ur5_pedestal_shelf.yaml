@@ -17,11 +17,19 @@ directives:
   - add_weld:
       parent: world
       child: ur5::base_link
+      # 12 cm above the pedestal's top: right on it, the shoulder and the upper arm's root would stay a
+      # constant few cm from it and cap every clearance below d_max (as the floor in ur5_single_cabinet)
       X_PC:
         translation: [0.0, 0.0, 0.91]
   - add_model:
-      name: pedestal_shelf
-      file: package://bench_scenes/pedestal_shelf.sdf
+      name: pedestal
+      file: package://bench_scenes/pedestal.sdf
   - add_weld:
       parent: world
-      child: pedestal_shelf::base
+      child: pedestal::base
+  - add_model:
+      name: bookshelf
+      file: package://bench_scenes/bookshelf.sdf
+  - add_weld:
+      parent: world
+      child: bookshelf::base

@@ -170,15 +170,18 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
         keep = in_band(sp)
         return {"x": cand[keep], "s": sp[keep]}
 
-    def walk_chunk(k: int, seeds: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    def walk_chunk(k: int, needed: int, seeds: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         seeds = seeds if seeds is not None else near_chunk(k)
 
         def speed_of(x: np.ndarray) -> np.ndarray:
             return _speeds(source, scene, x, bar)
 
-        wx, ws, _ = band_walk(speed_of, in_band, seeds["x"], seeds["s"], config.walk_steps,
+        # no longer than the samples still needed take (the last chunk, or a dense band)
+        steps = min(config.walk_steps, int(np.ceil(max(0, needed - len(seeds["x"])) / max(1, len(seeds["x"])))))
+        wx, ws, _ = band_walk(speed_of, in_band, seeds["x"], seeds["s"], steps,
                               np.random.default_rng([config.seed, 4, k]), pilot=_WALK_PILOT)
-        return {"x": np.concatenate([seeds["x"], wx]), "s": np.concatenate([seeds["s"], ws])}
+        return {"x": np.concatenate([seeds["x"], wx]), "s": np.concatenate([seeds["s"], ws]),
+                "seeds": np.array([len(seeds["x"])])}
 
     near_x, near_s, have = [], [], 0
     walk = config.band_sampler == "walk"
@@ -188,12 +191,12 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
             break
         name = f"{'walk' if walk else 'near'}_{k:05d}"
         fresh, t_start = not chunks.has(name), time.perf_counter()
-        part = chunks.get(name, lambda k=k: walk_chunk(k) if walk else near_chunk(k))
+        part = chunks.get(name, lambda k=k, have=have: walk_chunk(k, n_near - have) if walk else near_chunk(k))
         if k == 0:
-            band_fraction = (len(part["x"]) / (1 + config.walk_steps) if walk else len(part["x"])) / _CHUNK
+            band_fraction = int(part["seeds"][0] if "seeds" in part else len(part["x"])) / _CHUNK
             if config.band_sampler == "auto" and band_fraction < config.walk_below:
                 walk = True  # this chunk's band samples start the first walks
-                part = chunks.get("walk_00000", lambda part=part: walk_chunk(0, part))
+                part = chunks.get("walk_00000", lambda part=part: walk_chunk(0, n_near, part))
         near_x.append(part["x"])
         near_s.append(part["s"])
         have += len(part["x"])
