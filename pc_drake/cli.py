@@ -235,6 +235,18 @@ def _cmd_roadmap(args) -> int:
     return 0
 
 
+@command("cell")
+def _cmd_cell(args) -> int:
+    from pc_drake.scene.cells import generate_cell
+
+    cell = generate_cell(args.seed, args.out)
+    kinds = ", ".join(p["kind"] for p in cell.parts)
+    print(f"wrote {cell.scene_file} ({kinds}), its obstacles {cell.sdf_file.name} and {cell.tasks_file.name}: "
+          f"{len(cell.targets)} reach poses, the home pose and the task queries between them "
+          f"(train it: pc-drake train {cell.scene_file})")
+    return 0
+
+
 @command("train-sadf")
 def _cmd_train_sadf(args) -> int:
     from pc_drake.sadf.train import SADFTrainConfig, train_sadf
@@ -438,6 +450,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a training setting (repeatable; dotted for sections: model.fourier_scale=6, "
                         "data.num_pairs=200000, lambda_m=0.1); the manifest records every setting")
+
+    p = sub.add_parser("cell", help="write a random UR5 work cell (scene file, obstacles, task queries) for testing")
+    p.add_argument("seed", type=_NON_NEGATIVE_INT, help="the cell's seed (the same seed, the same cell)")
+    p.add_argument("--out", default=".", help="folder for cell_<seed>.yaml, .sdf and _tasks.json (default: here)")
 
     p = sub.add_parser("roadmap", help="build the scene's roadmap (the planner's roadmap tier; training builds it too)")
     p.add_argument("scene")
