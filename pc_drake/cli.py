@@ -135,6 +135,10 @@ def merge_settings(into: dict, extra: dict) -> None:
             into[key] = value
 
 
+DEFAULT_TRAIN_MINUTES = 15.0
+"""`pc-drake train`'s budget when neither the command nor the scene file sets --minutes or --steps."""
+
+
 @command("train")
 def _cmd_train(args) -> int:
     from pc_drake.pipeline import train
@@ -155,7 +159,15 @@ def _cmd_train(args) -> int:
         overrides["early_stop_patience"] = args.early_stop
     for item in args.set or []:
         merge_settings(overrides, parse_setting(item))
-    path, manifest = train(scene, args.method, minutes=args.minutes, steps=args.steps, resume=args.resume,
+    minutes = args.minutes
+    if minutes is None and args.steps is None and not {"minutes", "steps"} & (set(overrides) | set(scene.config.training)):
+        from pc_drake.training.config import train_config_for
+
+        train_config_for(scene, args.method, overrides)  # a bad setting is its one-line error before any note
+        minutes = DEFAULT_TRAIN_MINUTES
+        print(f"no --minutes or --steps: a {minutes:g}-minute budget for the roadmap and the fitting (data generation "
+              "comes on top)", flush=True)
+    path, manifest = train(scene, args.method, minutes=minutes, steps=args.steps, resume=args.resume,
                            out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device,
                            sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints,
                            speeds=args.speeds, init=args.init)
@@ -426,7 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene")
     p.add_argument("--method", default="pc", choices=["pc", "ntfields", "pntfields"])
     p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
-                   "generation comes on top); with --resume the total, the time already trained included")
+                   "generation comes on top; default 15 unless --steps is given); with --resume the total, the time "
+                   "already trained included")
     p.add_argument("--steps", type=_COUNT, help="optimizer steps (upper bound with --minutes)")
     p.add_argument("--init", metavar="MODEL.pt", help="warm start: begin from this model of the same robot and "
                    "network (for a scene whose obstacles changed)")

@@ -286,3 +286,23 @@ def test_plan_with_a_roadmap_of_another_scene_version_exits_2(capsys, tmp_path):
     assert_clean_error(*run_cli(capsys, "plan", "se2_line_fixed", "--model", str(tmp_path / "pc.pt"),
                                 "--start", "-0.3", "-0.3", "0", "--goal", "0.3", "0.3", "0"),
                        "plan", "another version of scene")
+
+
+@pytest.mark.parametrize("argv,expected", [([], 15.0), (["--minutes", "3"], 3.0), (["--steps", "10"], None),
+                                           (["--set", "minutes=4"], None)])
+def test_train_has_a_default_budget(capsys, monkeypatch, argv, expected):
+    """Without --minutes or --steps (on the command line or in the scene file) a training is bounded."""
+    import pc_drake.pipeline as pipeline
+    from pc_drake.errors import PcDrakeError
+
+    seen = {}
+
+    def spy(scene, method, **kwargs):
+        seen.update(kwargs)
+        raise PcDrakeError("stopped before training")
+
+    monkeypatch.setattr(pipeline, "train", spy)
+    code, out, err = run_cli(capsys, "train", "arm4_crafted", *argv)
+    assert code == 2 and "stopped before training" in err
+    assert seen["minutes"] == expected
+    assert ("15-minute budget" in out) == (expected == 15.0 and not argv)

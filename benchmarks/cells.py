@@ -1,0 +1,103 @@
+"""Random work cells from scene file to trained planner: training time, SR on random pairs and on
+task queries, next to RRT-Connect's.
+
+For each cell (``pc-drake cell SEED --out DIR``, then ``pc-drake train DIR/cell_SEED.yaml``), with
+its model beside the scene file: the training's time (roadmap, data, fitting) and final speed loss
+against the trivial field's from the manifest; then RRT-Connect (``--time-limit`` s per query),
+the plain descent (``pc_noadapt``) and the default planner (``pc``) on ``--pairs`` random free pairs
+(seed 12345) and on the cell's task queries (home to reach poses inside shelves and cages and back,
+and between reach poses). Every success passes the harness's exact check. Run with nothing else on
+the machine:
+
+    python benchmarks/cells.py runs/cells/cell_0.yaml runs/cells/cell_1.yaml [--pairs 100]
+
+Writes ``benchmarks/results/cells.{md,json}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pc_drake.benchmark.harness import LocalPlanners
+from pc_drake.files import write_json_atomic, write_text_atomic
+from pc_drake.model.io import default_model_path
+from pc_drake.planning import make_test_pairs
+from pc_drake.scene import Scene
+from pc_drake.scene.cells import load_tasks
+
+RESULTS = Path(__file__).resolve().parent / "results"
+METHODS = ("rrt_connect", "pc_noadapt", "pc")
+
+
+def _sr(records, mask=None) -> float:
+    ok = np.array([r["success"] for r in records], dtype=bool)
+    mask = np.ones(len(ok), dtype=bool) if mask is None else mask
+    return float(ok[mask].mean()) if mask.any() else float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("cells", nargs="+", help="cell scene files, each trained (its model beside it)")
+    parser.add_argument("--pairs", type=int, default=100)
+    parser.add_argument("--time-limit", type=float, default=5.0)
+    args = parser.parse_args()
+    rows = []
+    for path in args.cells:
+        scene = Scene.load(path)
+        manifest = json.loads(default_model_path(scene, "pc").with_suffix(".json").read_text())
+        t, road = manifest["training"], manifest.get("roadmap") or {}
+        pairs = make_test_pairs(scene, args.pairs)
+        names, t_start, t_goal = load_tasks(Path(path).with_name(f"{scene.name}_tasks.json"), scene)
+        planners = LocalPlanners(scene, time_limit=args.time_limit, seed=0, fmm_cells=0)
+        records = {}
+        for method in METHODS:
+            records[method] = {
+                "random": list(planners.plan(method, range(len(pairs.q_start)), pairs.q_start, pairs.q_goal)),
+                "tasks": list(planners.plan(method, range(len(names)), t_start, t_goal))}
+            planners.close(method)
+        row = {"scene": scene.name, "training_min": (t["wall_time_s"] + (t.get("data_seconds") or 0.0)) / 60.0,
+               "roadmap_min": (road.get("build_s") or 0.0) / 60.0, "data_min": (t.get("data_seconds") or 0.0) / 60.0,
+               "steps": t["steps"], "final_speed_loss": t.get("final_speed_loss"),
+               "trivial_speed_loss": t.get("trivial_speed_loss"), "pairs": len(pairs.q_start), "tasks": len(names),
+               "challenging": int(pairs.challenging.sum())}
+        for kind in ("random", "tasks"):
+            solvable = np.array([r["success"] for r in records["rrt_connect"][kind]], dtype=bool)
+            row[f"{kind}_rrt_solvable"] = int(solvable.sum())
+            for method in METHODS:
+                recs = records[method][kind]
+                row[f"{kind}_{method}_sr"] = _sr(recs)
+                row[f"{kind}_{method}_sr_solvable"] = _sr(recs, solvable)
+                row[f"{kind}_{method}_median_ms"] = 1e3 * float(np.median([r["time_s"] for r in recs]))
+            row[f"{kind}_failed"] = [names[r["pair"]] if kind == "tasks" else r["pair"]
+                                     for r in records["pc"][kind] if not r["success"]]
+        rows.append(row)
+        print(json.dumps({k: v for k, v in row.items() if not k.endswith("failed")}))
+    RESULTS.mkdir(exist_ok=True)
+    write_json_atomic(RESULTS / "cells.json", rows, indent=2)
+    lines = ["# Random UR5 cells: scene file to trained planner", "",
+             "| cell | training min (roadmap / data / total) | steps | final speed loss / trivial field's | "
+             "random pairs: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable | "
+             "task queries: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable tasks | pc median ms (random / tasks) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['scene']} | {r['roadmap_min']:.1f} / {r['data_min']:.1f} / {r['training_min']:.1f} | {r['steps']:,} | "
+            f"{r['final_speed_loss']:.3f} / {r['trivial_speed_loss']:.3f} | "
+            f"{100 * r['random_rrt_connect_sr']:.0f} / {100 * r['random_pc_noadapt_sr']:.0f} / {100 * r['random_pc_sr']:.0f} "
+            f"({r['pairs']}) | {100 * r['random_pc_sr_solvable']:.1f} ({r['random_rrt_solvable']}) | "
+            f"{100 * r['tasks_rrt_connect_sr']:.0f} / {100 * r['tasks_pc_noadapt_sr']:.0f} / {100 * r['tasks_pc_sr']:.0f} "
+            f"({r['tasks']}) | {100 * r['tasks_pc_sr_solvable']:.1f} ({r['tasks_rrt_solvable']}) | "
+            f"{r['random_pc_median_ms']:.0f} / {r['tasks_pc_median_ms']:.0f} |")
+    lines += ["", f"RRT-Connect (OMPL) {args.time_limit:g} s per query; random pairs: seed 12345, never seen in training; "
+              "every success verified by the exact Drake path check. Training: `pc-drake train CELL.yaml` with the "
+              "settings in each manifest (the total is the manifest's fitting wall time, the roadmap included, plus "
+              "data generation). `python benchmarks/cells.py CELL.yaml ...`."]
+    write_text_atomic(RESULTS / "cells.md", "\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
