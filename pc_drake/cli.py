@@ -10,6 +10,7 @@ import json
 import logging
 import re
 import sys
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -327,9 +328,11 @@ def _cmd_bench(args) -> int:
 
     torch.set_num_threads(args.threads)
     methods = [m for m in ",".join(args.methods).replace(" ", ",").split(",") if m] if args.methods else list(METHODS)
-    run_dir = args.run_dir or f"runs/bench/{args.scene}-n{args.pairs}-s{args.seed}-t{args.time_limit:g}"
+    label = Path(args.scene).stem
+    run_dir = args.run_dir or (f"runs/bench/{label}-tasks-{Path(args.tasks).stem}-t{args.time_limit:g}" if args.tasks
+                               else f"runs/bench/{label}-n{args.pairs}-s{args.seed}-t{args.time_limit:g}")
     options = dict(pairs=args.pairs, seed=args.seed, time_limit=args.time_limit, run_dir=run_dir, first=args.first,
-                   reuse=args.reuse)
+                   reuse=args.reuse, tasks=args.tasks)
     if args.ray is None:
         if args.workers is not None:
             raise ConfigurationError("--workers goes with --ray")
@@ -517,6 +520,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "lazy_prm_star fmm ntfields pntfields pc_noadapt pc")
     p.add_argument("--pairs", type=_COUNT, default=100)
     p.add_argument("--seed", type=_NON_NEGATIVE_INT, default=12345)
+    p.add_argument("--tasks", metavar="TASKS.json", help="plan these task queries (pc-drake cell's cell_<seed>_tasks.json) "
+                   "instead of random pairs")
     p.add_argument("--time-limit", type=_POSITIVE, default=5.0, help="seconds per query for the sampling planners")
     p.add_argument("--first", type=_COUNT, help="plan only the first K of the --pairs pairs (for slow methods: "
                    "RRT* spends its whole time limit on every query)")

@@ -68,3 +68,27 @@ def test_cell_command(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["cell", "x"])
     assert exc.value.code == 2
+
+
+@pytest.mark.integration
+def test_the_benchmark_plans_a_cells_task_queries(cell, tmp_path):
+    pytest.importorskip("ompl")
+    from pc_drake.benchmark import run_benchmark, to_markdown
+    from pc_drake.errors import PcDrakeError
+
+    scene = Scene.load(cell.scene_file)
+    names, starts, goals = load_tasks(cell.tasks_file, scene)
+    run_dir = tmp_path / "run"
+    out = run_benchmark(scene, ["rrt_connect"], tasks=cell.tasks_file, time_limit=1.0, run_dir=run_dir, progress=False)
+    records = out["methods"]["rrt_connect"]["records"]
+    assert out["pairs"] == len(names) == len(records) and out["tasks"]["names"] == names
+    assert out["challenging"] == int(scene.segment_collides(starts, goals).sum())
+    for r in records:  # each record is the query of its index, judged by the exact check
+        assert r["pair"] in range(len(names))
+    assert "task queries of" in to_markdown(out)
+    other = tmp_path / "other_tasks.json"
+    data = json.loads(cell.tasks_file.read_text())
+    data["queries"] = data["queries"][:2]
+    other.write_text(json.dumps(data))
+    with pytest.raises(PcDrakeError, match="other settings"):
+        run_benchmark(scene, ["rrt_connect"], tasks=other, time_limit=1.0, run_dir=run_dir, progress=False)

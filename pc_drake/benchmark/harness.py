@@ -22,6 +22,7 @@ methods' timings come from that earlier run, and the table says so).
 from __future__ import annotations
 
 import gc
+import hashlib
 import json
 import time
 from dataclasses import dataclass
@@ -236,7 +237,7 @@ def _replanning(records: list, ok: np.ndarray, times: np.ndarray) -> dict:
 def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
                   run_dir: str | Path | None = None, progress: bool = True, keep_paths: bool = False,
                   fmm_cells: int | None = None, first: int | None = None,
-                  reuse: str | Path | dict | None = None, planners=None) -> dict:
+                  reuse: str | Path | dict | None = None, planners=None, tasks: str | Path | None = None) -> dict:
     """Run ``methods`` on ``pairs`` random free pairs of ``scene`` (see module docs).
 
     Args:
@@ -251,6 +252,8 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         planners: what plans the queries, built as ``planners(scene, time_limit=, seed=, fmm_cells=,
             keep_paths=)``: ``LocalPlanners`` (this process) by default, or a
             ``pc_drake.cluster.ray_planners(...)`` (the same records, planned across a Ray cluster).
+        tasks: a task-queries file (``pc-drake cell``'s ``cell_<seed>_tasks.json``) planned instead
+            of random pairs; ``pairs`` and ``seed`` are then unused, and the table is keyed by the file.
     """
     from pc_drake.scene import Scene
     from pc_drake.provenance import git_commit, machine_info
@@ -271,9 +274,23 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
 
     if fmm_cells is None:
         fmm_cells = default_fmm_cells(scene.dof)
+    task_names, task_key = None, None
+    if tasks is not None:
+        from pc_drake.scene.cells import load_tasks
+
+        if reuse is not None:
+            raise ConfigurationError("--reuse goes with random pairs, not with --tasks")
+        task_names, t_start, t_goal = load_tasks(tasks, scene)
+        if not task_names:
+            raise PcDrakeError(f"{tasks}: no task queries")
+        pairs = len(task_names)
+        task_key = hashlib.sha256(json.dumps([t_start.tolist(), t_goal.tolist()]).encode()).hexdigest()[:16]
+        if first is not None and first > pairs:
+            raise ConfigurationError(f"--first must be between 1 and the {pairs} task queries, got {first}")
     previous = _load_reuse(reuse, scene, pairs=pairs, seed=seed, time_limit=time_limit, fmm_cells=fmm_cells,
                            check_grid=scene.dof <= FMM_MAX_DOF) if reuse is not None else None
-    p = _pairs(scene, pairs, seed)
+    p = (_Pairs(t_start, t_goal, scene.segment_collides(t_start, t_goal)) if task_names is not None
+         else _pairs(scene, pairs, seed))
     n_eval = pairs if first is None else int(first)
     p = _Pairs(p.q_start[:n_eval], p.q_goal[:n_eval], p.challenging[:n_eval])
     run_path = None
@@ -282,7 +299,7 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
         run_path.mkdir(parents=True, exist_ok=True)
         meta = run_path / "meta.json"
         key = {"scene": scene.name, "scene_hash": scene.hash, "seed": seed, "pairs": pairs, "time_limit": time_limit,
-               "fmm_cells": fmm_cells}
+               "fmm_cells": fmm_cells, **({"tasks": task_key} if task_key else {})}
         old = read_json_object(meta, PcDrakeError, "benchmark run settings") if meta.is_file() else key
         if scene.dof > FMM_MAX_DOF:  # no FMM grid on this scene: its size cannot change a result
             old = {**old, "fmm_cells": fmm_cells}
@@ -319,6 +336,8 @@ def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12
            "challenging": int(p.challenging.sum()), "units": scene.joint_units,
            "path_resolution": scene.path_resolution, "date": time.strftime("%Y-%m-%d %H:%M"),
            "git_commit": git_commit(), "machine": machine_info(), "methods": {}}
+    if task_names is not None:
+        out["tasks"] = {"file": str(tasks), "key": task_key, "names": task_names[:n_eval]}
     order = [m for m in METHODS if m in raw]
     for name in order:
         data = raw[name]
@@ -421,8 +440,9 @@ def to_markdown(results: list[dict] | dict) -> str:
     for res in results:
         which = (f"the first {res['pairs']} of {res['pair_set']} pairs" if res.get("pair_set", res["pairs"]) != res["pairs"]
                  else f"{res['pairs']} pairs")
+        source = (f"task queries of {Path(res['tasks']['file']).name}" if res.get("tasks") else f"seed {res['seed']}")
         lines += [f"### {res['scene']} ({res['dof']}-DoF): {which}, {res['challenging']} challenging, "
-                  f"seed {res['seed']}, time limit {res['time_limit_s']:g} s",
+                  f"{source}, time limit {res['time_limit_s']:g} s",
                   "", f"| method | SR % | CSR % | SR % solvable | CSR % solvable | length ({res.get('units', 'rad')}) | "
                   "length / straight | length / best (mean, median) | time median (ms) | mean (ms) | p95 (ms) |",
                   "|---" * 11 + "|"]
