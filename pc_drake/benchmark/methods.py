@@ -93,22 +93,35 @@ class NeuralMethod:
                              "stage": r.stage})
 
 
-def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int | None = None):
-    """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
-    if name not in METHODS:
-        raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
-    if name in _MODEL_OF:  # pc_paper: the paper's planner (descent + its three adaptive rounds)
-        return NeuralMethod(scene, name)
-    if name in ("rrt_star", "rrt_connect"):
-        from pc_drake.benchmark.ompl_planners import OmplMethod
+def _ompl(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+    from pc_drake.benchmark.ompl_planners import OmplMethod
 
-        return OmplMethod(scene, name, time_limit=time_limit, seed=seed)
-    if name == "lazy_prm_star":
-        from pc_drake.benchmark.lazy_prm import LazyPRMStar
+    return OmplMethod(scene, name, time_limit=time_limit, seed=seed)
 
-        return LazyPRMStar(scene, time_limit=time_limit, seed=seed)
-    from pc_drake.benchmark.fmm import FMMMethod
 
-    from pc_drake.benchmark.fmm import default_fmm_cells
+def _lazy_prm_star(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+    from pc_drake.benchmark.lazy_prm import LazyPRMStar
+
+    return LazyPRMStar(scene, time_limit=time_limit, seed=seed)
+
+
+def _fmm(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+    from pc_drake.benchmark.fmm import FMMMethod, default_fmm_cells
 
     return FMMMethod(scene, cells=fmm_cells or default_fmm_cells(scene.dof))
+
+
+def _neural(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+    return NeuralMethod(scene, name)  # pc_paper: the paper's planner (descent + its three adaptive rounds)
+
+
+FACTORIES = {"rrt_star": _ompl, "rrt_connect": _ompl, "lazy_prm_star": _lazy_prm_star, "fmm": _fmm,
+             **{name: _neural for name in NEURAL}}
+"""How each benchmark method is built: ``factory(scene, name, time_limit=, seed=, fmm_cells=)``."""
+
+
+def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int | None = None):
+    """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
+    if name not in FACTORIES:
+        raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")
+    return FACTORIES[name](scene, name, time_limit=time_limit, seed=seed, fmm_cells=fmm_cells)
