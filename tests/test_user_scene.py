@@ -228,3 +228,24 @@ def test_an_srdf_planning_group_plans_its_joints_and_holds_the_rest(tmp_path):
         "  srdf: package://example-robot-data/robots/panda_description/srdf/panda.srdf\n", ""))
     with pytest.raises(SceneError, match="needs robot.srdf"):
         Scene.load(tmp_path / "nosrdf.yaml")
+
+
+def test_self_clearance_slows_the_robot_as_its_links_approach(tmp_path):
+    """planning.self_clearance: the speed model's distance is min(environment, self), computed by
+    Drake for both; without it the self-distance only matters at contact."""
+    text = (SYSTEMS_DIR / "ur5_single_cabinet.yaml").read_text()
+    assert "  path_resolution: 0.01\n" in text
+    (tmp_path / "self.yaml").write_text(text.replace("  path_resolution: 0.01\n",
+                                                     "  path_resolution: 0.01\n  self_clearance: true\n"))
+    plain, with_self = Scene.load("ur5_single_cabinet"), Scene.load(tmp_path / "self.yaml")
+    q = plain.sample_free(400, np.random.default_rng(3))
+    s_plain, s_self = plain.speed(q), with_self.speed(q)
+    clear = plain.clearance(q, influence=0.15)
+    expected = np.clip(np.minimum(clear.environment, clear.self), plain.d_min, plain.d_max) / plain.d_max
+    np.testing.assert_allclose(s_self, expected, atol=1e-9)
+    assert np.all(s_self <= s_plain + 1e-12)
+    assert np.any(s_self < s_plain - 0.05)  # some free configurations have links closer than the obstacles
+    (tmp_path / "bad.yaml").write_text(text.replace("  path_resolution: 0.01\n",
+                                                    "  path_resolution: 0.01\n  self_clearance: sometimes\n"))
+    with pytest.raises(SceneError, match="self_clearance"):
+        Scene.load(tmp_path / "bad.yaml")

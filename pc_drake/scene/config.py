@@ -121,6 +121,10 @@ class PlanningConfig:
     """The surface (OBJ; package URL or path relative to the scene file) of ``speed_model: manifold``."""
     manifold_beta: float = 0.3
     """beta of the manifold speed model."""
+    self_clearance: bool = False
+    """``clearance`` model: d = min(distance to the obstacles, distance between the robot's own links)
+    instead of the distance to the obstacles alone (self-contact then slows the robot gradually, not
+    at once: for a free-standing arm whose obstacles are mostly its own links)."""
 
 
 @dataclass
@@ -234,6 +238,8 @@ def load_scene_config(path: Path, name: str | None = None) -> SceneConfig:
             raise SceneError(f"{path}: planning.manifold_beta must be a positive number")
         if "://" not in planning.manifold_mesh:
             planning.manifold_mesh = str((path.resolve().parent / planning.manifold_mesh).resolve())
+    if not isinstance(planning.self_clearance, bool):
+        raise SceneError(f"{path}: planning.self_clearance must be true or false")
     if planning.d_min >= planning.d_max:
         raise SceneError(f"{path}: planning.d_min ({planning.d_min}) must be below d_max ({planning.d_max})")
     directives = data["directives"]

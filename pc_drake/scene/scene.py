@@ -307,13 +307,16 @@ class Scene(ConfigurationBox, PathChecks):
         return env, slf
 
     def speed(self, q, *, workers: int | None = None) -> np.ndarray:
-        """Ground-truth speed, shape ``(B,)``: S*(q) = clip(d_env, d_min, d_max) / d_max, or the
+        """Ground-truth speed, shape ``(B,)``: S*(q) = clip(d_env, d_min, d_max) / d_max (d the smaller of
+        d_env and the self-distance with ``planning.self_clearance``), or the
         manifold model of a ``speed_model: manifold`` scene (``pc_drake.scene.manifold``)."""
         if self.surface is not None:
             return self.surface.speed(self.end_effector_positions(q))
         clear = self.clearance(q, influence=self.d_max * 1.5, workers=workers)
-        # Self-contact makes a configuration as slow as touching an obstacle.
-        distance = np.where(clear.self < 0.0, self.d_min, clear.environment)
+        # Self-contact makes a configuration as slow as touching an obstacle (at once, or as the
+        # links approach with planning.self_clearance).
+        near = np.minimum(clear.environment, clear.self) if self.config.planning.self_clearance else clear.environment
+        distance = np.where(clear.self < 0.0, self.d_min, near)
         return speed_from_distance(distance, self.d_min, self.d_max)
 
     def speed_range(self) -> tuple[float, float]:
