@@ -59,7 +59,8 @@ def main() -> None:
                 "random": list(planners.plan(method, range(len(pairs.q_start)), pairs.q_start, pairs.q_goal)),
                 "tasks": list(planners.plan(method, range(len(names)), t_start, t_goal))}
             planners.close(method)
-        row = {"scene": scene.name, "training_min": (t["wall_time_s"] + (t.get("data_seconds") or 0.0)) / 60.0,
+        spent = (road.get("build_s") or 0.0) + road.get("anchor_s", 0.0) + road.get("direction_s", 0.0)
+        row = {"scene": scene.name, "training_min": (spent + t["wall_time_s"] + (t.get("data_seconds") or 0.0)) / 60.0,
                "roadmap_min": (road.get("build_s") or 0.0) / 60.0, "data_min": (t.get("data_seconds") or 0.0) / 60.0,
                "steps": t["steps"], "final_speed_loss": t.get("final_speed_loss"),
                "trivial_speed_loss": t.get("trivial_speed_loss"), "pairs": len(pairs.q_start), "tasks": len(names),
@@ -94,8 +95,8 @@ def main() -> None:
             f"{r['random_pc_median_ms']:.0f} / {r['tasks_pc_median_ms']:.0f} |")
     lines += ["", f"RRT-Connect (OMPL) {args.time_limit:g} s per query; random pairs: seed 12345, never seen in training; "
               "every success verified by the exact Drake path check. Training: `pc-drake train CELL.yaml` with the "
-              "settings in each manifest (the total is the manifest's fitting wall time, the roadmap included, plus "
-              "data generation). `python benchmarks/cells.py CELL.yaml ...`."]
+              "settings in each manifest (the total: the roadmap's build, the data generation and the fitting, from the "
+              "manifest). `python benchmarks/cells.py CELL.yaml ...`."]
     write_text_atomic(RESULTS / "cells.md", "\n".join(lines) + "\n")
 
 

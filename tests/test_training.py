@@ -300,3 +300,20 @@ def test_direction_anchors_turn_the_descent_along_the_roadmaps_routes(arm4, tiny
         assert (max(parts) == 0.0) == (weight == 0.0)
     # the descent's direction at held-out node pairs follows the route's more closely
     assert agreement[2.0] > agreement[0.0] + 0.05
+
+
+def test_a_budget_run_extends_its_step_count_when_steps_get_faster(arm4, tiny_data, tmp_path):
+    """The step count fixed from an early, contended rate grows when later steps are faster (the
+    arithmetic against a hand computation); it never shrinks, and not past the run's first half."""
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 100_000, "minutes": 1.0, "constraint_start": 0.5})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    trainer.total_steps, trainer.step, trainer.elapsed, trainer._constraint_extra = 1000, 100, 6.0, 0.01
+    trainer._extend_total_steps(0.02)
+    # (0.5 T - 100) 0.02 + 0.5 T (0.02 + 0.01) = 54  ->  T = (54 + 2) / 0.025
+    assert trainer.total_steps == int((54 + 2) / 0.025)
+    before = trainer.total_steps
+    trainer._extend_total_steps(1.0)  # slower now: unchanged
+    assert trainer.total_steps == before
+    trainer.step = before // 2 + 1
+    trainer._extend_total_steps(1e-4)  # past the first half: unchanged
+    assert trainer.total_steps == before

@@ -342,10 +342,26 @@ class Trainer:
             t0 = time.perf_counter()
             self.constraint_terms()[0].item()
             extra = time.perf_counter() - t0
+        self._constraint_extra = extra
         frac = c.constraint_start if c.method == "pc" else 1.0
         per_step = seconds_per_step * frac + (seconds_per_step + extra) * (1 - frac)
         budget = c.minutes * 60.0 - self.elapsed
         self.total_steps = int(max(self.step + 1, min(c.steps, self.step + budget / per_step)))
+
+    def _extend_total_steps(self, seconds_per_step: float) -> None:
+        """With a wall-clock budget, in the first half of the run: raise ``total_steps`` when the
+        steps have become faster than the early estimate (a job that shared the cores at the start
+        finished), so the budget is used; never lowers it (a slower run ends at the budget)."""
+        c = self.config
+        if c.minutes is None or self.total_steps is None or self.step >= 0.5 * self.total_steps:
+            return
+        frac = c.constraint_start if c.method == "pc" else 1.0
+        extra = getattr(self, "_constraint_extra", 0.0)
+        remaining = c.minutes * 60.0 - self.elapsed
+        # (frac T - s) a + (1 - frac) T (a + extra) = remaining time, solved for T
+        total = (remaining + self.step * seconds_per_step) / (seconds_per_step + (1 - frac) * extra)
+        if total > 1.05 * self.total_steps:
+            self.total_steps = int(min(c.steps, total))
 
     def fit(self, *, stop_at: int | None = None) -> dict:
         """Train until ``total_steps`` (or the wall-clock budget); returns the run summary.
@@ -371,6 +387,7 @@ class Trainer:
         session_start = time.perf_counter()
         elapsed_at_start = self.elapsed
         probe_t0, probe_step = None, None
+        block_t0 = None  # start of the current block (after the first one: a clean rate measurement)
         if not self.snapshots:  # a rollback before the first block boundary has somewhere to go
             self.snapshots.append((self.step, copy.deepcopy(self.model.state_dict()),
                                    copy.deepcopy(self.optimizer.state_dict())))
@@ -392,6 +409,9 @@ class Trainer:
             block_parts.append((stats["speed"], stats["anchor"], stats["direction"]))
             bar.update(1)
             if len(block) >= c.block_steps:
+                if block_t0 is not None and not self.constraints_on():
+                    self._extend_total_steps((time.perf_counter() - block_t0) / len(block))
+                    bar.total = self.total_steps or c.steps
                 mean = float(np.mean(block))
                 spike = self.prev_block_loss is not None and mean > c.rollback_ratio * self.prev_block_loss
                 if spike and len(self.snapshots) >= 2:
@@ -407,6 +427,7 @@ class Trainer:
                                 pc="on" if self.constraints_on() else "off",
                                 **({"probe_sr": f"{self.probes[-1]['sr']:.0%}"} if self.probes else {}))
                 block, block_parts = [], []
+                block_t0 = time.perf_counter()
             self.elapsed = elapsed_at_start + time.perf_counter() - session_start
             if c.minutes is not None and self.elapsed > c.minutes * 60.0:
                 break
