@@ -161,7 +161,8 @@ def _cmd_train(args) -> int:
     for item in args.set or []:
         merge_settings(overrides, parse_setting(item))
     minutes = args.minutes
-    if minutes is None and args.steps is None and not {"minutes", "steps"} & (set(overrides) | set(scene.config.training)):
+    from_file = set(scene.config.training) | set((scene.config.training.get("methods") or {}).get(args.method) or {})
+    if minutes is None and args.steps is None and not args.resume and not {"minutes", "steps"} & (set(overrides) | from_file):
         from pc_drake.training.config import train_config_for
 
         train_config_for(scene, args.method, overrides)  # a bad setting is its one-line error before any note
@@ -441,8 +442,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scene")
     p.add_argument("--method", default="pc", choices=["pc", "ntfields", "pntfields"])
     p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
-                   "generation comes on top; default 15 unless --steps is given); with --resume the total, the time "
-                   "already trained included")
+                   "generation comes on top; default 15 unless --steps is given or the run resumes); with --resume the "
+                   "total, the time already trained included")
     p.add_argument("--steps", type=_COUNT, help="optimizer steps (upper bound with --minutes)")
     p.add_argument("--init", metavar="MODEL.pt", help="warm start: begin from this model of the same robot and "
                    "network (for a scene whose obstacles changed)")
@@ -521,7 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pairs", type=_COUNT, default=100)
     p.add_argument("--seed", type=_NON_NEGATIVE_INT, default=12345)
     p.add_argument("--tasks", metavar="TASKS.json", help="plan these task queries (pc-drake cell's cell_<seed>_tasks.json) "
-                   "instead of random pairs")
+                   "instead of random pairs (--pairs and --seed then unused)")
     p.add_argument("--time-limit", type=_POSITIVE, default=5.0, help="seconds per query for the sampling planners")
     p.add_argument("--first", type=_COUNT, help="plan only the first K of the --pairs pairs (for slow methods: "
                    "RRT* spends its whole time limit on every query)")

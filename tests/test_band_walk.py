@@ -95,6 +95,11 @@ def test_queries_per_sample_formula():
     assert est["queries"] == pytest.approx(150_000 * walk_queries_per_sample(0.02, 20, 4) + 50_000 + 200_000)
 
 
+def test_an_empty_first_chunk_is_estimated_without_dividing_by_zero():
+    est = data_estimate(0.0, 6.0, 1000, 750, walk_steps=20)
+    assert np.isfinite(est["minutes"]) and est["queries"] > 750 * 1e4
+
+
 def test_auto_keeps_the_cache_key_and_the_setting_is_checked():
     import hashlib
     import json
@@ -110,6 +115,14 @@ def test_auto_keeps_the_cache_key_and_the_setting_is_checked():
         train_config_for(arm4, "pc", {"data": {"band_sampler": "metropolis"}})
     with pytest.raises(PcDrakeError, match="walk_steps"):
         train_config_for(arm4, "pc", {"data": {"walk_steps": 0}})
+    with pytest.raises(PcDrakeError, match="lookahead"):
+        train_config_for(arm4, "pc", {"directions": {"lookahead": -1}})
+    with pytest.raises(PcDrakeError, match="needs the probe"):
+        train_config_for(arm4, "pc", {"early_stop_patience": 2, "probe_pairs": 0})
+    from pc_drake.errors import ConfigurationError
+
+    with pytest.raises(ConfigurationError, match="band_sampler"):  # the API checks it too
+        generate_pairs(arm4, PairDataConfig(num_pairs=10, band_sampler="metropolis"), use_cache=False, progress=False)
 
 
 SPARSE_BOX = """<?xml version="1.0"?>
@@ -161,3 +174,4 @@ def test_walks_on_a_sparse_drake_scene_match_rejection_at_a_fifth_of_the_queries
     assert ks_2samp(rej.speed_s, walk.speed_s).statistic < 0.06
     assert len(np.unique(walk.xs, axis=0)) > 0.98 * n
     assert np.array_equal(auto.xs, walk.xs)  # 'auto' walks where the band is this thin
+    assert (rej.sampler, walk.sampler, auto.sampler) == ("rejection", "walk", "walk")

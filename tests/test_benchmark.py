@@ -316,3 +316,9 @@ def test_reuse_refuses_records_of_another_model(tmp_path, arm4):
     again = run_benchmark(arm4, ["rrt_connect", "pc_noadapt"], pairs=2, seed=14, time_limit=0.3, reuse=table,
                           run_dir=tmp_path / "c", progress=False)  # named in methods: rerun, not carried
     assert "reused_from" not in again["methods"]["pc_noadapt"]
+
+
+def test_every_method_has_a_factory():
+    from pc_drake.benchmark.methods import FACTORIES, METHODS
+
+    assert set(FACTORIES) == set(METHODS) and len(METHODS) == len(set(METHODS))

@@ -58,6 +58,11 @@ def test_tasks_of_another_scene_are_refused(cell, tmp_path):
     bad.write_text(json.dumps(data))
     with pytest.raises(SceneError, match="6 numbers"):
         load_tasks(bad, Scene.load(cell.scene_file))
+    data["queries"][0]["goal"] = [0.0, float("nan"), 0.0, 0.0, 0.0, 0.0]
+    bad.write_text(json.dumps(data))
+    with pytest.raises(SceneError, match="NaN|finite") as info:
+        load_tasks(bad, Scene.load(cell.scene_file))
+    assert "\n" not in str(info.value)
 
 
 def test_cell_command(tmp_path, capsys):
@@ -79,12 +84,18 @@ def test_the_benchmark_plans_a_cells_task_queries(cell, tmp_path):
     scene = Scene.load(cell.scene_file)
     names, starts, goals = load_tasks(cell.tasks_file, scene)
     run_dir = tmp_path / "run"
-    out = run_benchmark(scene, ["rrt_connect"], tasks=cell.tasks_file, time_limit=1.0, run_dir=run_dir, progress=False)
+    out = run_benchmark(scene, ["rrt_connect"], tasks=cell.tasks_file, time_limit=1.0, run_dir=run_dir, progress=False,
+                        keep_paths=True)
     records = out["methods"]["rrt_connect"]["records"]
     assert out["pairs"] == len(names) == len(records) and out["tasks"]["names"] == names
     assert out["challenging"] == int(scene.segment_collides(starts, goals).sum())
-    for r in records:  # each record is the query of its index, judged by the exact check
-        assert r["pair"] in range(len(names))
+    assert [r["pair"] for r in records] == list(range(len(names)))
+    for r in records:  # each record plans the query of its index, judged by the exact check
+        if r["success"]:
+            np.testing.assert_allclose(r["path"][0], starts[r["pair"]], atol=1e-9)
+            np.testing.assert_allclose(r["path"][-1], goals[r["pair"]], atol=1e-9)
+            assert scene.check_path(np.array(r["path"])).free
+    assert any(r["success"] for r in records)
     assert "task queries of" in to_markdown(out)
     other = tmp_path / "other_tasks.json"
     data = json.loads(cell.tasks_file.read_text())

@@ -289,7 +289,7 @@ def test_plan_with_a_roadmap_of_another_scene_version_exits_2(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv,expected", [([], 15.0), (["--minutes", "3"], 3.0), (["--steps", "10"], None),
-                                           (["--set", "minutes=4"], None)])
+                                           (["--set", "minutes=4"], None), (["--resume"], None)])
 def test_train_has_a_default_budget(capsys, monkeypatch, argv, expected):
     """Without --minutes or --steps (on the command line or in the scene file) a training is bounded."""
     import pc_drake.pipeline as pipeline
@@ -306,3 +306,20 @@ def test_train_has_a_default_budget(capsys, monkeypatch, argv, expected):
     assert code == 2 and "stopped before training" in err
     assert seen["minutes"] == expected
     assert ("15-minute budget" in out) == (expected == 15.0 and not argv)
+
+
+def test_a_scene_files_own_budget_wins_over_the_default(capsys, monkeypatch, tmp_path):
+    import pc_drake.pipeline as pipeline
+    from pc_drake.errors import PcDrakeError
+
+    seen = {}
+
+    def spy(scene, method, **kwargs):
+        seen.update(kwargs)
+        raise PcDrakeError("stopped before training")
+
+    monkeypatch.setattr(pipeline, "train", spy)
+    path = tmp_path / "budget.yaml"
+    path.write_text(_arm4_text().rstrip("\n") + "\ntraining:\n  methods:\n    pc: {minutes: 2}\n")
+    code, out, err = run_cli(capsys, "train", str(path))
+    assert code == 2 and seen["minutes"] is None and "budget" not in out

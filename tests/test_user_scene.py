@@ -219,7 +219,8 @@ def test_an_srdf_planning_group_plans_its_joints_and_holds_the_rest(tmp_path):
     assert wrist.joint_names == ["panda_joint1", "panda_joint2", "panda_joint3", "panda_joint7"]  # the plant's order
     for bad, match in (("  group: hands\n", "not a group of the SRDF .*arm"),
                        ("  group: arm\n  group_state: nope\n", "not a group state"),
-                       ("  group: arm\n  fixed_joints: {panda_joint1: 0.1}\n", "holds joints of the planning group")):
+                       ("  group: arm\n  fixed_joints: {panda_joint1: 0.1}\n", "holds joints of the planning group"),
+                       ("  group: arm\n  fixed_joints: {nope: 0.1}\n", "no revolute or prismatic joint 'nope'")):
         (tmp_path / "bad.yaml").write_text(text.replace("  group: arm\n", bad))
         with pytest.raises(SceneError, match=match) as info:
             Scene.load(tmp_path / "bad.yaml")

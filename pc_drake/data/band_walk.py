@@ -7,13 +7,13 @@ the box lies in B: 55 queries per sample where p is 1.8 % (a UR5 among sparse sh
 Slice sampling along random lines (Neal 2003, with shrinkage) has the uniform distribution on B
 as its invariant distribution: from x, pick a random direction u and an interval [L, R] of width w
 around 0 placed at random; draw t in it; x + t u is the next state if it lies in B (and in the
-box), else the interval shrinks to the side of t that holds 0 and t is drawn again. Each step
-moves (no repeated states, unlike a Metropolis walk that keeps its state on a rejection), at a
-few speed queries. Chains started from rejection samples, which are already uniform on B, stay
-uniform on B at every step, so each step is one more sample of the same distribution. Samples of
-one chain are correlated, so the chains are short and many: every chunk's rejection samples
-start one chain each. Per sample this costs about (1 / p + (pilot + steps) * tries) / (1 + steps)
-queries instead of 1 / p.
+box), else the interval shrinks to the side of t that holds 0 and t is drawn again. A step
+almost always moves (unlike a Metropolis walk, which keeps its state on every rejection; here only
+when ``max_tries`` draws all miss), at a few speed queries. Chains started from rejection
+samples, which are already uniform on B, stay uniform on B at every step, so each step is one
+more sample of the same distribution. Samples of one chain are correlated, so the chains are
+short and many: every chunk's rejection samples start one chain each. Per sample this costs
+about (1 / p + (pilot + steps) * tries) / (1 + steps) queries instead of 1 / p.
 """
 
 from __future__ import annotations

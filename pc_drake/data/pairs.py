@@ -77,12 +77,14 @@ class PairDataConfig:
 
 @dataclass
 class PairData:
-    """Normalized starts/goals ``(N, dof)`` float32 and speeds ``(N,)`` float32."""
+    """Normalized starts/goals ``(N, dof)`` float32 and speeds ``(N,)`` float32; ``sampler``: how the
+    band starts were drawn ('rejection' or 'walk')."""
 
     xs: np.ndarray
     xg: np.ndarray
     speed_s: np.ndarray
     speed_g: np.ndarray
+    sampler: str = "rejection"
 
     def __len__(self) -> int:
         return len(self.xs)
@@ -95,7 +97,8 @@ def exact_speed_source(scene) -> Callable[[np.ndarray], np.ndarray]:
 
 def _read_pairs(path: Path) -> PairData:
     with np.load(path, allow_pickle=False) as data:
-        out = PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"])
+        sampler = str(data["sampler"]) if "sampler" in data.files else "rejection"  # older caches: rejection
+        out = PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"], sampler)
     if not (out.xs.shape == out.xg.shape and out.xs.ndim == 2 and len(out.speed_s) == len(out.speed_g) == len(out.xs)):
         raise ValueError("arrays of inconsistent shapes")
     return out
@@ -150,6 +153,7 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
     and saved as it finishes (beside the cache, in ``<key>.partial/``): a generation that is
     killed resumes at its first unfinished chunk and gives the same data as one that was not.
     """
+    config.validate()
     path = cache_dir("pairs") / f"{scene.name}-{config.key(scene.hash)}.npz"
     cached = read_cache(path, _read_pairs, "training-data cache") if use_cache else None
     if cached is not None:
@@ -232,10 +236,11 @@ def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cach
         todo = todo[~ok]
     sg = _chunked_speeds(chunks, "goal", source, scene, xg, bar)
     bar.close()
-    data = PairData(xs.astype(np.float32), xg.astype(np.float32), ss.astype(np.float32), sg.astype(np.float32))
+    data = PairData(xs.astype(np.float32), xg.astype(np.float32), ss.astype(np.float32), sg.astype(np.float32),
+                    "walk" if walk else "rejection")
     if use_cache:
         with atomic_path(path) as tmp:  # a unique name: concurrent writers each finish
-            np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g)
+            np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g, sampler=np.array(data.sampler))
         shutil.rmtree(chunks.folder, ignore_errors=True)
     return data
 
@@ -248,7 +253,8 @@ def data_estimate(band_fraction: float, first_chunk_s: float, num_pairs: int, n_
     ``walk_steps``), the uniform starts and one goal per pair."""
     per_sample = (walk_queries_per_sample(band_fraction, walk_steps, _WALK_PILOT) if walk_steps
                   else 1.0 / max(band_fraction, 1e-6))
-    per_query = first_chunk_s / (_CHUNK * band_fraction * per_sample * (1 + walk_steps) if walk_steps else _CHUNK)
+    per_query = first_chunk_s / (_CHUNK * max(band_fraction, 1e-6) * per_sample * (1 + walk_steps) if walk_steps
+                                 else _CHUNK)
     near_queries = n_near * per_sample
     queries = near_queries + (num_pairs - n_near) + num_pairs
     return {"band_fraction": band_fraction, "queries": queries, "minutes": queries * per_query / 60.0}

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_drake.errors import SceneError
+from pc_drake.errors import PcDrakeError, SceneError
 from pc_drake.files import write_json_atomic, write_text_atomic
 
 __all__ = ["CellConfig", "Cell", "generate_cell", "cell_sdf", "reach_poses", "load_tasks"]
@@ -104,7 +104,7 @@ def cell_sdf(seed: int, config: CellConfig | None = None) -> tuple[str, list[dic
         width, depth, height = float(rng.uniform(0.6, 0.9)), 0.3, float(rng.uniform(1.2, 1.8))
         origin = (dist * math.cos(yaw), dist * math.sin(yaw))  # the middle of its front
         boards = np.sort(rng.uniform(0.15, height - 0.25, size=int(rng.integers(2, 5))))
-        boards = boards[np.concatenate([[True], np.diff(boards) > 0.25])]  # compartments at least 25 cm high
+        boards = boards[np.concatenate([[True], np.diff(boards) > 0.25])]  # boards at least 25 cm apart
         name = f"shelf{i}"
         elements.append(_box(f"{name}_back", _local(origin, yaw, depth, 0.0, height / 2), (0.02, width, height), yaw))
         for side, y in (("left", width / 2), ("right", -width / 2)):
@@ -216,6 +216,9 @@ def reach_poses(scene, targets: list[dict], rng: np.random.Generator, *, tries: 
             if not result.is_success():
                 continue
             q = np.asarray(result.GetSolution(ik.q()), dtype=float)
+            # a revolute joint turned by 2 pi is the same pose: wrap into a box that spans 2 pi
+            spans = np.isclose(scene.q_max - scene.q_min, 2 * np.pi, atol=1e-4)
+            q = np.where(spans, scene.q_min + np.mod(q - scene.q_min, 2 * np.pi), q)
             if np.all(q >= scene.q_min) and np.all(q <= scene.q_max) and bool(scene.is_free(q[None])[0]):
                 out.append({**target, "q": q.tolist()})
                 break
@@ -278,4 +281,10 @@ def load_tasks(path: str | Path, scene) -> tuple[list[str], np.ndarray, np.ndarr
         goals = np.array([q["goal"] for q in queries], dtype=float).reshape(len(queries), scene.dof)
     except (KeyError, TypeError, ValueError):
         raise SceneError(f"{path}: every task query needs a name, a start and a goal of {scene.dof} numbers") from None
+    for name, qs, qg in zip(names, starts, goals):
+        try:
+            scene.validate_q(qs, name=f"task {name!r} start")
+            scene.validate_q(qg, name=f"task {name!r} goal")
+        except PcDrakeError as exc:
+            raise SceneError(f"{path}: {exc}") from None
     return names, starts, goals

@@ -60,6 +60,8 @@ def group_joint_names(root: ET.Element, group: str, plant, instance, where, _see
             names.extend(reversed(chain))
         elif item.tag == "group":
             names.extend(group_joint_names(root, item.get("name"), plant, instance, where, _seen + (group,)))
+    not_robot = {j.get("name") for tag in ("virtual_joint", "passive_joint") for j in root.iter(tag)}
+    names = [n for n in names if n not in not_robot]  # the SRDF's own joints (a base's virtual joint)
     unknown = [n for n in names if n not in joints]
     if unknown:
         raise SceneError(f"{where}: SRDF group {group!r} names joints the robot does not have: {', '.join(unknown)}")
@@ -71,7 +73,9 @@ def group_joint_names(root: ET.Element, group: str, plant, instance, where, _see
 
 def group_state_positions(root: ET.Element, state: str | None, where) -> dict[str, float]:
     """Joint positions of the SRDF ``group_state`` named ``state`` (None: 'default' if there is one)."""
-    states = {s.get("name"): s for s in root.iter("group_state")}
+    states: dict[str, list[ET.Element]] = {}
+    for item in root.iter("group_state"):  # one name may hold a state for each of several groups
+        states.setdefault(item.get("name"), []).append(item)
     if state is None:
         if "default" not in states:
             return {}
@@ -80,7 +84,7 @@ def group_state_positions(root: ET.Element, state: str | None, where) -> dict[st
         raise SceneError(f"{where}: robot.group_state {state!r} is not a group state of the SRDF (states: "
                          f"{', '.join(sorted(k for k in states if k)) or 'none'})")
     out = {}
-    for joint in states[state].iter("joint"):
+    for joint in (j for item in states[state] for j in item.iter("joint")):
         try:
             out[joint.get("name")] = float(joint.get("value"))
         except (TypeError, ValueError):
@@ -98,6 +102,11 @@ def held_joints(root: ET.Element, group: str, state: str | None, given: dict | N
     clash = sorted(planned & set(given))
     if clash:
         raise SceneError(f"{where}: robot.fixed_joints holds joints of the planning group {group!r}: {', '.join(clash)}")
+    joints = _robot_joints(plant, instance)
+    wrong = sorted(n for n in given if n not in joints or joints[n].type_name() not in _MOVABLE)
+    if wrong:
+        raise SceneError(f"{where}: robot.fixed_joints: the robot has no revolute or prismatic joint "
+                         f"{', '.join(map(repr, wrong))}")
     stored = group_state_positions(root, state, where)
     held = {}
     for name, joint in _robot_joints(plant, instance).items():

@@ -183,7 +183,9 @@ _RULES = {
     "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
     "anchors.sources": COUNT, "anchors.detour_share": FRACTION,
     "direction_weight": NON_NEGATIVE, "direction_batch": COUNT, "probe_pairs": NON_NEGATIVE_INT,
-    "probe_minutes": POSITIVE, "early_stop_patience": NON_NEGATIVE_INT,
+    "probe_minutes": POSITIVE, "early_stop_patience": NON_NEGATIVE_INT, "directions.pairs": COUNT,
+    "directions.sources": COUNT, "directions.lookahead": POSITIVE, "directions.detour_share": FRACTION,
+    "directions.seed": NON_NEGATIVE_INT,
     "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
     "roadmap_minutes": OPTIONAL_POSITIVE,
 }
@@ -195,6 +197,8 @@ def _validate(c: TrainConfig) -> None:
         check_fields(c, _RULES)
     except ConfigurationError as exc:
         raise PcDrakeError(f"training settings: {exc}") from None
+    if c.early_stop_patience and not c.probe_pairs:
+        raise PcDrakeError("training settings: early_stop_patience needs the probe (probe_pairs > 0)")
     try:
         c.data.validate()
     except ConfigurationError as exc:

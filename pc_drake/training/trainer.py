@@ -243,7 +243,7 @@ class Trainer:
             "generator": self.generator.get_state(), "torch_rng": torch.get_rng_state(),
             "history": self.history, "rollbacks": self.rollbacks, "prev_block_loss": self.prev_block_loss,
             "constraint_stats": self.constraint_stats, "data_seconds": self.data_seconds,
-            "probes": self.probes,
+            "probes": self.probes, "constraint_extra": getattr(self, "_constraint_extra", 0.0),
         }
 
     @property
@@ -267,19 +267,23 @@ class Trainer:
         in the training's wall time) and return it."""
         t0 = time.perf_counter()
         result = dict(self.probe(self.model))
-        record = {"step": self.step, "time_s": self.elapsed, "sr": float(result["sr"]),
+        record = {"step": self.step, "time_s": self.elapsed, "constraints_on": self.constraints_on(),
+                  "sr": float(result["sr"]),
                   "csr": float(result.get("csr", float("nan"))), "probe_s": time.perf_counter() - t0}
         self.probes.append(record)
         return record
 
     def plateaued(self) -> bool:
-        """Whether the last ``early_stop_patience`` probes (after the constraints switched on) all
-        failed to raise the best SR seen before them by a point."""
+        """Whether the last ``early_stop_patience`` probes, all taken after the constraints switched
+        on, failed to raise the best SR seen before them by a point."""
         k = self.config.early_stop_patience
-        if not k or len(self.probes) <= k or not self.constraints_on():
+        if not k or not self.constraints_on():
             return False
-        best_before = max(p["sr"] for p in self.probes[:-k])
-        return all(p["sr"] < best_before + 0.01 for p in self.probes[-k:])
+        window, earlier = self.probes[-k:], self.probes[:-k]
+        if len(window) < k or not earlier or not all(p.get("constraints_on", True) for p in window):
+            return False
+        best_before = max(p["sr"] for p in earlier)
+        return all(p["sr"] < best_before + 0.01 for p in window)
 
     def save_checkpoint(self) -> None:
         with atomic_path(self.checkpoint_path) as tmp:
@@ -330,6 +334,7 @@ class Trainer:
         self.prev_block_loss = state.get("prev_block_loss")
         self.constraint_stats = state.get("constraint_stats") or {"waypoints": 0, "kept": 0}
         self.probes = list(state.get("probes") or [])
+        self._constraint_extra = float(state.get("constraint_extra") or 0.0)
         return True
 
     # ------------------------------------------------------------------ run
