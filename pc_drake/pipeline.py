@@ -139,6 +139,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         "settings": config.to_dict(),
         "sadf": {"speeds": bool(sadf_speeds), "waypoints": bool(sadf_waypoints)},
         "speed_source": speeds,
+        "band_sampler": getattr(trainer.data, "sampler", "rejection"),
         "roadmap": roadmap_info,
         "warm_start": warm_start,
         "evaluation": {"pairs": config.eval_pairs, "seed": 12345, **evaluation},
