@@ -1,7 +1,7 @@
 """Random work cells from scene file to trained planner: training time, SR on random pairs and on
 task queries, next to RRT-Connect's.
 
-For each cell (``pc-drake cell SEED --out DIR``, then ``pc-drake train DIR/cell_SEED.yaml``), with
+For each cell (``pc-drake cell SEED --out DIR``, then ``pc-drake train DIR/cell_SEED.yaml``), or any scene file, with
 its model beside the scene file: the training's time (roadmap, data, fitting) and final speed loss
 against the trivial field's from the manifest; then RRT-Connect (``--time-limit`` s per query),
 the plain descent (``pc_noadapt``) and the default planner (``pc``) on ``--pairs`` random free pairs
@@ -48,19 +48,23 @@ def main() -> None:
     rows = []
     for path in args.cells:
         scene = Scene.load(path)
+        label = Path(path).resolve().parent.name  # the folder: two copies of a cell trained differently
         manifest = json.loads(default_model_path(scene, "pc").with_suffix(".json").read_text())
         t, road = manifest["training"], manifest.get("roadmap") or {}
         pairs = make_test_pairs(scene, args.pairs)
-        names, t_start, t_goal = load_tasks(Path(path).with_name(f"{scene.name}_tasks.json"), scene)
+        tasks_file = Path(path).with_name(f"{scene.name}_tasks.json")
+        names, t_start, t_goal = (load_tasks(tasks_file, scene) if tasks_file.is_file()
+                                  else ([], np.zeros((0, scene.dof)), np.zeros((0, scene.dof))))
         planners = LocalPlanners(scene, time_limit=args.time_limit, seed=0, fmm_cells=0)
         records = {}
         for method in METHODS:
             records[method] = {
                 "random": list(planners.plan(method, range(len(pairs.q_start)), pairs.q_start, pairs.q_goal)),
-                "tasks": list(planners.plan(method, range(len(names)), t_start, t_goal))}
+                "tasks": list(planners.plan(method, range(len(names)), t_start, t_goal)) if names else []}
             planners.close(method)
         spent = (road.get("build_s") or 0.0) + road.get("anchor_s", 0.0) + road.get("direction_s", 0.0)
-        row = {"scene": scene.name, "training_min": (spent + t["wall_time_s"] + (t.get("data_seconds") or 0.0)) / 60.0,
+        row = {"scene": scene.name, "label": label,
+               "training_min": (spent + t["wall_time_s"] + (t.get("data_seconds") or 0.0)) / 60.0,
                "roadmap_min": (road.get("build_s") or 0.0) / 60.0, "data_min": (t.get("data_seconds") or 0.0) / 60.0,
                "steps": t["steps"], "final_speed_loss": t.get("final_speed_loss"),
                "trivial_speed_loss": t.get("trivial_speed_loss"), "pairs": len(pairs.q_start), "tasks": len(names),
@@ -72,7 +76,8 @@ def main() -> None:
                 recs = records[method][kind]
                 row[f"{kind}_{method}_sr"] = _sr(recs)
                 row[f"{kind}_{method}_sr_solvable"] = _sr(recs, solvable)
-                row[f"{kind}_{method}_median_ms"] = 1e3 * float(np.median([r["time_s"] for r in recs]))
+                row[f"{kind}_{method}_median_ms"] = (1e3 * float(np.median([r["time_s"] for r in recs])) if recs
+                                                     else float("nan"))
             row[f"{kind}_failed"] = [names[r["pair"]] if kind == "tasks" else r["pair"]
                                      for r in records["pc"][kind] if not r["success"]]
         rows.append(row)
@@ -84,15 +89,22 @@ def main() -> None:
              "random pairs: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable | "
              "task queries: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable tasks | pc median ms (random / tasks) |",
              "|---|---|---|---|---|---|---|---|---|"]
+    def pct(v):
+        return "-" if v != v else f"{100 * v:.0f}"  # NaN: no queries of that kind
+
+    def ms(v):
+        return "-" if v != v else f"{v:.0f}"
+
     for r in rows:
         lines.append(
-            f"| {r['scene']} | {r['roadmap_min']:.1f} / {r['data_min']:.1f} / {r['training_min']:.1f} | {r['steps']:,} | "
+            f"| {r['scene']} ({r['label']}) | {r['roadmap_min']:.1f} / {r['data_min']:.1f} / {r['training_min']:.1f} | "
+            f"{r['steps']:,} | "
             f"{r['final_speed_loss']:.3f} / {r['trivial_speed_loss']:.3f} | "
             f"{100 * r['random_rrt_connect_sr']:.0f} / {100 * r['random_pc_noadapt_sr']:.0f} / {100 * r['random_pc_sr']:.0f} "
-            f"({r['pairs']}) | {100 * r['random_pc_sr_solvable']:.1f} ({r['random_rrt_solvable']}) | "
-            f"{100 * r['tasks_rrt_connect_sr']:.0f} / {100 * r['tasks_pc_noadapt_sr']:.0f} / {100 * r['tasks_pc_sr']:.0f} "
-            f"({r['tasks']}) | {100 * r['tasks_pc_sr_solvable']:.1f} ({r['tasks_rrt_solvable']}) | "
-            f"{r['random_pc_median_ms']:.0f} / {r['tasks_pc_median_ms']:.0f} |")
+            f"({r['pairs']}) | {pct(r['random_pc_sr_solvable'])} ({r['random_rrt_solvable']}) | "
+            f"{pct(r['tasks_rrt_connect_sr'])} / {pct(r['tasks_pc_noadapt_sr'])} / {pct(r['tasks_pc_sr'])} "
+            f"({r['tasks']}) | {pct(r['tasks_pc_sr_solvable'])} ({r['tasks_rrt_solvable']}) | "
+            f"{r['random_pc_median_ms']:.0f} / {ms(r['tasks_pc_median_ms'])} |")
     lines += ["", f"RRT-Connect (OMPL) {args.time_limit:g} s per query; random pairs: seed 12345, never seen in training; "
               "every success verified by the exact Drake path check. Training: `pc-drake train CELL.yaml` with the "
               "settings in each manifest (the total: the roadmap's build, the data generation and the fitting, from the "
