@@ -11,7 +11,7 @@ the machine:
 
     python benchmarks/cells.py runs/cells/cell_0.yaml runs/cells/cell_1.yaml [--pairs 100]
 
-Writes ``benchmarks/results/cells.{md,json}``.
+Writes ``benchmarks/results/cells.{md,json}`` (merged: a cell's row replaces its older one).
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ def main() -> None:
     parser.add_argument("cells", nargs="+", help="cell scene files, each trained (its model beside it)")
     parser.add_argument("--pairs", type=int, default=100)
     parser.add_argument("--time-limit", type=float, default=5.0)
+    parser.add_argument("--out", default="cells", help="results file stem under benchmarks/results/ (default cells)")
     args = parser.parse_args()
     rows = []
     for path in args.cells:
@@ -83,7 +84,11 @@ def main() -> None:
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if not k.endswith("failed")}))
     RESULTS.mkdir(exist_ok=True)
-    write_json_atomic(RESULTS / "cells.json", rows, indent=2)
+    out = RESULTS / f"{args.out}.json"
+    previous = json.loads(out.read_text()) if out.is_file() else []
+    fresh = {(r["scene"], r.get("label")) for r in rows}  # rows of this run replace the same cell's older rows
+    rows = [r for r in previous if (r["scene"], r.get("label")) not in fresh] + rows
+    write_json_atomic(out, rows, indent=2)
     lines = ["# Random UR5 cells: scene file to trained planner", "",
              "| cell | training min (roadmap / data / total) | steps | final speed loss / trivial field's | "
              "random pairs: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable | "
@@ -109,7 +114,7 @@ def main() -> None:
               "every success verified by the exact Drake path check. Training: `pc-drake train CELL.yaml` with the "
               "settings in each manifest (the total: the roadmap's build, the data generation and the fitting, from the "
               "manifest). `python benchmarks/cells.py CELL.yaml ...`."]
-    write_text_atomic(RESULTS / "cells.md", "\n".join(lines) + "\n")
+    write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
