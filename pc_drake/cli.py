@@ -230,7 +230,8 @@ def _cmd_plan(args) -> int:
 
 @command("roadmap")
 def _cmd_roadmap(args) -> int:
-    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap, default_roadmap_path, save_roadmap
+    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap, save_roadmap
+    from pc_drake.paths import scene_models_dir
 
     scene = _scene(args)
     if args.nodes is not None and args.nodes < 2:
@@ -240,7 +241,7 @@ def _cmd_roadmap(args) -> int:
     config = RoadmapConfig(**({"nodes": args.nodes} if args.nodes else {}),
                            **({"max_nodes": args.max_nodes} if args.max_nodes else {}), minutes=args.minutes)
     roadmap = build_roadmap(scene, config)
-    path = save_roadmap(roadmap, args.out or default_roadmap_path(scene))
+    path = save_roadmap(roadmap, args.out or scene_models_dir(scene) / "roadmap.npz")
     info = roadmap.info
     unchecked = f" ({info['unchecked_edges']} not checked yet: the planner checks them when used)" if info[
         "unchecked_edges"] else ""

@@ -12,7 +12,7 @@ from pathlib import Path
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
 from pc_drake.errors import ConfigurationError
-from pc_drake.model.io import default_model_path, save_time_field
+from pc_drake.model.io import model_output_path, save_time_field
 from pc_drake.paths import scene_runs_dir
 from pc_drake.planning.evaluate import evaluate_planner, make_test_pairs
 from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
@@ -64,7 +64,7 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         settings["data"] = {**settings.get("data", {}), "source": source_name}
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or scene_runs_dir(scene) / method)
-    out_path = Path(out or default_model_path(scene, method))
+    out_path = Path(out or model_output_path(scene, method))
     roadmap, roadmap_info, anchors, directions = None, None, None, None
     if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
         config.anchor_weight = 0.0

@@ -276,7 +276,7 @@ def test_roadmap_bad_inputs_exit_2(capsys, argv, needle):
 def test_plan_with_a_roadmap_of_another_scene_version_exits_2(capsys, tmp_path):
     import shutil
 
-    from pc_drake.paths import MODELS_DIR
+    from pc_drake.paths import SHIPPED_MODELS_DIR as MODELS_DIR
 
     # a model copied beside a roadmap built for another scene: the planner refuses it in one line
     shutil.copy(MODELS_DIR / "se2_line_fixed" / "pc.pt", tmp_path / "pc.pt")

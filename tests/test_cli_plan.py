@@ -7,7 +7,7 @@ import pytest
 from conftest import colliding_and_free
 
 from pc_drake.cli import main
-from pc_drake.paths import MODELS_DIR
+from pc_drake.paths import SHIPPED_MODELS_DIR as MODELS_DIR
 
 pytestmark = pytest.mark.skipif(not (MODELS_DIR / "arm4_crafted" / "pc.pt").exists(), reason="no shipped arm4 model")
 

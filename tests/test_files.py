@@ -161,11 +161,11 @@ def test_a_changed_mesh_makes_the_shipped_model_stale(tmp_path, monkeypatch):
     """se2_triangle_fixed's robot is a mesh: scaling that mesh (scene file and SDFormat unchanged)
     changes the hash, and the shipped model refuses to load with the usual one-line error."""
     import pc_drake.scene.assets as assets
-    from pc_drake.paths import MODELS_DIR
+    from pc_drake.paths import SHIPPED_MODELS_DIR
 
     for folder in ("robots", "environments"):
-        shutil.copytree(MODELS_DIR / folder, tmp_path / folder)
-    monkeypatch.setattr(assets, "MODELS_DIR", tmp_path)
+        shutil.copytree(SHIPPED_MODELS_DIR / folder, tmp_path / folder)
+    monkeypatch.setattr(assets, "SHIPPED_MODELS_DIR", tmp_path)
     same = Scene.load("se2_triangle_fixed")
     load_time_field(default_model_path("se2_triangle_fixed", "pc"), scene=same)  # a copied, unchanged mesh loads
     mesh = tmp_path / "robots" / "se2_triangle.obj"
@@ -223,3 +223,22 @@ def test_atomic_writes_get_the_permissions_of_a_plain_open(tmp_path):
     (tmp_path / "b.json").write_text("{}")
     mode = lambda p: stat.S_IMODE(os.stat(p).st_mode)  # noqa: E731
     assert mode(tmp_path / "a.json") == mode(tmp_path / "b.json")
+
+
+def test_a_built_in_scene_reads_its_trained_file_from_the_data_home_then_the_shipped_models(tmp_path, monkeypatch):
+    """With a data home apart from the shipped models (``PC_DRAKE_HOME``, or an installed wheel), a
+    training writes there; loading prefers a file there and falls back to the shipped one."""
+    import pc_drake.paths as paths
+    from pc_drake.data.roadmap import default_roadmap_path
+    from pc_drake.model.io import model_output_path
+
+    monkeypatch.setattr(paths, "MODELS_DIR", tmp_path / "models")
+    shipped = paths.SHIPPED_MODELS_DIR / "arm4_crafted"
+    assert default_model_path("arm4_crafted", "pc") == shipped / "pc.pt"
+    assert default_roadmap_path("arm4_crafted") == paths.scene_model_file("arm4_crafted", "roadmap.npz")
+    assert model_output_path("arm4_crafted", "pc") == tmp_path / "models" / "arm4_crafted" / "pc.pt"
+    model_output_path("arm4_crafted", "pc").parent.mkdir(parents=True)
+    shutil.copy(shipped / "pc.pt", model_output_path("arm4_crafted", "pc"))
+    assert default_model_path("arm4_crafted", "pc") == tmp_path / "models" / "arm4_crafted" / "pc.pt"
+    # a file neither written nor shipped: the written path, for the caller's error message
+    assert default_model_path("arm4_crafted", "nope") == tmp_path / "models" / "arm4_crafted" / "nope.pt"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pc_drake.model.io import load_time_field
-from pc_drake.paths import MODELS_DIR
+from pc_drake.paths import SHIPPED_MODELS_DIR as MODELS_DIR
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 
 pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")

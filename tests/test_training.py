@@ -170,7 +170,7 @@ def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_m
 def test_a_user_scene_trains_into_its_own_folder(tmp_path, monkeypatch_module):
     """A scene file outside systems/ keeps its model, roadmap and run folder beside it, never in the
     package's models/ or runs/; the planner finds the model there by default."""
-    from pc_drake.paths import MODELS_DIR, REPO_ROOT, SYSTEMS_DIR
+    from pc_drake.paths import DATA_HOME, MODELS_DIR, SHIPPED_MODELS_DIR, SYSTEMS_DIR
     from pc_drake.pipeline import train
     from pc_drake.scene import Scene
 
@@ -182,7 +182,8 @@ def test_a_user_scene_trains_into_its_own_folder(tmp_path, monkeypatch_module):
     assert path == tmp_path / "models" / "my_cell" / "pc.pt" and path.is_file()
     assert (tmp_path / "models" / "my_cell" / "roadmap.npz").is_file()
     assert (tmp_path / "runs" / "my_cell" / "pc" / "checkpoint.pt").is_file()
-    assert not (MODELS_DIR / "my_cell").exists() and not (REPO_ROOT / "runs" / "my_cell").exists()
+    assert not (MODELS_DIR / "my_cell").exists() and not (SHIPPED_MODELS_DIR / "my_cell").exists()
+    assert not (DATA_HOME / "runs" / "my_cell").exists()
     planner = TimeFieldPlanner.load(scene)
     assert planner.router is not None and len(planner.router.roadmap) == 60
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from pc_drake.errors import ConfigurationError
 from pc_drake.files import write_json_atomic, write_text_atomic
-from pc_drake.paths import REPO_ROOT
+from pc_drake.paths import DATA_HOME, REPO_ROOT
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_COUNT, POSITIVE, check_fields
 
 __all__ = ["Suite", "SUITES_FILE", "load_suites", "run_suite"]
@@ -95,7 +95,7 @@ def run_suite(suite: Suite, *, scenes: list[str] | None = None, methods: list[st
     if bad:
         raise ConfigurationError(f"suite {suite.name!r} has no {', '.join(bad)} (scenes: {', '.join(suite.scenes)}; "
                                  f"methods: {', '.join(suite.methods)})")
-    root = Path(run_root) if run_root is not None else REPO_ROOT / "runs" / "suites" / suite.name
+    root = Path(run_root) if run_root is not None else DATA_HOME / "runs" / "suites" / suite.name
     written = []
     for scene in chosen_scenes:
         table = suite.table(scene)

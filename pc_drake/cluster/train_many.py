@@ -58,7 +58,7 @@ def plan_tasks(specs: list[str], methods: list[str], *, out_dir: str | None = No
 
     ``out_dir`` puts the models under ``OUT_DIR/<scene>/<method>.pt`` and ``runs_dir`` the run
     folders under ``RUNS_DIR/<scene>/<method>`` (default: where ``pc-drake train`` puts them)."""
-    from pc_drake.model.io import default_model_path
+    from pc_drake.model.io import model_output_path
     from pc_drake.paths import scene_runs_dir
     from pc_drake.scene import Scene
 
@@ -70,7 +70,7 @@ def plan_tasks(specs: list[str], methods: list[str], *, out_dir: str | None = No
             failed += [TaskOutcome(None, spec, m, False, error=first_line(exc)) for m in methods]
             continue
         for method in methods:
-            out = Path(out_dir) / scene.name / f"{method}.pt" if out_dir else default_model_path(scene, method)
+            out = Path(out_dir) / scene.name / f"{method}.pt" if out_dir else model_output_path(scene, method)
             run_dir = Path(runs_dir) / scene.name / method if runs_dir else scene_runs_dir(scene) / method
             tasks.append(TrainTask(scene.source, scene.name, method, str(Path(out).resolve()), str(run_dir.resolve()),
                                    dict(options or {})))

@@ -38,7 +38,7 @@ from tqdm.auto import tqdm
 
 from pc_drake.errors import ConfigurationError, PcDrakeError, first_line
 from pc_drake.files import atomic_path
-from pc_drake.paths import scene_models_dir
+from pc_drake.paths import scene_model_file
 from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, Rule, check_fields
 
 __all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
@@ -90,7 +90,7 @@ class RoadmapConfig:
 
 def default_roadmap_path(scene) -> Path:
     """``roadmap.npz`` in the models folder of a ``Scene`` or a built-in scene's name."""
-    return scene_models_dir(scene) / "roadmap.npz"
+    return scene_model_file(scene, "roadmap.npz")
 
 
 class Roadmap:

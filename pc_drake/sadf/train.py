@@ -25,7 +25,7 @@ from tqdm import tqdm
 from pc_drake.errors import CheckpointError, first_line
 from pc_drake.files import atomic_path, load_tensors, write_json_atomic
 from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, check_fields
-from pc_drake.paths import scene_models_dir
+from pc_drake.paths import scene_model_file, scene_models_dir
 from pc_drake.sadf.field import ArticulatedSADF
 from pc_drake.sadf.model import SADFConfig, SADFNet
 from pc_drake.sadf.shapes import farthest_points, link_shapes, random_primitive, sample_cloud
@@ -67,7 +67,7 @@ class SADFTrainConfig:
 
 def default_sadf_path(scene) -> Path:
     """``sadf.pt`` in the models folder of a ``Scene`` or a built-in scene's name."""
-    return scene_models_dir(scene) / "sadf.pt"
+    return scene_model_file(scene, "sadf.pt")
 
 
 def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: float) -> np.ndarray:
@@ -250,7 +250,7 @@ def train_sadf(scene, config: SADFTrainConfig | None = None, *, out: str | Path 
     field_ = ArticulatedSADF(scene, net, shapes)
     manifest["evaluation"] = evaluate_sadf(scene, field_, np.random.default_rng(config.seed + 99), n=config.eval_configs,
                                            influence=config.influence)
-    path = save_sadf(out or default_sadf_path(scene), net, shapes, manifest)
+    path = save_sadf(out or scene_models_dir(scene) / "sadf.pt", net, shapes, manifest)
     return path, manifest
 
 

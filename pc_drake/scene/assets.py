@@ -19,7 +19,7 @@ from pathlib import Path
 
 from pc_drake.errors import SceneError
 from pc_drake.files import atomic_path, write_text_atomic
-from pc_drake.paths import MODELS_DIR, cache_dir
+from pc_drake.paths import SHIPPED_MODELS_DIR, cache_dir
 
 __all__ = ["example_robot_data_root", "converted_example_robot_data", "configure_package_map", "original_asset",
            "example_robot_data_dirs"]
@@ -117,7 +117,7 @@ def configure_package_map(parser, *, example_robot_data: bool = True, robot_dirs
     """
     package_map = parser.package_map()
     if not package_map.Contains("pc_drake"):
-        package_map.Add("pc_drake", str(MODELS_DIR))
+        package_map.Add("pc_drake", str(SHIPPED_MODELS_DIR))
     for name, folder in (package_paths or {}).items():
         if not package_map.Contains(name):
             package_map.Add(name, str(folder))
