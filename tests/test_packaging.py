@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -55,8 +56,12 @@ def installed(tmp_path_factory):
     dependencies come from this interpreter's site-packages (a path entry: their own .pth hooks,
     this checkout's editable finder among them, are not run)."""
     root = tmp_path_factory.mktemp("wheel")
+    # built from a copy: an in-tree build would leave build/ here, and stale files in it would travel
+    source = root / "source"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(".git", ".venv", "runs", "build", "cache", "*.egg-info",
+                                                                "__pycache__", ".pytest_cache"))
     _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(root / "dist"),
-          str(REPO)])
+          str(source)])
     wheel = next((root / "dist").glob("pc_drake-*.whl"))
     env_dir = root / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
