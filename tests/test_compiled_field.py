@@ -9,7 +9,9 @@ import pytest
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner
 from pc_drake.planning.compiled_field import CompiledTimeField, available
-from pc_drake.planning.fast_field import NumpyTimeField, bidirectional_descent_numpy
+from pc_drake.planning.backends import NumpyBackend
+from pc_drake.planning.descent import bidirectional_descent
+from pc_drake.planning.fast_field import NumpyTimeField
 
 pytestmark = pytest.mark.skipif(not available(), reason="numba is not installed")
 
@@ -32,13 +34,13 @@ def test_values_and_gradients_match_the_numpy_field(activation, smooth, fourier,
 def test_descent_matches_the_numpy_descent(name, scene_by_name):
     scene = scene_by_name(name)
     planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))
-    numpy_field = planner.numpy_field
+    numpy_field = NumpyTimeField(planner.model)
     compiled = CompiledTimeField(numpy_field)
     rng = np.random.default_rng(1)
     xs, xg = rng.random((5, scene.dof)) - 0.5, rng.random((5, scene.dof)) - 0.5
     # 60 steps: round-off (1e-15 apart: BLAS and loops add in other orders) grows along a descent
     # that wanders in a local minimum, to 1e-9 after about 90 steps
-    a = bidirectional_descent_numpy(numpy_field, xs, xg, max_iters=60)
+    a = bidirectional_descent(NumpyBackend(numpy_field), xs, xg, max_iters=60)
     b = compiled.descend(xs, xg, alpha=0.02, tol=0.04, max_iters=60, patience=40)
     np.testing.assert_array_equal(a.iterations, b.iterations)
     np.testing.assert_array_equal(a.converged, b.converged)

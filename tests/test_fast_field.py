@@ -9,8 +9,9 @@ import torch
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+from pc_drake.planning.backends import NumpyBackend, TorchBackend
 from pc_drake.planning.descent import bidirectional_descent
-from pc_drake.planning.fast_field import NumpyTimeField, bidirectional_descent_numpy
+from pc_drake.planning.fast_field import NumpyTimeField
 
 
 @pytest.mark.parametrize("activation,smooth,fourier", [("elu", False, 8), ("softplus", True, 8), ("elu", True, 0)])
@@ -32,17 +33,19 @@ def test_value_and_gradients_match_autograd(activation, smooth, fourier):
     np.testing.assert_allclose(fast.tau(xs, xg), model.tau(a, b).detach().numpy(), rtol=1e-10)
 
 
-def test_descent_matches_the_torch_descent(arm4):
+def test_descent_on_the_numpy_field_matches_the_descent_on_torch_autograd(arm4):
     planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
     model = planner.model.double()
     fast = NumpyTimeField(model)
     rng = np.random.default_rng(1)
     xs, xg = rng.random((6, 4)) * 0.6 - 0.3, rng.random((6, 4)) * 0.6 - 0.3
-    a = bidirectional_descent_numpy(fast, xs, xg, max_iters=25)
-    b = bidirectional_descent(model, torch.tensor(xs), torch.tensor(xg), max_iters=25)
-    np.testing.assert_array_equal(a.iterations, b.iterations.numpy())
-    np.testing.assert_allclose(a.start_branch, b.start_branch.numpy(), atol=1e-9)  # 25 steps: no drift yet
-    np.testing.assert_allclose(a.goal_branch, b.goal_branch.numpy(), atol=1e-9)
+    a = bidirectional_descent(NumpyBackend(fast), xs, xg, max_iters=25)
+    b = bidirectional_descent(TorchBackend(model), torch.tensor(xs), torch.tensor(xg), max_iters=25)
+    np.testing.assert_array_equal(a.iterations, b.iterations)
+    np.testing.assert_allclose(a.start_branch, b.start_branch, atol=1e-9)  # 25 steps: no drift yet
+    np.testing.assert_allclose(a.goal_branch, b.goal_branch, atol=1e-9)
+    np.testing.assert_allclose(NumpyBackend(fast).travel_time(xs, xg), TorchBackend(model).travel_time(xs, xg),
+                               rtol=1e-10)
 
 
 def test_planner_backends_agree(arm4):
@@ -60,3 +63,25 @@ def test_planner_backends_agree(arm4):
             assert arm4.check_path(r.path).free
     with pytest.raises(ConfigurationError, match="backend"):
         TimeFieldPlanner.load(arm4, config=PlannerConfig(backend="cuda"))
+
+
+def test_the_planner_picks_its_backend_by_rows_and_model(arm4):
+    """``auto``: the compiled (or NumPy) backend for few rows on a CPU, torch for many; a field that
+    is not a ``TimeField`` has only its torch form, and asking for another is a one-line error."""
+    from pc_drake.planning.backends import BACKENDS
+    from pc_drake.planning.compiled_field import available
+
+    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
+    few = planner.backends.pick(1)
+    assert few.name == ("compiled" if available() else "numpy")
+    assert planner.backends.pick(planner.config.numpy_max_batch + 1).name == "torch"
+    assert set(BACKENDS) == {"torch", "numpy", "compiled"}
+
+    class Straight(torch.nn.Module):
+        def travel_time(self, xs, xg):
+            return torch.linalg.norm(xg - xs, dim=-1)
+
+    custom = TimeFieldPlanner(arm4, Straight(), PlannerConfig(adaptive=False))
+    assert custom.backends.pick(1).name == "torch"
+    with pytest.raises(ConfigurationError, match="needs a TimeField"):
+        TimeFieldPlanner(arm4, Straight(), PlannerConfig(backend="numpy")).backends.pick(1)

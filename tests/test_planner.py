@@ -27,12 +27,13 @@ def test_descent_on_straight_field_is_a_straight_line():
     res = bidirectional_descent(StraightField(), xs, xg, alpha=0.02, tol=0.03, max_iters=200)
     assert bool(res.converged.all())
     path = res.path(0)
-    direction = (xg[0] - xs[0]) / (xg[0] - xs[0]).norm()
+    xs, xg = xs.numpy().astype(float), xg.numpy().astype(float)
+    direction = (xg[0] - xs[0]) / np.linalg.norm(xg[0] - xs[0])
     offsets = path - xs[0]
     perpendicular = offsets - (offsets @ direction)[:, None] * direction
-    assert float(perpendicular.norm(dim=-1).max()) < 1e-5
+    assert float(np.linalg.norm(perpendicular, axis=1).max()) < 1e-5
     # both branches move alpha per iteration: about |s - g| / (2 alpha) iterations
-    expected = float((xg[0] - xs[0]).norm() - 0.03) / 0.04
+    expected = float(np.linalg.norm(xg[0] - xs[0]) - 0.03) / 0.04
     assert abs(int(res.iterations[0]) - expected) <= 2
     assert int(res.iterations[1]) <= 1  # already within tol after one step
 
@@ -45,7 +46,7 @@ def test_batched_descent_equals_loop():
     for b in range(6):
         single = bidirectional_descent(net, xs[b:b + 1], xg[b:b + 1], max_iters=40)
         assert int(single.iterations[0]) == int(batch.iterations[b])
-        assert torch.allclose(single.path(0), batch.path(b), atol=1e-5)
+        np.testing.assert_allclose(single.path(0), batch.path(b), atol=1e-5)
 
 
 def test_adaptive_replanning_escapes_where_plain_descent_collides(arm4):

@@ -6,9 +6,10 @@ bidirectional descent) both step along it, so it lives with the model.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
-__all__ = ["descent_velocities"]
+__all__ = ["descent_velocities", "TorchVelocities"]
 
 _EPS = 1e-12
 
@@ -31,3 +32,27 @@ def descent_velocities(field, xs: torch.Tensor, xg: torch.Tensor):
         return v / v.norm(dim=-1, keepdim=True).clamp_min(1.0)
 
     return T.detach(), velocity(gs), velocity(gg)
+
+
+class TorchVelocities:
+    """A torch time field's T and descent velocities on NumPy rows (float64 out), by autograd, in
+    the model's precision and on its device: the form the descent loop steps with."""
+
+    def __init__(self, model, device="cpu"):
+        self.model = model
+        self.device = torch.device(device)
+        first = next(iter(model.parameters()), None) if hasattr(model, "parameters") else None
+        self.dtype = first.dtype if first is not None else torch.float32
+
+    def _tensor(self, x) -> torch.Tensor:
+        if isinstance(x, torch.Tensor):
+            return x.detach().to(self.device, self.dtype)
+        return torch.as_tensor(np.asarray(x), dtype=self.dtype, device=self.device)
+
+    def travel_time(self, xs, xg) -> np.ndarray:
+        with torch.no_grad():
+            return self.model.travel_time(self._tensor(xs), self._tensor(xg)).cpu().numpy().astype(float)
+
+    def velocities(self, xs, xg) -> tuple[np.ndarray, np.ndarray]:
+        _, vs, vg = descent_velocities(self.model, self._tensor(xs), self._tensor(xg))
+        return vs.cpu().numpy().astype(float), vg.cpu().numpy().astype(float)

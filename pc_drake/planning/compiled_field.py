@@ -1,11 +1,11 @@
-"""The descent compiled with numba: ``NumpyTimeField``'s network and ``bidirectional_descent_numpy``'s
+"""The descent compiled with numba: ``NumpyTimeField``'s network and ``descent.bidirectional_descent``'s
 loop in one machine-code function, for the few rows of single-query planning.
 
 For one query the NumPy path spends most of each descent step dispatching ~100 small array
 operations; here the forward pass, the hand-written backward pass (the same as ``fast_field``'s),
 the velocity and the step are one loop with no Python in it. The weights are packed once per model
 (blocks of equal width stacked into 3-D arrays). Tested against ``NumpyTimeField`` and
-``bidirectional_descent_numpy`` (``tests/test_compiled_field.py``). numba is optional: without it
+``descent.bidirectional_descent`` (``tests/test_compiled_field.py``). numba is optional: without it
 (or for another network shape) the planner uses the NumPy path.
 """
 
@@ -204,7 +204,7 @@ def _velocity(grad):
 
 @_njit
 def _descend(xs, xg, params, kind, smooth, v_max, alpha, tol, max_iters, patience):
-    """``bidirectional_descent_numpy``, step for step."""
+    """``descent.bidirectional_descent``, step for step."""
     batch, dof = xs.shape
     s, g = xs.copy(), xg.copy()
     starts = np.empty((max_iters + 1, batch, dof))
@@ -285,10 +285,10 @@ class CompiledTimeField:
                                self.params, self.kind, self.smooth, self.v_max)
 
     def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
-        """``bidirectional_descent_numpy``'s ``NumpyDescentResult``."""
-        from pc_drake.planning.fast_field import NumpyDescentResult
+        """``descent.bidirectional_descent``'s ``DescentResult``, from one compiled loop."""
+        from pc_drake.planning.descent import DescentResult
 
         starts, goals, iterations, converged = _descend(
             np.ascontiguousarray(xs, dtype=float), np.ascontiguousarray(xg, dtype=float), self.params, self.kind,
             self.smooth, self.v_max, float(alpha), float(tol), int(max_iters), int(patience))
-        return NumpyDescentResult(starts, goals, iterations, converged)
+        return DescentResult(starts, goals, iterations, converged)

@@ -1,66 +1,74 @@
-"""Bidirectional gradient descent on a time field (pure batched tensor functions).
+"""Bidirectional gradient descent on a time field: one loop over a field backend.
 
 Each iteration moves the start branch and the goal branch towards each other along
 v = -grad T / |grad T|^2 (= S^2 (-grad T): steps of length alpha * S, slow near obstacles),
 normalized per row, clamped to the box [-0.5, 0.5]^dof; a query stops when its two
 branches are within ``tol``. The path is the start branch, then the reversed goal branch.
+
+The loop runs on NumPy float64 rows; the field comes in through ``velocities(s, g)`` of a backend
+(``pc_drake.planning.backends``: torch autograd, the hand-written NumPy network). The compiled
+backend runs this same loop as one numba function (``compiled_field``), tested step for step
+against it.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
+import numpy as np
 
-from pc_drake.model.velocity import descent_velocities
+from pc_drake.model.velocity import TorchVelocities, descent_velocities
 
 __all__ = ["descent_velocities", "bidirectional_descent", "DescentResult"]
+
 
 @dataclass
 class DescentResult:
     """Branches of a batch of descents.
 
     ``start_branch``/``goal_branch``: ``(K + 1, B, dof)`` positions per iteration (rows
-    frozen after they converge); ``iterations (B,)``: iterations used by each query;
-    ``converged (B,)``.
+    frozen after they stop); ``iterations (B,)``: iterations used by each query; ``converged (B,)``.
     """
 
-    start_branch: torch.Tensor
-    goal_branch: torch.Tensor
-    iterations: torch.Tensor
-    converged: torch.Tensor
+    start_branch: np.ndarray
+    goal_branch: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
 
-    def path(self, b: int) -> torch.Tensor:
+    def path(self, b: int) -> np.ndarray:
         """Waypoints ``(N, dof)`` of query ``b``: start branch + reversed goal branch."""
         k = int(self.iterations[b])
-        return torch.cat([self.start_branch[: k + 1, b], self.goal_branch[: k + 1, b].flip(0)], 0)
+        return np.concatenate([self.start_branch[: k + 1, b], self.goal_branch[: k + 1, b][::-1]], 0)
 
 
-@torch.no_grad()
-def bidirectional_descent(field, xs: torch.Tensor, xg: torch.Tensor, *, alpha: float = 0.02,
-                          tol: float = 0.04, max_iters: int = 300, patience: int = 40) -> DescentResult:
-    """Plan a batch of queries ``(B, dof)`` (normalized) by bidirectional descent on ``field``.
+def bidirectional_descent(field, xs, xg, *, alpha: float = 0.02, tol: float = 0.04, max_iters: int = 300,
+                          patience: int = 40) -> DescentResult:
+    """Plan a batch of queries ``(B, dof)`` (normalized) by bidirectional descent on ``field``: a
+    backend (anything with ``velocities(s, g)`` on NumPy rows) or a torch time field (its autograd
+    velocities, ``model.velocity.TorchVelocities``).
 
     A query whose gap |g - s| has not shrunk by ``alpha / 4`` for ``patience`` iterations is
     stuck in a local minimum and stops early (not converged).
     """
-    s, g = xs.clone(), xg.clone()
-    batch = s.shape[0]
-    iterations = torch.zeros(batch, dtype=torch.long, device=s.device)
-    gap = (g - s).norm(dim=-1)
+    if not hasattr(field, "velocities"):
+        field = TorchVelocities(field)
+    s, g = _rows(xs), _rows(xg)
+    batch = len(s)
+    iterations = np.zeros(batch, dtype=int)
+    gap = np.linalg.norm(g - s, axis=1)
     converged = gap < tol
-    best_gap, best_it = gap.clone(), torch.zeros(batch, dtype=torch.long, device=s.device)
-    starts, goals = [s.clone()], [g.clone()]
+    best_gap, best_it = gap.copy(), np.zeros(batch, dtype=int)
+    starts, goals = [s.copy()], [g.copy()]
     active = ~converged
     for it in range(1, max_iters + 1):
-        if not bool(active.any()):
+        if not active.any():
             break
-        idx = active.nonzero().squeeze(-1)
-        _, vs, vg = descent_velocities(field, s[idx], g[idx])
-        s[idx] = (s[idx] + alpha * vs).clamp(-0.5, 0.5)
-        g[idx] = (g[idx] + alpha * vg).clamp(-0.5, 0.5)
+        idx = np.nonzero(active)[0]
+        vs, vg = field.velocities(s[idx], g[idx])
+        s[idx] = np.clip(s[idx] + alpha * vs, -0.5, 0.5)
+        g[idx] = np.clip(g[idx] + alpha * vg, -0.5, 0.5)
         iterations[idx] = it
-        gap_now = (g[idx] - s[idx]).norm(dim=-1)
+        gap_now = np.linalg.norm(g[idx] - s[idx], axis=1)
         done = gap_now < tol
         converged[idx[done]] = True
         improved = gap_now < best_gap[idx] - 0.25 * alpha
@@ -68,6 +76,13 @@ def bidirectional_descent(field, xs: torch.Tensor, xg: torch.Tensor, *, alpha: f
         best_it[idx[improved]] = it
         stuck = (it - best_it[idx]) > patience
         active[idx[done | stuck]] = False
-        starts.append(s.clone())
-        goals.append(g.clone())
-    return DescentResult(torch.stack(starts), torch.stack(goals), iterations, converged)
+        starts.append(s.copy())
+        goals.append(g.copy())
+    return DescentResult(np.stack(starts), np.stack(goals), iterations, converged)
+
+
+def _rows(x) -> np.ndarray:
+    """A float64 copy of ``(B, dof)`` rows (a NumPy array or a tensor on any device)."""
+    if hasattr(x, "detach"):
+        x = x.detach().cpu().numpy()
+    return np.array(x, dtype=float)

@@ -5,17 +5,14 @@ A descent step needs T(s, g) and its gradients for a handful of rows; in torch t
 ~100 tiny kernels forward and backward whose dispatch overhead (several microseconds each)
 dwarfs the arithmetic. Here the same network is evaluated with NumPy, with s and g stacked
 through the encoder once, and the gradient written out layer by layer. It is tested against
-torch autograd (``tests/test_fast_field.py``); ``bidirectional_descent_numpy`` mirrors
-``descent.bidirectional_descent`` step for step.
+torch autograd (``tests/test_fast_field.py``); ``backends.NumpyBackend`` runs the descent on it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-__all__ = ["NumpyTimeField", "bidirectional_descent_numpy", "NumpyDescentResult"]
+__all__ = ["NumpyTimeField", "velocity"]
 
 _EPS = 1e-12
 
@@ -172,51 +169,8 @@ class NumpyTimeField:
         return tau, gx[:b], gx[b:]
 
 
-def _velocity(grad):
+def velocity(grad):
+    """The descent velocity ``-grad / |grad|^2`` per row, its norm capped at 1 (``model.velocity``)."""
     norm2 = np.maximum((grad * grad).sum(1, keepdims=True), _EPS)
     v = -grad / norm2
     return v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1.0)
-
-
-@dataclass
-class NumpyDescentResult:
-    start_branch: np.ndarray
-    goal_branch: np.ndarray
-    iterations: np.ndarray
-    converged: np.ndarray
-
-    def path(self, b: int) -> np.ndarray:
-        k = int(self.iterations[b])
-        return np.concatenate([self.start_branch[: k + 1, b], self.goal_branch[: k + 1, b][::-1]], 0)
-
-
-def bidirectional_descent_numpy(field: NumpyTimeField, xs, xg, *, alpha: float = 0.02, tol: float = 0.04,
-                                max_iters: int = 300, patience: int = 40) -> NumpyDescentResult:
-    """``descent.bidirectional_descent`` on a ``NumpyTimeField`` (same rules, float64)."""
-    s, g = np.array(xs, dtype=float), np.array(xg, dtype=float)
-    batch = len(s)
-    iterations = np.zeros(batch, dtype=int)
-    gap = np.linalg.norm(g - s, axis=1)
-    converged = gap < tol
-    best_gap, best_it = gap.copy(), np.zeros(batch, dtype=int)
-    starts, goals = [s.copy()], [g.copy()]
-    active = ~converged
-    for it in range(1, max_iters + 1):
-        if not active.any():
-            break
-        idx = np.nonzero(active)[0]
-        _, gs, gg = field.value_and_grad(s[idx], g[idx])
-        s[idx] = np.clip(s[idx] + alpha * _velocity(gs), -0.5, 0.5)
-        g[idx] = np.clip(g[idx] + alpha * _velocity(gg), -0.5, 0.5)
-        iterations[idx] = it
-        gap_now = np.linalg.norm(g[idx] - s[idx], axis=1)
-        done = gap_now < tol
-        converged[idx[done]] = True
-        improved = gap_now < best_gap[idx] - 0.25 * alpha
-        best_gap[idx[improved]] = gap_now[improved]
-        best_it[idx[improved]] = it
-        stuck = (it - best_it[idx]) > patience
-        active[idx[done | stuck]] = False
-        starts.append(s.copy())
-        goals.append(g.copy())
-    return NumpyDescentResult(np.stack(starts), np.stack(goals), iterations, converged)

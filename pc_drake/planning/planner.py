@@ -1,5 +1,8 @@
 """PC-Planner's planner: bidirectional descent on the learned time field + adaptive replanning.
 
+The descent runs over a field backend (``backends``: torch, NumPy or compiled); a failed descent
+goes to the ``replanning.AdaptiveReplanner`` (the paper's rounds, the roadmap tier, the global round).
+
 ``TimeFieldPlanner.load(scene)`` loads the shipped model of a scene; ``plan`` and
 ``plan_many`` return ``PlanResult`` records. Every reported success has passed the
 scene's exact Drake path check at the scene's ``path_resolution``; the collision oracle
@@ -17,12 +20,12 @@ import torch
 from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, load_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
+from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
-from pc_drake.planning.descent import bidirectional_descent
 from pc_drake.planning.oracle import CollisionOracle, ExactOracle, first_collisions
+from pc_drake.planning.replanning import AdaptiveReplanner
 from pc_drake.planning.result import STAGES, Failure, PlanResult
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
-from pc_drake.planning.seeding import query_rng
 
 __all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
@@ -50,52 +53,18 @@ class TimeFieldPlanner:
         self.oracle = oracle or ExactOracle(scene)
         self.manifest = manifest or {}
         self.device = torch.device(device)
-        self._numpy_field = None
-        self._compiled_field = None
+        self.backends = FieldBackends(self.model, self.config, self.device)
         if roadmap is not None and roadmap.scene_hash != scene.hash:
             raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "
                                f"!= {scene.hash} of {scene.name!r})")
-        self.router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
-                       if roadmap is not None and self.config.roadmap else None)
-
-    def _use_numpy(self, rows: int) -> bool:
-        from pc_drake.model.time_field import TimeField
-
-        c = self.config
-        if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
-            if c.backend in ("numpy", "compiled"):
-                raise ConfigurationError(f"backend {c.backend!r} needs a TimeField model")
-            return False
-        if c.backend in ("numpy", "compiled"):
-            return True
-        return c.backend == "auto" and self.device.type == "cpu" and rows <= c.numpy_max_batch
+        router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
+                  if roadmap is not None and self.config.roadmap else None)
+        self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend, self.travel_time)
 
     @property
-    def numpy_field(self):
-        """The model as a ``fast_field.NumpyTimeField`` (built on first use)."""
-        if self._numpy_field is None:
-            from pc_drake.planning.fast_field import NumpyTimeField
-
-            self._numpy_field = NumpyTimeField(self.model)
-        return self._numpy_field
-
-    @property
-    def compiled_field(self):
-        """The model as a ``compiled_field.CompiledTimeField``, or None without numba (or when the
-        backend is 'numpy')."""
-        if self._compiled_field is None and self.config.backend in ("auto", "compiled"):
-            import pc_drake.planning.compiled_field as compiled_field  # numba loads only when needed
-
-            if compiled_field.available():
-                if not compiled_field.compiled_before():
-                    import sys
-
-                    print("pc_drake: compiling the planner's descent with numba (once on this machine, about 20 s; "
-                          "cached for later runs)", file=sys.stderr, flush=True)
-                self._compiled_field = compiled_field.CompiledTimeField(self.numpy_field)
-            elif self.config.backend == "compiled":
-                raise ConfigurationError("backend 'compiled' needs numba (pip install numba)")
-        return self._compiled_field
+    def router(self) -> RoadmapRouter | None:
+        """The roadmap tier (None without a roadmap)."""
+        return self.replanner.router
 
     @classmethod
     def load(cls, scene, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
@@ -123,45 +92,26 @@ class TimeFieldPlanner:
                    roadmap=roadmap if wanted else None)
 
     # ------------------------------------------------------------ helpers
-    def _tensor(self, x: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(x, dtype=np.float32), device=self.device)
-
     def travel_time(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray:
         """T(s, g) for normalized ``(B, dof)`` arrays."""
-        if self._use_numpy(len(xs)):
-            return self.numpy_field.travel_time(np.asarray(xs, float), np.asarray(xg, float))
-        with torch.no_grad():
-            return self.model.travel_time(self._tensor(xs), self._tensor(xg)).cpu().numpy()
+        return self.backends.pick(len(xs)).travel_time(xs, xg)
 
     def _paths_free(self, paths_q: list[np.ndarray]) -> np.ndarray:
         """The exact verdict on each path (radians), coarse to fine: a colliding one stops early."""
         return np.asarray(self.scene.paths_free(paths_q), dtype=bool)
 
     def _descend(self, xs: np.ndarray, xg: np.ndarray):
+        """Batched descent on the backend for this many rows: (paths with the exact end points,
+        iterations, converged)."""
         c = self.config
-        if self._use_numpy(len(xs)):
-            from pc_drake.planning.fast_field import bidirectional_descent_numpy
-
-            compiled = self.compiled_field
-            if compiled is not None:
-                res = compiled.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
-            else:
-                res = bidirectional_descent_numpy(self.numpy_field, xs, xg, alpha=c.alpha, tol=c.tol,
-                                                  max_iters=c.max_iters, patience=c.patience)
-            paths = []
-            for b in range(len(xs)):
-                p = res.path(b)
-                p[0], p[-1] = xs[b], xg[b]
-                paths.append(p)
-            return paths, res.iterations, res.converged
-        res = bidirectional_descent(self.model, self._tensor(xs), self._tensor(xg), alpha=c.alpha, tol=c.tol,
-                                    max_iters=c.max_iters, patience=c.patience)
+        res = self.backends.pick(len(xs)).descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters,
+                                                  patience=c.patience)
         paths = []
         for b in range(len(xs)):
-            p = res.path(b).cpu().numpy().astype(float)
-            p[0], p[-1] = xs[b], xg[b]  # exact endpoints (float32 round-off)
+            p = res.path(b)
+            p[0], p[-1] = xs[b], xg[b]  # exact end points (float32 round-off of the torch backend)
             paths.append(p)
-        return paths, res.iterations.cpu().numpy(), res.converged.cpu().numpy()
+        return paths, res.iterations, res.converged
 
     # --------------------------------------------------------------- API
     def plan(self, q_start, q_goal) -> PlanResult:
@@ -227,8 +177,8 @@ class TimeFieldPlanner:
                 if not success and self.config.adaptive:
                     replanned = True
                     t_replan = time.perf_counter()
-                    detour, tier = self._adaptive(xs[k], xg[k], path, int(first[m]), int(last[m]),
-                                                  stalled=not conv[m])
+                    detour, tier = self.replanner.replan(xs[k], xg[k], path, int(first[m]), int(last[m]),
+                                                         stalled=not conv[m])
                     replan_s[i] = time.perf_counter() - t_replan
                     if detour is None:
                         reason += "; adaptive replanning found no valid detour"
@@ -252,110 +202,3 @@ class TimeFieldPlanner:
             r.check_time_s = check_s / n
             r.replan_time_s = float(replan)
         return results  # type: ignore[return-value]
-
-    # ---------------------------------------------------------- adaptive
-    def _adaptive(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int,
-                  last: int, stalled: bool = False) -> tuple[np.ndarray | None, str]:
-        """Replanning for one failed path (normalized units): the paper's rounds, then the roadmap
-        route (or, without a roadmap, the global round). Returns (detour or None, its ``STAGES`` name).
-
-        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free);
-        ``stalled``: the descent stopped before its branches met.
-
-        A collision-free waypoint next to the collision bounds the free prefix (start side)
-        and the free suffix (goal side); around a random waypoint of those, candidates are
-        drawn in a hypersphere (uniform random directions); s -> c and c -> g are planned
-        in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
-        radius grows round by round until a valid detour is found.
-        """
-        c = self.config
-        limit = c.adaptive_time_limit
-        started = time.perf_counter()
-        # seeded by the query, so that an answer never depends on the queries planned before it (nor
-        # on the process or cluster worker); the global round has its own stream, so that the paper's
-        # rounds draw the same candidates with or without it
-        rng, global_rng = query_rng(c.seed, xs, xg), query_rng(c.seed, xs, xg, 1)
-
-        def out_of_time() -> bool:
-            return limit is not None and time.perf_counter() - started > limit
-
-        routed = False  # the roadmap was asked (and had no verified route)
-        first_tier = (stalled and c.roadmap_first) or c.roadmap_before_rounds
-        if first_tier and self.router is not None and not out_of_time():
-            detour, routed = self._route(xs, xg), True
-            if detour is not None:
-                return detour, "roadmap"
-        if first < 0:  # free but the descent stalled: detour near the joining gap
-            first = last = len(path) - 2
-        # waypoints up to the colliding segment are free; after it, the segment's own end
-        # point may be the colliding sample, so the free suffix starts one further
-        prefix = path[: max(1, first + 1)]
-        suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
-        dof = len(xs)
-        for count, radius in c.rounds:
-            if out_of_time():
-                return None, ""
-            centres = []
-            for _ in range(int(count)):
-                side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
-                centres.append(side[rng.integers(len(side))])
-            centres = np.asarray(centres)
-            d = rng.normal(size=(len(centres), dof))
-            d /= np.linalg.norm(d, axis=1, keepdims=True)
-            cand = np.clip(centres + d * rng.random((len(centres), 1)) * radius, -0.5, 0.5)
-            detour = self._through_candidates(xs, xg, cand[self.oracle.configs_free(cand)])
-            if detour is not None:
-                return detour, "adaptive"
-        if out_of_time():
-            return None, ""
-        if self.router is not None and not routed:
-            detour = self._route(xs, xg)
-            if detour is not None:
-                return detour, "roadmap"
-        # the global round: without a roadmap, or as its backstop when the start or the goal found no
-        # free attachment (not when the roadmap puts them in different components)
-        backstop = self.router is None or self.router.last_failure == "attach"
-        if c.global_candidates > 0 and backstop and not out_of_time():
-            cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
-            cand = cand[self.oracle.configs_free(cand)]
-            if len(cand):
-                cost = self._detour_cost(xs, xg, cand)
-                best = np.argsort(cost)[: max(1, int(c.global_descents))]
-                return self._through_candidates(xs, xg, cand[best], cost[best]), "global"
-        return None, ""
-
-    def _route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
-        """The roadmap route, only when the whole path passes the exact check (else None)."""
-        detour = self.router.route(xs, xg)
-        if detour is None or not self.scene.check_path(self.scene.from_normalized(detour)).free:
-            return None
-        return detour
-
-    def _detour_cost(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray:
-        """T(s, c) + T(c, g) for each candidate ``c``."""
-        m = len(cand)
-        return self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
-
-    def _through_candidates(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray,
-                            cost: np.ndarray | None = None) -> np.ndarray | None:
-        """Plan s -> c and c -> g for free candidates ``cand`` in one batch; the valid detour
-        through the candidate with the smallest T(s, c) + T(c, g) (``cost``, computed here if
-        not given), or None."""
-        m = len(cand)
-        if m == 0:
-            return None
-        starts = np.concatenate([np.repeat(xs[None], m, 0), cand])
-        goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
-        legs, _, conv = self._descend(starts, goals)
-        usable = (conv[:m] & conv[m:]) | self.config.accept_stalled
-        if cost is None:
-            cost = self._detour_cost(xs, xg, cand)
-        # Check in order of cost and stop at the first valid one (the same choice as checking
-        # all, with far fewer exact path checks).
-        for j in np.argsort(np.where(usable, cost, np.inf)):
-            if not usable[j]:
-                break
-            detour = np.concatenate([legs[j], legs[m + j][1:]])
-            if self.oracle.paths_free([detour])[0]:
-                return detour
-        return None

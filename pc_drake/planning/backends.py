@@ -1,0 +1,122 @@
+"""Field backends: one interface to a time field for the descent and the planner.
+
+A backend answers ``travel_time(xs, xg)`` and ``velocities(xs, xg)`` on normalized NumPy rows and
+``descend(...)`` (the descent loop of ``planning.descent`` over its own velocities; the compiled
+backend runs that loop as one numba function). Three kinds (``BACKENDS``):
+
+- ``torch``: the model itself, gradients by autograd (any device; the form a custom field has);
+- ``numpy``: ``fast_field.NumpyTimeField``, the network and its backward pass written in NumPy,
+  faster than torch for the few rows of single queries;
+- ``compiled``: ``compiled_field.CompiledTimeField``, that network and the loop compiled with numba.
+
+``FieldBackends`` builds each on first use and picks one per call (``PlannerConfig.backend``).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import torch
+
+from pc_drake.errors import ConfigurationError
+from pc_drake.model.velocity import TorchVelocities
+from pc_drake.planning.descent import bidirectional_descent
+
+__all__ = ["TorchBackend", "NumpyBackend", "CompiledBackend", "BACKENDS", "FieldBackends"]
+
+
+class _Loop:
+    """``descend`` through ``planning.descent.bidirectional_descent`` on the backend's velocities."""
+
+    def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
+        return bidirectional_descent(self, xs, xg, alpha=alpha, tol=tol, max_iters=max_iters, patience=patience)
+
+
+class TorchBackend(TorchVelocities, _Loop):
+    """A torch time field (``travel_time(xs, xg)`` on tensors), gradients by autograd."""
+
+    name = "torch"
+
+
+class NumpyBackend(_Loop):
+    """A ``TimeField`` as ``fast_field.NumpyTimeField`` (float64)."""
+
+    name = "numpy"
+
+    def __init__(self, model):
+        from pc_drake.planning.fast_field import NumpyTimeField
+
+        self.field = model if isinstance(model, NumpyTimeField) else NumpyTimeField(model)
+
+    def travel_time(self, xs, xg) -> np.ndarray:
+        return self.field.travel_time(np.asarray(xs, float), np.asarray(xg, float))
+
+    def velocities(self, xs, xg) -> tuple[np.ndarray, np.ndarray]:
+        from pc_drake.planning.fast_field import velocity
+
+        _, gs, gg = self.field.value_and_grad(xs, xg)
+        return velocity(gs), velocity(gg)
+
+
+class CompiledBackend(NumpyBackend):
+    """``NumpyBackend`` whose descent loop is compiled with numba (``compiled_field``)."""
+
+    name = "compiled"
+
+    def __init__(self, model):
+        import pc_drake.planning.compiled_field as compiled_field  # numba loads only when needed
+
+        super().__init__(model)
+        if not compiled_field.compiled_before():
+            print("pc_drake: compiling the planner's descent with numba (once on this machine, about 20 s; "
+                  "cached for later runs)", file=sys.stderr, flush=True)
+        self.compiled = compiled_field.CompiledTimeField(self.field)
+
+    def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
+        return self.compiled.descend(xs, xg, alpha=alpha, tol=tol, max_iters=max_iters, patience=patience)
+
+
+BACKENDS = {b.name: b for b in (TorchBackend, NumpyBackend, CompiledBackend)}
+
+
+class FieldBackends:
+    """The backends of one model, built on first use; ``pick(rows)`` chooses by ``PlannerConfig``:
+    ``auto`` takes the compiled backend (or NumPy without numba) on a CPU for up to
+    ``numpy_max_batch`` rows and torch otherwise; a named backend is always used."""
+
+    def __init__(self, model, config, device="cpu"):
+        self.model, self.config, self.device = model, config, torch.device(device)
+        self._built: dict[str, object] = {}
+
+    def _get(self, name: str):
+        if name not in self._built:
+            if name == "torch":
+                self._built[name] = TorchBackend(self.model, self.device)
+            elif name == "numpy":
+                self._built[name] = NumpyBackend(self.model)
+            else:  # the compiled backend shares the NumPy backend's network
+                self._built[name] = BACKENDS[name](self._get("numpy").field)
+        return self._built[name]
+
+    def pick(self, rows: int):
+        from pc_drake.model.time_field import TimeField
+
+        wanted = self.config.backend
+        if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
+            if wanted in ("numpy", "compiled"):
+                raise ConfigurationError(f"backend {wanted!r} needs a TimeField model")
+            return self._get("torch")
+        if wanted == "auto":
+            if self.device.type != "cpu" or rows > self.config.numpy_max_batch:
+                return self._get("torch")
+            wanted = "compiled" if _numba_available() else "numpy"
+        elif wanted == "compiled" and not _numba_available():
+            raise ConfigurationError("backend 'compiled' needs numba (pip install numba)")
+        return self._get(wanted)
+
+
+def _numba_available() -> bool:
+    import pc_drake.planning.compiled_field as compiled_field  # numba loads only when asked for
+
+    return compiled_field.available()

@@ -1,0 +1,150 @@
+"""Adaptive replanning: what the planner does when a descent fails.
+
+Tiers, in order (``PlannerConfig``): a descent that stalled goes to the roadmap route first
+(``roadmap_first``); then the paper's rounds of hypersphere candidates around the collision, each
+candidate joined by two descents; then the route through the scene's roadmap
+(``roadmap_route.RoadmapRouter``), or without one the global round (uniform candidates ranked by
+T(s, c) + T(c, g)). A detour is returned only when the replanner's collision oracle passes it; the
+planner then applies the exact check to whatever an approximate oracle accepted.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from pc_drake.planning.config import PlannerConfig
+from pc_drake.planning.oracle import CollisionOracle
+from pc_drake.planning.roadmap_route import RoadmapRouter
+from pc_drake.planning.seeding import query_rng
+
+__all__ = ["AdaptiveReplanner"]
+
+Descend = Callable[[np.ndarray, np.ndarray], tuple[list, np.ndarray, np.ndarray]]
+TravelTime = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class AdaptiveReplanner:
+    """Replans one failed query (normalized units) with the planner's descent and field.
+
+    Args:
+        scene: the ``Scene`` (its exact check verifies roadmap routes).
+        config: the planner's ``PlannerConfig``.
+        oracle: the collision oracle for candidates and detours.
+        router: the roadmap tier (None: no roadmap; the global round takes its place).
+        descend: batched descent ``(xs, xg) -> (paths, iterations, converged)``.
+        travel_time: the field's T for ``(B, dof)`` rows.
+    """
+
+    def __init__(self, scene, config: PlannerConfig, oracle: CollisionOracle, router: RoadmapRouter | None,
+                 descend: Descend, travel_time: TravelTime):
+        self.scene, self.config, self.oracle, self.router = scene, config, oracle, router
+        self.descend, self.travel_time = descend, travel_time
+
+    def replan(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int,
+               last: int, stalled: bool = False) -> tuple[np.ndarray | None, str]:
+        """Replanning for one failed path (normalized units): the paper's rounds, then the roadmap
+        route (or, without a roadmap, the global round). Returns (detour or None, its ``STAGES`` name).
+
+        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free);
+        ``stalled``: the descent stopped before its branches met.
+
+        A collision-free waypoint next to the collision bounds the free prefix (start side)
+        and the free suffix (goal side); around a random waypoint of those, candidates are
+        drawn in a hypersphere (uniform random directions); s -> c and c -> g are planned
+        in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
+        radius grows round by round until a valid detour is found.
+        """
+        c = self.config
+        limit = c.adaptive_time_limit
+        started = time.perf_counter()
+        # seeded by the query, so that an answer never depends on the queries planned before it (nor
+        # on the process or cluster worker); the global round has its own stream, so that the paper's
+        # rounds draw the same candidates with or without it
+        rng, global_rng = query_rng(c.seed, xs, xg), query_rng(c.seed, xs, xg, 1)
+
+        def out_of_time() -> bool:
+            return limit is not None and time.perf_counter() - started > limit
+
+        routed = False  # the roadmap was asked (and had no verified route)
+        first_tier = (stalled and c.roadmap_first) or c.roadmap_before_rounds
+        if first_tier and self.router is not None and not out_of_time():
+            detour, routed = self._route(xs, xg), True
+            if detour is not None:
+                return detour, "roadmap"
+        if first < 0:  # free but the descent stalled: detour near the joining gap
+            first = last = len(path) - 2
+        # waypoints up to the colliding segment are free; after it, the segment's own end
+        # point may be the colliding sample, so the free suffix starts one further
+        prefix = path[: max(1, first + 1)]
+        suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
+        dof = len(xs)
+        for count, radius in c.rounds:
+            if out_of_time():
+                return None, ""
+            centres = []
+            for _ in range(int(count)):
+                side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
+                centres.append(side[rng.integers(len(side))])
+            centres = np.asarray(centres)
+            d = rng.normal(size=(len(centres), dof))
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            cand = np.clip(centres + d * rng.random((len(centres), 1)) * radius, -0.5, 0.5)
+            detour = self._through_candidates(xs, xg, cand[self.oracle.configs_free(cand)])
+            if detour is not None:
+                return detour, "adaptive"
+        if out_of_time():
+            return None, ""
+        if self.router is not None and not routed:
+            detour = self._route(xs, xg)
+            if detour is not None:
+                return detour, "roadmap"
+        # the global round: without a roadmap, or as its backstop when the start or the goal found no
+        # free attachment (not when the roadmap puts them in different components)
+        backstop = self.router is None or self.router.last_failure == "attach"
+        if c.global_candidates > 0 and backstop and not out_of_time():
+            cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
+            cand = cand[self.oracle.configs_free(cand)]
+            if len(cand):
+                cost = self._detour_cost(xs, xg, cand)
+                best = np.argsort(cost)[: max(1, int(c.global_descents))]
+                return self._through_candidates(xs, xg, cand[best], cost[best]), "global"
+        return None, ""
+
+    def _route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
+        """The roadmap route, only when the whole path passes the exact check (else None)."""
+        detour = self.router.route(xs, xg)
+        if detour is None or not self.scene.check_path(self.scene.from_normalized(detour)).free:
+            return None
+        return detour
+
+    def _detour_cost(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """T(s, c) + T(c, g) for each candidate ``c``."""
+        m = len(cand)
+        return self.travel_time(xs[None].repeat(m, 0), cand) + self.travel_time(cand, xg[None].repeat(m, 0))
+
+    def _through_candidates(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray,
+                            cost: np.ndarray | None = None) -> np.ndarray | None:
+        """Plan s -> c and c -> g for free candidates ``cand`` in one batch; the valid detour
+        through the candidate with the smallest T(s, c) + T(c, g) (``cost``, computed here if
+        not given), or None."""
+        m = len(cand)
+        if m == 0:
+            return None
+        starts = np.concatenate([np.repeat(xs[None], m, 0), cand])
+        goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
+        legs, _, conv = self.descend(starts, goals)
+        usable = (conv[:m] & conv[m:]) | self.config.accept_stalled
+        if cost is None:
+            cost = self._detour_cost(xs, xg, cand)
+        # Check in order of cost and stop at the first valid one (the same choice as checking
+        # all, with far fewer exact path checks).
+        for j in np.argsort(np.where(usable, cost, np.inf)):
+            if not usable[j]:
+                break
+            detour = np.concatenate([legs[j], legs[m + j][1:]])
+            if self.oracle.paths_free([detour])[0]:
+                return detour
+        return None
