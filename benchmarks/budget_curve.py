@@ -44,6 +44,9 @@ def shipped_recipe(scene_name: str, anchors: bool) -> dict:
     settings = json.loads(default_model_path(scene_name, "pc").with_suffix(".json").read_text())["settings"]
     recipe = {k: settings[k] for k in RECIPE_KEYS if k in settings}
     recipe["model"] = {k: v for k, v in recipe["model"].items() if k != "dof"}
+    # the budget binds, not the recipe's step cap (20,000 for the 2D maps: an 80-minute budget would
+    # otherwise stop at that cap after about 40 minutes)
+    recipe["steps"] = 10_000_000
     recipe["anchor_weight"] = 0.5 if anchors else 0.0
     recipe["build_roadmap"] = anchors  # the paper's recipe spends nothing on a roadmap (the planner uses the shipped one)
     return recipe
