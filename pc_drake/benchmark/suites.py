@@ -87,7 +87,8 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
 def run_suite(suite: Suite, *, scenes: list[str] | None = None, methods: list[str] | None = None,
               progress: bool = True, run_root: str | Path | None = None) -> list[Path]:
     """Run ``suite`` (or only ``scenes`` / ``methods`` of it); returns the tables written (.json)."""
-    from pc_drake.benchmark.harness import plot_results, run_benchmark, to_markdown
+    from pc_drake.benchmark.harness import run_benchmark
+    from pc_drake.benchmark.tables import plot_results, to_markdown
 
     chosen_scenes = scenes or suite.scenes
     chosen_methods = methods or suite.methods
