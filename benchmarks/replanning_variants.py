@@ -26,6 +26,7 @@ Results: ``benchmarks/results/replanning_variants.{md,json}`` (rows merged by sc
 
     OMP_NUM_THREADS=1 python benchmarks/replanning_variants.py se2_line_cluttered --pairs 200
     python benchmarks/replanning_variants.py se2_house_piano --model anchors=runs/anchors/se2_house_piano/pc.pt
+    python benchmarks/replanning_variants.py --render --out directions_probe    # OUT.md again from OUT.json
 """
 
 from __future__ import annotations
@@ -86,16 +87,51 @@ def run_variant(scene, name: str, pairs, n: int, model: tuple[str, str | None] =
             "date": time.strftime("%Y-%m-%d %H:%M"), "git_commit": git_commit()}
 
 
+def report(out: Path, rows: dict, *, quiet: bool = True) -> None:
+    """``out.md`` from the rows (keyed by scene, model, variant) and ``out.json`` with them."""
+    rows = {k: r for k, r in rows.items() if r["variant"] in VARIANTS}  # rows of retired variants go
+    lines = ["| scene | model | variant | pairs | SR % | CSR % | solved by " + " / ".join(STAGES) + " | "
+             "length | time median / mean / p95 (ms) | commit |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rows.values(), key=lambda r: (r["scene"], r.get("model", "shipped"), list(VARIANTS).index(r["variant"]))):
+        csr = "-" if r["csr"] is None else f"{100 * r['csr']:.1f}"
+        length = "-" if r["length_mean"] is None else f"{r['length_mean']:.3g}"
+        st = r.get("stages")
+        st = " / ".join(str(st.get(k, 0)) for k in STAGES) if st else "-"
+        lines.append(f"| {r['scene']} | {r.get('model', 'shipped')} | {r['variant']} | {r['pairs']} | "
+                     f"{100 * r['sr']:.1f} | {csr} | {st} | {length} | "
+                     f"{r['time_median_ms']:.0f} / {r['time_mean_ms']:.0f} / {r['time_p95_ms']:.0f} | "
+                     f"{r['git_commit']} |")
+    lines += ["", "Same pairs for every variant of a scene (the first N of the 1,000-pair benchmark set, "
+              "seed 12345); every success verified by the exact Drake path check; one torch thread. "
+              "Variants: " + "; ".join(f"{k} = {v or 'the default planner'}" for k, v in VARIANTS.items()
+                                       if any(r["variant"] == k for r in rows.values())) + "."]
+    write_report(out, lines, list(rows.values()), quiet=quiet)
+
+
+def _stored(out: Path) -> dict:
+    path = out.with_suffix(".json")
+    return {(r["scene"], r.get("model", "shipped"), r["variant"]): r
+            for r in (json.loads(path.read_text())["rows"] if path.is_file() else [])}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("scenes", nargs="+")
+    parser.add_argument("scenes", nargs="*")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     parser.add_argument("--pairs", type=int, default=200, help="the first N of the 1,000-pair set")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--model", metavar="LABEL=PATH", help="plan with this model file instead of the shipped one")
     parser.add_argument("--out", default=OUT.name, help="results file stem under benchmarks/results/ "
                         "(default replanning_variants)")
+    parser.add_argument("--render", action="store_true", help="only rewrite OUT.md from the rows of OUT.json")
     args = parser.parse_args()
+    out = OUT.with_name(args.out)
+    if args.render:
+        report(out, _stored(out))
+        return
+    if not args.scenes:
+        parser.error("name at least one scene (or --render)")
     model = tuple(args.model.split("=", 1)) if args.model else ("shipped", None)
     torch.set_num_threads(args.threads)
     mine: dict = {}  # this run's rows win over the file's; the file's others are kept (another copy's)
@@ -104,30 +140,9 @@ def main() -> None:
         pairs = make_test_pairs(scene, 1000, seed=12345)
         for name in args.variants:
             mine[(scene_name, model[0], name)] = run_variant(scene, name, pairs, args.pairs, model)
-            out = OUT.with_name(args.out)
-            path = out.with_suffix(".json")
-            rows = {(r["scene"], r.get("model", "shipped"), r["variant"]): r
-                    for r in (json.loads(path.read_text())["rows"] if path.is_file() else [])}
+            rows = _stored(out)
             rows.update(mine)
-            rows = {k: r for k, r in rows.items() if r["variant"] in VARIANTS}  # rows of retired variants go
-            lines = ["| scene | model | variant | pairs | SR % | CSR % | solved by descent / adaptive / global / roadmap | "
-                     "length | time median / mean / p95 (ms) | commit |",
-                     "|---|---|---|---|---|---|---|---|---|---|"]
-            for r in sorted(rows.values(), key=lambda r: (r["scene"], r.get("model", "shipped"),
-                                                          list(VARIANTS).index(r["variant"]))):
-                csr = "-" if r["csr"] is None else f"{100 * r['csr']:.1f}"
-                length = "-" if r["length_mean"] is None else f"{r['length_mean']:.3g}"
-                st = r.get("stages")
-                st = " / ".join(str(st.get(k, 0)) for k in STAGES) if st else "-"
-                lines.append(f"| {r['scene']} | {r.get('model', 'shipped')} | {r['variant']} | {r['pairs']} | "
-                             f"{100 * r['sr']:.1f} | {csr} | {st} | {length} | "
-                             f"{r['time_median_ms']:.0f} / {r['time_mean_ms']:.0f} / {r['time_p95_ms']:.0f} | "
-                             f"{r['git_commit']} |")
-            lines += ["", "Same pairs for every variant of a scene (the first N of the 1,000-pair benchmark set, "
-                      "seed 12345); every success verified by the exact Drake path check; one torch thread. "
-                      "Variants: " + "; ".join(f"{k} = {v or 'shipped default'}" for k, v in VARIANTS.items()) + "."]
-            last = scene_name == args.scenes[-1] and name == args.variants[-1]
-            write_report(out, lines, list(rows.values()), quiet=not last)
+            report(out, rows, quiet=not (scene_name == args.scenes[-1] and name == args.variants[-1]))
 
 
 if __name__ == "__main__":

@@ -3,13 +3,15 @@ suites of ``benchmarks/suites.yaml``: ``rigid`` (every method but RRT* on 100 pa
 ``rigid_rrtstar`` (RRT* on the first 20 of them beside every other method) and ``rigid1000``
 (RRT-Connect and the neural planners on 1,000 pairs), run by ``pc-drake bench-suite NAME``.
 
-    python benchmarks/rigid_summary.py > benchmarks/results/rigid/summary.md
+    python benchmarks/rigid_summary.py    # benchmarks/results/rigid/summary.{md,json}
 """
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+
+from pc_drake.benchmark.report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results" / "rigid"
@@ -29,10 +31,13 @@ def load(path: Path):
 
 
 def main() -> int:
-    print("| scene | dof | training (min, steps) | pc SR / CSR % (100 pairs) | pc, no adaptive | plain descent SR / CSR % "
+    lines: list[str] = []
+    rows: list[dict] = []
+    emit = lines.append
+    emit("| scene | dof | training (min, steps) | pc SR / CSR % (100 pairs) | pc, no adaptive | plain descent SR / CSR % "
           "(1,000 pairs) | pc SR / CSR % (1,000 pairs) | NTFields / P-NTFields SR % (1,000 pairs) | best baseline SR % | "
           "RRT* / pc SR %, length / best (first 20 pairs) | solvable pairs | pc length / best | pc median ms | paper SR / CSR |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    emit("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for scene in SCENES:
         manifest = load(ROOT / "models" / scene / "pc.json")
         small = load(RESULTS / f"{scene}_all.json")
@@ -40,7 +45,7 @@ def main() -> int:
         pc1000 = load(RESULTS / f"{scene}_pc1000.json")
         star = load(RESULTS / f"{scene}_rrtstar20.json")
         if manifest is None:
-            print(f"| {scene} | | not trained | | | | | | | | | | | |")
+            emit(f"| {scene} | | not trained | | | | | | | | | | | |")
             continue
         t = manifest["training"]
         train = f"{t['wall_time_s'] / 60:.1f}, {t['steps']:,}"
@@ -77,13 +82,18 @@ def main() -> int:
             ratio = lambda x: "-" if x["length_over_best"] is None else f"{x['length_over_best']:.2f}"  # noqa: E731
             star_cell = f"{pct(a['sr'])} / {pct(b['sr'])}, {ratio(a)} / {ratio(b)}"
         cells.insert(6, star_cell)
-        print(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
-    print("\nTraining: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
+        emit(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
+        rows.append({"scene": scene, "dof": dof, "training": train, "cells": cells, "paper": PAPER.get(scene, "92.6-99.8 (3D)"),
+                     "sources": [f"{scene}_{k}.json" for k in ("all", "descent1000", "pc1000", "rrtstar20")]})
+    emit("")
+    emit("Training: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
           "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see "
           "`benchmarks/field_design.py`); benchmarks: `pc-drake bench-suite rigid`, `rigid_rrtstar` and `rigid1000` "
           "(10 s per query for the sampling planners; RRT*, "
           "which always spends its 10 s, on the first 20 of the 100 pairs only); every "
-          "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates.")
+          "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates. "
+          "`python benchmarks/rigid_summary.py`.")
+    write_report(RESULTS / "summary", lines, rows, quiet=True)
     return 0
 
 

@@ -1,0 +1,69 @@
+"""The shipped models and how they scored, from their manifests (``models/<scene>/<method>.json``).
+
+Per scene and method: the training (steps, wall time, final loss and, where the manifest records it,
+the trivial field's loss on the same data) and the evaluation the training ran on 100 held-out random
+free pairs (seed 12345, every success verified by the exact Drake check): the plain descent and the
+planner. Nothing is measured here; the figures are those the trainings recorded.
+
+Results: ``benchmarks/results/shipped_models.{md,json}``.
+
+    python benchmarks/shipped_models.py [--methods pc ntfields pntfields]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from pc_drake.benchmark.report import write_report
+from pc_drake.paths import SHIPPED_MODELS_DIR
+from pc_drake.scene import list_scenes
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def row(scene: str, method: str, manifest: dict) -> dict:
+    t, e = manifest.get("training") or {}, manifest.get("evaluation") or {}
+    plain, planner = e.get("no_adaptive") or {}, e.get("adaptive") or {}
+    return {"scene": scene, "method": method, "dof": (manifest.get("model_config") or {}).get("dof"),
+            "steps": t.get("steps"), "wall_min": (t.get("wall_time_s") or 0.0) / 60.0,
+            "final_loss": t.get("final_speed_loss", t.get("final_loss")), "trivial_loss": t.get("trivial_speed_loss"),
+            "eval_pairs": e.get("pairs"), "descent_sr": plain.get("sr"), "descent_csr": plain.get("csr"),
+            "planner_sr": planner.get("sr"), "planner_csr": planner.get("csr"),
+            "trained_at": manifest.get("trained_at"), "git_commit": manifest.get("git_commit")}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--methods", nargs="+", default=["pc"])
+    args = parser.parse_args()
+    rows = []
+    for scene in list_scenes():
+        for method in args.methods:
+            path = SHIPPED_MODELS_DIR / scene / f"{method}.json"
+            if path.is_file():
+                rows.append(row(scene, method, json.loads(path.read_text())))
+
+    def pct(*values):
+        return " / ".join("-" if v is None or v != v else f"{100 * v:.0f}" for v in values)
+
+    lines = ["| scene | method | dof | steps | fitting wall (min) | final loss (trivial field) | "
+             "plain descent SR / CSR % | planner SR / CSR % |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        loss = "-" if r["final_loss"] is None else f"{r['final_loss']:.3f}" + (
+            f" ({r['trivial_loss']:.3f})" if r["trivial_loss"] is not None else "")
+        lines.append(f"| {r['scene']} | {r['method']} | {r['dof']} | {r['steps']:,} | {r['wall_min']:.1f} | {loss} | "
+                     f"{pct(r['descent_sr'], r['descent_csr'])} | {pct(r['planner_sr'], r['planner_csr'])} |")
+    lines += ["", "From each shipped model's manifest (`models/<scene>/<method>.json`): the evaluation its training "
+              "ran on 100 held-out random free pairs (seed 12345), every success verified by the exact Drake check "
+              "(CSR: on the pairs whose straight segment collides; none on the manifold); \"planner\" is the planner "
+              "of the training's time (adaptive replanning on). The fitting's wall time is the manifest's "
+              "`training.wall_time_s` (data generation not included). The trivial field's loss (speed 1 everywhere, "
+              "on the same data) is recorded by the trainings made since it was added to the manifest. "
+              "`python benchmarks/shipped_models.py`."]
+    write_report(RESULTS / "shipped_models", lines, rows)
+
+
+if __name__ == "__main__":
+    main()
