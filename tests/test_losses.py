@@ -128,3 +128,12 @@ def test_constraint_terms():
     assert float(monotonic_loss(*ok)) == 0.0 and float(optimal_loss(torch.tensor([1.0]), *ok[:2])) == 0.0
     empty = torch.zeros(0)
     assert float(monotonic_loss(empty, empty, empty)) == 0.0
+
+
+def test_every_training_method_has_its_objective():
+    from pc_drake.training.config import METHODS
+    from pc_drake.training.objectives import OBJECTIVES, PCObjective, PNTFieldsObjective
+
+    assert set(OBJECTIVES) == set(METHODS)
+    assert [name for name, o in OBJECTIVES.items() if o.constrained] == ["pc"]
+    assert isinstance(OBJECTIVES["pc"], PCObjective) and isinstance(OBJECTIVES["pntfields"], PNTFieldsObjective)

@@ -1,10 +1,6 @@
-"""The trainer: one code path for PC-Planner and the two baselines.
-
-* ``ntfields``: the isotropic speed loss.
-* ``pntfields``: speed loss with P-NTFields' viscosity term (Laplacian of tau), the
-  progressive speed target and the loss scaled by the previous block's loss.
-* ``pc``: speed loss plus the monotonic and optimal constraints on waypoints planned by
-  the network itself (collision-free waypoints only), switched on after a warm-up.
+"""The trainer: one code path for PC-Planner and the two baselines, whose losses are objectives
+(``objectives.OBJECTIVES``: ``pc``, ``ntfields``, ``pntfields``); the trainer draws the batches,
+steps the optimizer on the budget's schedule, probes, rolls back and checkpoints.
 
 Runs resume from checkpoints written every few minutes (``run_dir/checkpoint.pt``).
 """
@@ -26,14 +22,12 @@ from tqdm.auto import tqdm
 from pc_drake.data.anchors import AnchorData, DirectionData
 from pc_drake.data.pairs import PairData, generate_pairs
 from pc_drake.errors import CheckpointError, ConfigurationError, first_line
-from pc_drake.files import atomic_path, load_tensors, write_json_atomic
+from pc_drake.files import atomic_path, write_json_atomic
 from pc_drake.model.time_field import TimeField
-from pc_drake.model.velocity import descent_velocities
+from pc_drake.training.checkpoint import FORMAT as CHECKPOINT_FORMAT, read_checkpoint
 from pc_drake.training.config import TrainConfig
-from pc_drake.training.losses import (
-    anchor_loss, direction_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss,
-    tau_and_gradients, viscous_speed,
-)
+from pc_drake.training.losses import speed_loss
+from pc_drake.training.objectives import OBJECTIVES, TERMS, PCObjective
 
 __all__ = ["Trainer", "TRIVIAL_MARGIN"]
 
@@ -73,6 +67,7 @@ class Trainer:
         self.probes: list[dict] = []
         self.early_stopped: int | None = None
         self.config = config
+        self.objective = OBJECTIVES[config.method]
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         try:
@@ -111,11 +106,12 @@ class Trainer:
         self.prev_block_loss: float | None = None
         self.snapshots: deque = deque(maxlen=3)
         self.constraint_stats = {"waypoints": 0, "kept": 0}
-        use_anchors = config.method == "pc" and config.anchor_weight > 0 and anchors is not None and len(anchors)
+        pc = isinstance(self.objective, PCObjective)
+        use_anchors = pc and config.anchor_weight > 0 and anchors is not None and len(anchors)
         self.anchor_xs = torch.as_tensor(anchors.xs, device=dev) if use_anchors else None
         self.anchor_xg = torch.as_tensor(anchors.xg, device=dev) if use_anchors else None
         self.anchor_time = torch.as_tensor(anchors.time, device=dev) if use_anchors else None
-        use_directions = (config.method == "pc" and config.direction_weight > 0 and directions is not None
+        use_directions = (pc and config.direction_weight > 0 and directions is not None
                           and len(directions))
         self.direction_data = (tuple(torch.as_tensor(a, device=dev) for a in
                                      (directions.xs, directions.xg, directions.direction)) if use_directions else None)
@@ -139,94 +135,24 @@ class Trainer:
         return max(by_steps, self.elapsed / (60.0 * self.config.minutes))
 
     def constraints_on(self) -> bool:
-        return self.config.method == "pc" and self.progress_fraction() >= self.config.constraint_start
+        return self.objective.constrained and self.progress_fraction() >= self.config.constraint_start
 
     # ---------------------------------------------------------------- step
     def _batch(self, size: int, weights: torch.Tensor):
         """Indices of ``size`` pairs drawn with ``weights`` (a CPU tensor, see ``__init__``)."""
         return torch.multinomial(weights, size, replacement=True, generator=self.generator).to(self.device)
 
-    def speed_term(self, idx) -> torch.Tensor:
-        c = self.config
-        xs, xg = self.xs[idx], self.xg[idx]
-        tau, gs, gg, xs_, xg_ = tau_and_gradients(self.model, xs, xg, create_graph=True)
-        S_s, S_g = eikonal_speeds(tau, gs, gg, xg_ - xs_)
-        true_s, true_g = self.ss[idx], self.sg[idx]
-        if c.method == "pntfields":
-            k = c.laplacian_probes
-            S_s = viscous_speed(S_s, laplacian(gs, xs_, probes=k, generator=self.generator), c.viscosity_gamma)
-            S_g = viscous_speed(S_g, laplacian(gg, xg_, probes=k, generator=self.generator), c.viscosity_gamma)
-            a = c.progressive_start + (1 - c.progressive_start) * min(1.0, self.progress_fraction() / 0.8)
-            true_s, true_g = a * true_s + 1 - a, a * true_g + 1 - a
-        return speed_loss(S_s, S_g, true_s, true_g)
-
-    def constraint_terms(self) -> tuple[torch.Tensor, torch.Tensor]:
-        """Monotonic and optimal losses on waypoints planned by the current network."""
-        c = self.config
-        idx = self._batch(c.constraint_batch, self.constraint_weights)
-        s, g = self.xs[idx], self.xg[idx]
-        k = int(torch.randint(1, c.waypoint_max_steps + 1, (1,), generator=self.generator))
-        ws, wg = s.clone(), g.clone()
-        for _ in range(k):
-            _, vs, vg = descent_velocities(self.model, ws, wg)
-            ws = (ws + c.waypoint_alpha * vs).clamp(-0.5, 0.5)
-            wg = (wg + c.waypoint_alpha * vg).clamp(-0.5, 0.5)
-        coin = torch.rand(len(idx), generator=self.generator).to(self.device) < 0.5
-        w = torch.where(coin[:, None], ws, wg).detach()
-        free = torch.as_tensor(np.asarray(self.oracle(w.cpu().numpy()), dtype=bool), device=self.device)
-        self.constraint_stats["waypoints"] += len(w)
-        self.constraint_stats["kept"] += int(free.sum())
-        s, g, w = s[free], g[free], w[free]
-        n = len(s)  # one batched forward for T(s,g), T(s,w), T(w,g)
-        T = self.model.travel_time(torch.cat([s, s, w]), torch.cat([g, w, g]))
-        T_sg, T_sw, T_wg = T[:n], T[n:2 * n], T[2 * n:]
-        return monotonic_loss(T_sg, T_sw, T_wg), optimal_loss(T_sg, T_sw, T_wg)
-
-    def anchor_term(self) -> torch.Tensor:
-        """The roadmap anchors' band loss on a random batch of anchor pairs."""
-        c = self.config
-        idx = torch.randint(0, len(self.anchor_time), (c.anchor_batch,), generator=self.generator).to(self.device)
-        T = self.model.travel_time(self.anchor_xs[idx], self.anchor_xg[idx])
-        return anchor_loss(T, self.anchor_time[idx], c.anchor_slack)
-
-    def direction_term(self) -> torch.Tensor:
-        """The direction anchors' loss on a random batch: the descent direction at each start against
-        the roadmap route's."""
-        xs, xg, d = self.direction_data
-        idx = torch.randint(0, len(d), (self.config.direction_batch,), generator=self.generator).to(self.device)
-        x = xs[idx].clone().requires_grad_(True)
-        T = self.model.travel_time(x, xg[idx])
-        grad_s = torch.autograd.grad(T.sum(), x, create_graph=True)[0]
-        return direction_loss(grad_s, d[idx])
-
     def train_step(self) -> dict:
-        c = self.config
         for group in self.optimizer.param_groups:
             group["lr"] = self.lr_at(self.step)
-        idx = self._batch(c.batch_size, self.speed_weights)
-        loss_speed = self.speed_term(idx)
-        loss = loss_speed
-        l_a = torch.zeros((), device=self.device)
-        if self.anchor_time is not None:
-            l_a = self.anchor_term()
-            loss = loss + c.anchor_weight * l_a
-        l_d = torch.zeros((), device=self.device)
-        if self.direction_data is not None:
-            l_d = self.direction_term()
-            loss = loss + c.direction_weight * l_d
-        l_m = l_o = torch.zeros((), device=self.device)
-        if self.constraints_on():
-            l_m, l_o = self.constraint_terms()
-            loss = loss + c.lambda_m * l_m + c.lambda_o * l_o
-        backward = loss
-        if c.method == "pntfields" and self.prev_block_loss:
-            backward = loss / self.prev_block_loss
+        idx = self._batch(self.config.batch_size, self.speed_weights)
+        terms = self.objective.terms(self, idx)
+        loss = sum(weight * value for weight, value in terms.values())
         self.optimizer.zero_grad(set_to_none=True)
-        backward.backward()
+        self.objective.backward_loss(self, loss).backward()
         self.optimizer.step()
         self.step += 1
-        return {"loss": loss.item(), "speed": loss_speed.item(), "monotonic": l_m.item(), "optimal": l_o.item(),
-                "anchor": l_a.item(), "direction": l_d.item()}
+        return {"loss": loss.item(), **{k: float(terms[k][1].item()) if k in terms else 0.0 for k in TERMS}}
 
     # ----------------------------------------------------------- checkpoint
     @property
@@ -235,7 +161,7 @@ class Trainer:
 
     def state(self) -> dict:
         return {
-            "format": "pc_drake.checkpoint/1",
+            "format": CHECKPOINT_FORMAT,
             "scene": self.scene.name, "scene_hash": self.scene.hash,
             "config": self.config.to_dict(),
             "model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
@@ -296,30 +222,7 @@ class Trainer:
         path = self.checkpoint_path
         if not path.exists():
             return False
-        # on the CPU: RNG states must stay CPU tensors; load_state_dict moves the weights
-        state = load_tensors(path, CheckpointError, "checkpoint")
-        fields = {"config": dict, "model": dict, "optimizer": dict, "step": int, "elapsed": (int, float),
-                  "generator": torch.Tensor, "torch_rng": torch.Tensor, "history": list, "rollbacks": int}
-        if state.get("format") != "pc_drake.checkpoint/1" or not all(
-                isinstance(state.get(k), t) for k, t in fields.items()) or "method" not in state["config"]:
-            raise CheckpointError(f"{path} is not a pc_drake training checkpoint")
-        if state.get("scene_hash") != self.scene.hash:
-            raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
-                                  f"!= {self.scene.hash})")
-        old_weight = state["config"].get("anchor_weight", 0.0)  # checkpoints from before the anchors: none
-        same_objective = old_weight == self.config.anchor_weight and (old_weight == 0 or all(
-            state["config"].get(k) == getattr(self.config, k) for k in ("anchor_slack", "anchor_batch")))
-        old_direction = state["config"].get("direction_weight", 0.0)
-        same_objective = same_objective and old_direction == self.config.direction_weight and (
-            old_direction == 0 or state["config"].get("direction_batch") == self.config.direction_batch)
-        if not same_objective:
-            raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
-                                  f"{old_weight}, direction_weight {old_direction}, not {self.config.anchor_weight}, "
-                                  f"{self.config.direction_weight}); resume with the same settings or use another "
-                                  "--run-dir")
-        if state["config"]["method"] != self.config.method:
-            raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
-                                  f"not {self.config.method!r}")
+        state = read_checkpoint(path, self.scene, self.config)
         try:
             self.model.load_state_dict(state["model"])
             self.optimizer.load_state_dict(state["optimizer"])
@@ -343,12 +246,12 @@ class Trainer:
         if self.total_steps is not None:
             return
         extra = 0.0
-        if c.method == "pc":  # constraint steps cost more: time one and weight the two phases
+        if self.objective.constrained:  # constraint steps cost more: time one and weight the two phases
             t0 = time.perf_counter()
-            self.constraint_terms()[0].item()
+            PCObjective.constraint_terms(self)[0].item()
             extra = time.perf_counter() - t0
         self._constraint_extra = extra
-        frac = c.constraint_start if c.method == "pc" else 1.0
+        frac = c.constraint_start if self.objective.constrained else 1.0
         per_step = seconds_per_step * frac + (seconds_per_step + extra) * (1 - frac)
         budget = c.minutes * 60.0 - self.elapsed
         self.total_steps = int(max(self.step + 1, min(c.steps, self.step + budget / per_step)))
@@ -360,7 +263,7 @@ class Trainer:
         c = self.config
         if c.minutes is None or self.total_steps is None or self.step >= 0.5 * self.total_steps:
             return
-        frac = c.constraint_start if c.method == "pc" else 1.0
+        frac = c.constraint_start if self.objective.constrained else 1.0
         extra = getattr(self, "_constraint_extra", 0.0)
         remaining = c.minutes * 60.0 - self.elapsed
         # (frac T - s) a + (1 - frac) T (a + extra) = remaining time, solved for T

@@ -1,0 +1,45 @@
+"""Reading a training checkpoint (``run_dir/checkpoint.pt``) and checking that it fits the run:
+the format, the scene version, the method and the objective's settings (anchors, directions); any
+mismatch is a one-line ``CheckpointError``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from pc_drake.errors import CheckpointError
+from pc_drake.files import load_tensors
+
+__all__ = ["FORMAT", "read_checkpoint"]
+
+FORMAT = "pc_drake.checkpoint/1"
+
+
+def read_checkpoint(path: Path, scene, config) -> dict:
+    """The checkpoint's state, checked against ``scene`` and the run's ``TrainConfig``."""
+    # on the CPU: RNG states must stay CPU tensors; load_state_dict moves the weights
+    state = load_tensors(path, CheckpointError, "checkpoint")
+    fields = {"config": dict, "model": dict, "optimizer": dict, "step": int, "elapsed": (int, float),
+              "generator": torch.Tensor, "torch_rng": torch.Tensor, "history": list, "rollbacks": int}
+    if state.get("format") != FORMAT or not all(
+            isinstance(state.get(k), t) for k, t in fields.items()) or "method" not in state["config"]:
+        raise CheckpointError(f"{path} is not a pc_drake training checkpoint")
+    if state.get("scene_hash") != scene.hash:
+        raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
+                              f"!= {scene.hash})")
+    old_weight = state["config"].get("anchor_weight", 0.0)  # checkpoints from before the anchors: none
+    same_objective = old_weight == config.anchor_weight and (old_weight == 0 or all(
+        state["config"].get(k) == getattr(config, k) for k in ("anchor_slack", "anchor_batch")))
+    old_direction = state["config"].get("direction_weight", 0.0)
+    same_objective = same_objective and old_direction == config.direction_weight and (
+        old_direction == 0 or state["config"].get("direction_batch") == config.direction_batch)
+    if not same_objective:
+        raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
+                              f"{old_weight}, direction_weight {old_direction}, not {config.anchor_weight}, "
+                              f"{config.direction_weight}); resume with the same settings or use another "
+                              "--run-dir")
+    if state["config"]["method"] != config.method:
+        raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
+                              f"not {config.method!r}")
+    return state
