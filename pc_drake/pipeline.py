@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
+from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import model_output_path, save_time_field
 from pc_drake.paths import scene_runs_dir
@@ -23,7 +24,6 @@ from pc_drake.training.trainer import Trainer
 
 __all__ = ["train", "SPEED_SOURCES"]
 
-SPEED_SOURCES = ("exact", "points", "sadf")
 
 
 def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int | None = None,
@@ -58,10 +58,10 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
         from pc_drake.sadf.train import load_sadf
 
         sadf = load_sadf(scene)
+    source = make_speed_source(speeds, scene, sadf)
     if speeds != "exact":
-        # the cache key must change with the learned field, not only with the source's name
-        source_name = f"sadf:{sadf.fingerprint()}" if speeds == "sadf" else speeds
-        settings["data"] = {**settings.get("data", {}), "source": source_name}
+        # the cache key changes with the source's fingerprint (the learned field's, for the SADF)
+        settings["data"] = {**settings.get("data", {}), "source": source.fingerprint}
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or scene_runs_dir(scene) / method)
     out_path = Path(out or model_output_path(scene, method))
@@ -96,14 +96,6 @@ def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int
     if speeds != "exact":
         from pc_drake.data.pairs import generate_pairs
 
-        if speeds == "sadf":
-            from pc_drake.sadf.uses import sadf_speed_source
-
-            source = sadf_speed_source(sadf)
-        else:
-            from pc_drake.sadf.points import points_speed_source
-
-            source = points_speed_source(scene)
         t_data = time.perf_counter()
         data = generate_pairs(scene, config.data, speed_source=source, progress=progress)
         t_data = time.perf_counter() - t_data

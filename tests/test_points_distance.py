@@ -65,3 +65,25 @@ def test_unknown_speed_source(arm4):
 
     with pytest.raises(ConfigurationError, match="unknown speed source"):
         train(arm4, "pc", steps=1, speeds="lidar", progress=False)
+
+
+def test_speed_sources_are_a_registry_with_fingerprints(arm4):
+    """Each source's speeds, and a fingerprint that keys the training data's cache."""
+    from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
+    from pc_drake.errors import ConfigurationError
+
+    assert set(SPEED_SOURCES) == {"exact", "points", "sadf"}
+    q = arm4.sample_pairs(8, np.random.default_rng(0))[0]
+    exact = make_speed_source("exact", arm4)
+    np.testing.assert_allclose(exact(q), arm4.speed(q))
+    points = make_speed_source("points", arm4)
+    assert points.fingerprint == "points" and points(q).shape == (8,)
+    with pytest.raises(ConfigurationError, match="unknown speed source"):
+        make_speed_source("nope", arm4)
+    with pytest.raises(ConfigurationError, match="needs a trained SADF"):
+        make_speed_source("sadf", arm4, None)
+    from pc_drake.sadf import load_sadf
+
+    field = load_sadf(arm4)  # the shipped SADF: its own fingerprint keys its data
+    learned = make_speed_source("sadf", arm4, field)
+    assert learned.fingerprint == f"sadf:{field.fingerprint()}" and learned(q).shape == (8,)

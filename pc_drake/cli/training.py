@@ -7,6 +7,7 @@ import sys
 
 from pc_drake.cli.common import (_COUNT, _NON_NEGATIVE_INT, _POSITIVE, _scene, command, merge_settings,
                                  parse_setting)
+from pc_drake.data.speed_sources import SPEED_SOURCES
 from pc_drake.errors import ConfigurationError, PcDrakeError
 
 
@@ -38,7 +39,7 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>, beside the scene file for yours)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")
     p.add_argument("--threads", type=_COUNT, help="CPU threads for torch (default 2)")
-    p.add_argument("--speeds", choices=["exact", "points", "sadf"], default="exact",
+    p.add_argument("--speeds", choices=list(SPEED_SOURCES), default="exact",
                    help="distance behind the training speeds: Drake's exact clearance (default), the "
                         "environment's exact distance at 32 surface points per link, or the learned SADF")
     p.add_argument("--sadf-speeds", action="store_true", help="same as --speeds sadf (models/<scene>/sadf.pt)")
@@ -172,7 +173,7 @@ def _train_many_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--init", metavar="MODEL.pt", help="warm start every task from this model (pc-drake train --init)")
     p.add_argument("--pairs", type=_COUNT, help="training pairs per task")
     p.add_argument("--seed", type=_NON_NEGATIVE_INT)
-    p.add_argument("--speeds", choices=["exact", "points", "sadf"], default="exact")
+    p.add_argument("--speeds", choices=list(SPEED_SOURCES), default="exact")
     p.add_argument("--out-dir", help="models go to OUT_DIR/<scene>/<method>.pt (default: where pc-drake train puts them)")
     p.add_argument("--runs-dir", help="run folders (checkpoints) go to RUNS_DIR/<scene>/<method> (default: as pc-drake train)")
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="a training setting for every task "
