@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
@@ -22,11 +23,14 @@ from pc_drake.training.plots import plot_training_curve
 from pc_drake.provenance import git_commit, machine_info
 from pc_drake.training.trainer import Trainer
 
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
+
 __all__ = ["train", "SPEED_SOURCES"]
 
 
 
-def train(scene, method: str = "pc", *, minutes: float | None = None, steps: int | None = None,
+def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, steps: int | None = None,
           resume: bool = False, out: str | Path | None = None, run_dir: str | Path | None = None,
           overrides: dict | None = None, device=None, progress: bool = True, sadf=None,
           sadf_speeds: bool = False, sadf_waypoints: bool = False, speeds: str = "exact",
@@ -147,7 +151,7 @@ PROBE_SEED = 24680
 """Seed of the training probe's pairs: not the final evaluation's (12345) nor the benchmarks'."""
 
 
-def descent_probe(scene, pairs: int):
+def descent_probe(scene: Scene, pairs: int):
     """``model -> {"sr", "csr"}``: the plain descent (no replanning, no straight-segment shortcut)
     on ``pairs`` held-out random free pairs, every success passing the exact check."""
     test_pairs = make_test_pairs(scene, pairs, seed=PROBE_SEED)
@@ -177,7 +181,7 @@ def _warm_start(trainer, init) -> dict:
     return {"file": str(init), "scene": manifest.get("scene"), "scene_hash": manifest.get("scene_hash")}
 
 
-def _roadmap_for(scene, config, path: Path, progress: bool):
+def _roadmap_for(scene: Scene, config, path: Path, progress: bool):
     """The scene's roadmap at ``path`` when it was built with the same settings for this scene
     version, else a new one (written to ``path``). Returns (roadmap, info for the manifest)."""
     from dataclasses import asdict

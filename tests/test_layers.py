@@ -22,12 +22,26 @@ def _modules() -> dict[str, Path]:
     return out
 
 
-def _graph() -> dict[str, set[str]]:
+def _type_only(tree) -> set[int]:
+    """The nodes under ``if TYPE_CHECKING:``: imports for annotations only, never run."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            out |= {id(sub) for child in node.body for sub in ast.walk(child)}
+    return out
+
+
+def _graph(type_only: bool = True) -> dict[str, set[str]]:
+    """Module -> the package modules it imports (``type_only``: with the annotation-only ones)."""
     modules = _modules()
     edges: dict[str, set[str]] = defaultdict(set)
     for name, path in modules.items():
         package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text())):
+        tree = ast.parse(path.read_text())
+        skip = set() if type_only else _type_only(tree)
+        for node in ast.walk(tree):
+            if id(node) in skip:
+                continue
             if isinstance(node, ast.Import):
                 targets = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom):
@@ -67,7 +81,8 @@ def test_no_stage_imports_a_later_one():
 
 
 def test_no_import_cycles():
-    edges = _graph()
+    """Imports that run (annotation-only ones under ``if TYPE_CHECKING:`` cannot form a cycle)."""
+    edges = _graph(type_only=False)
     index, low, stack, on, cycles = {}, {}, [], set(), []
 
     def visit(v):  # Tarjan's strongly connected components
@@ -110,3 +125,8 @@ def test_the_checks_catch_a_cycle_and_an_upward_import(tmp_path, monkeypatch):
     monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
     graph = _graph()
     assert "pc_drake.planning.b" in graph["pc_drake.scene.a"] and "pc_drake.scene.a" in graph["pc_drake.planning.b"]
+    # an annotation-only import (if TYPE_CHECKING:) counts for the layers, not for the cycles
+    (fake / "scene" / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n"
+                                         "    from pc_drake.planning.b import f\n")
+    assert "pc_drake.planning.b" in _graph()["pc_drake.scene.c"]
+    assert "pc_drake.planning.b" not in _graph(type_only=False).get("pc_drake.scene.c", set())

@@ -9,10 +9,15 @@ robot-environment pairs are queried (no self-collision), with no padding.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from pc_drake.errors import PcDrakeError
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["FclScene"]
 
@@ -48,7 +53,7 @@ def _transform(X):
 
 
 class FclScene:
-    def __init__(self, scene):
+    def __init__(self, scene: Scene):
         import fcl
         from pydrake.geometry import Role
 

@@ -17,6 +17,8 @@ medians over the starts.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 
 import numpy as np
 import torch
@@ -26,6 +28,9 @@ from tqdm.auto import tqdm
 from pc_drake.data.roadmap import Roadmap
 from pc_drake.paths import cache_dir
 from pc_drake.files import atomic_path, read_cache
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["FidelityResult", "fmm_fidelity", "roadmap_fidelity", "learned_times", "grid_speeds", "MAX_FMM_DOF"]
 
@@ -59,7 +64,7 @@ class FidelityResult(dict):
     """``{"reference", "starts", "rel_error_median", "spearman_median", "per_start": [...], ...}``."""
 
 
-def grid_speeds(scene, cells: int, *, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def grid_speeds(scene: Scene, cells: int, *, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """(free mask, speed) on a grid of ``cells`` per joint over the normalized box (cell centres),
     each of shape ``(cells,) * dof``; cached under ``~/.cache/pc_drake/fidelity``."""
     path = cache_dir("fidelity") / f"{scene.name}-{scene.hash}-{int(cells)}.npz"
@@ -96,7 +101,7 @@ def grid_speeds(scene, cells: int, *, progress: bool = True) -> tuple[np.ndarray
     return free, speed
 
 
-def fmm_fidelity(scene, model, *, starts: int = 10, cells: int | None = None, seed: int = 777,
+def fmm_fidelity(scene: Scene, model, *, starts: int = 10, cells: int | None = None, seed: int = 777,
                  progress: bool = True) -> FidelityResult:
     """Learned T(s, .) against FMM travel times from ``starts`` random free cells (up to 4 joints)."""
     import skfmm

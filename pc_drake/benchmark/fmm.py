@@ -17,12 +17,16 @@ from __future__ import annotations
 
 import itertools
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
 from pc_drake.paths import cache_dir
 from pc_drake.files import atomic_path, read_cache
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["FMMMethod", "MAX_DOF", "default_fmm_cells"]
 
@@ -37,7 +41,7 @@ def default_fmm_cells(dof: int) -> int:
 
 
 class FMMMethod:
-    def __init__(self, scene, *, cells: int = 36, margin: int = 1):
+    def __init__(self, scene: Scene, *, cells: int = 36, margin: int = 1):
         try:
             import skfmm  # noqa: F401
         except ImportError:  # pragma: no cover

@@ -27,6 +27,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -34,6 +35,9 @@ from pc_drake.benchmark.methods import METHODS, MethodUnavailable, make_method
 from pc_drake.benchmark.summary import summarize_method
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.files import read_cache, read_json_object, write_json_atomic
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["run_benchmark", "SCHEMA", "LocalPlanners", "plan_record", "verify"]
 
@@ -48,14 +52,14 @@ class _Pairs:
     challenging: np.ndarray
 
 
-def _pairs(scene, n: int, seed: int) -> _Pairs:
+def _pairs(scene: Scene, n: int, seed: int) -> _Pairs:
     from pc_drake.planning import make_test_pairs
 
     p = make_test_pairs(scene, n, seed=seed)
     return _Pairs(p.q_start, p.q_goal, p.challenging)
 
 
-def verify(scene, path, q_start, q_goal) -> tuple[bool, str]:
+def verify(scene: Scene, path, q_start, q_goal) -> tuple[bool, str]:
     """The harness's verdict on one path: joins start to goal and passes the exact check."""
     path = np.asarray(path, dtype=float)
     if path.ndim != 2 or len(path) < 2 or path.shape[1] != scene.dof:
@@ -70,7 +74,7 @@ def verify(scene, path, q_start, q_goal) -> tuple[bool, str]:
     return True, ""
 
 
-def plan_record(scene, method, i: int, q_start, q_goal, *, keep_paths: bool = False) -> dict:
+def plan_record(scene: Scene, method, i: int, q_start, q_goal, *, keep_paths: bool = False) -> dict:
     """Plan pair ``i`` with ``method`` and judge the path by the exact check: one benchmark record."""
     out = method.plan(q_start, q_goal)
     ok, why = verify(scene, out.path, q_start, q_goal)
@@ -88,7 +92,7 @@ class LocalPlanners:
     use). ``pc_drake.cluster.RayPlanners`` has the same interface and shards the queries across
     a Ray cluster's workers."""
 
-    def __init__(self, scene, *, time_limit: float, seed: int, fmm_cells: int, keep_paths: bool = False):
+    def __init__(self, scene: Scene, *, time_limit: float, seed: int, fmm_cells: int, keep_paths: bool = False):
         self.scene, self.time_limit, self.seed, self.fmm_cells = scene, time_limit, seed, fmm_cells
         self.keep_paths = keep_paths
         self._methods: dict = {}
@@ -112,7 +116,7 @@ class LocalPlanners:
         gc.collect()  # OMPL's objects go before the interpreter shuts down
 
 
-def _run_method(scene, name, pairs: _Pairs, *, planners, run_file: Path | None, progress: bool) -> dict:
+def _run_method(scene: Scene, name, pairs: _Pairs, *, planners, run_file: Path | None, progress: bool) -> dict:
     from tqdm import tqdm
 
     done = (_read_run_record(run_file) if run_file is not None else None) or {"method": name, "records": [], "info": {}}
@@ -170,14 +174,14 @@ def same_model(a: str, b: str) -> bool:
     return model_of(a) is not None and model_of(a) == model_of(b)
 
 
-def _model_sha256(scene, name: str) -> str | None:
+def _model_sha256(scene: Scene, name: str) -> str | None:
     """The model file (and roadmap) behind a neural method, hashed; None for the other methods."""
     from pc_drake.benchmark.methods import neural_model_sha256
 
     return neural_model_sha256(scene, name)
 
 
-def run_benchmark(scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
+def run_benchmark(scene: Scene, methods: list[str], *, pairs: int = 100, seed: int = 12345, time_limit: float = 5.0,
                   run_dir: str | Path | None = None, progress: bool = True, keep_paths: bool = False,
                   fmm_cells: int | None = None, first: int | None = None,
                   reuse: str | Path | dict | None = None, planners=None, tasks: str | Path | None = None) -> dict:

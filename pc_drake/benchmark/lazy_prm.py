@@ -19,11 +19,15 @@ from __future__ import annotations
 import heapq
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from pc_drake.benchmark.method import MethodOutput
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["LazyPRMStar"]
 
@@ -31,7 +35,7 @@ UNKNOWN, FREE, BLOCKED = 0, 1, 2
 
 
 class LazyPRMStar:
-    def __init__(self, scene, *, time_limit: float = 5.0, seed: int = 0, initial_samples: int = 2000,
+    def __init__(self, scene: Scene, *, time_limit: float = 5.0, seed: int = 0, initial_samples: int = 2000,
                  grow_samples: int = 1000):
         self.scene, self.time_limit = scene, float(time_limit)
         self.rng = np.random.default_rng(seed)

@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import hashlib
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
 from pc_drake.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["MethodOutput", "METHODS", "NEURAL", "SAMPLING", "make_method", "MethodUnavailable", "neural_model_sha256",
            "model_of"]
@@ -39,7 +43,7 @@ def _planner_config(name: str):
                                                                                           straight_first=False))
 
 
-def neural_model_sha256(scene, name: str) -> str | None:
+def neural_model_sha256(scene: Scene, name: str) -> str | None:
     """SHA-256 (16 hex digits) of what decides neural method ``name``'s answers: its model file, its
     planner settings and, for the planner with the roadmap tier, the roadmap beside the model;
     None for other methods or no file."""
@@ -62,7 +66,7 @@ def neural_model_sha256(scene, name: str) -> str | None:
 class NeuralMethod:
     """A trained time field (``ntfields``, ``pntfields``, ``pc``) planned one query at a time."""
 
-    def __init__(self, scene, name: str):
+    def __init__(self, scene: Scene, name: str):
         model_method = _MODEL_OF[name]
         from pc_drake.model.io import default_model_path
         from pc_drake.planning import TimeFieldPlanner
@@ -93,25 +97,25 @@ class NeuralMethod:
                              "stage": r.stage})
 
 
-def _ompl(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+def _ompl(scene: Scene, name: str, *, time_limit: float, seed: int, fmm_cells):
     from pc_drake.benchmark.ompl_planners import OmplMethod
 
     return OmplMethod(scene, name, time_limit=time_limit, seed=seed)
 
 
-def _lazy_prm_star(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+def _lazy_prm_star(scene: Scene, name: str, *, time_limit: float, seed: int, fmm_cells):
     from pc_drake.benchmark.lazy_prm import LazyPRMStar
 
     return LazyPRMStar(scene, time_limit=time_limit, seed=seed)
 
 
-def _fmm(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+def _fmm(scene: Scene, name: str, *, time_limit: float, seed: int, fmm_cells):
     from pc_drake.benchmark.fmm import FMMMethod, default_fmm_cells
 
     return FMMMethod(scene, cells=fmm_cells or default_fmm_cells(scene.dof))
 
 
-def _neural(scene, name: str, *, time_limit: float, seed: int, fmm_cells):
+def _neural(scene: Scene, name: str, *, time_limit: float, seed: int, fmm_cells):
     return NeuralMethod(scene, name)  # pc_paper: the paper's planner (descent + its three adaptive rounds)
 
 
@@ -120,7 +124,7 @@ FACTORIES = {"rrt_star": _ompl, "rrt_connect": _ompl, "lazy_prm_star": _lazy_prm
 """How each benchmark method is built: ``factory(scene, name, time_limit=, seed=, fmm_cells=)``."""
 
 
-def make_method(scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int | None = None):
+def make_method(scene: Scene, name: str, *, time_limit: float = 5.0, seed: int = 0, fmm_cells: int | None = None):
     """The method ``name`` (one of ``METHODS``) for ``scene``; raises ``MethodUnavailable``."""
     if name not in FACTORIES:
         raise ConfigurationError(f"unknown method {name!r}; choose from {', '.join(METHODS)}")

@@ -12,10 +12,14 @@ its path, as in the paper) and its best path is returned unsimplified.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["OmplMethod"]
 
@@ -32,7 +36,7 @@ def _import_ompl():
 
 
 class OmplMethod:
-    def __init__(self, scene, name: str, *, time_limit: float = 5.0, seed: int = 0):
+    def __init__(self, scene: Scene, name: str, *, time_limit: float = 5.0, seed: int = 0):
         ob, og = _import_ompl()
         from ompl import util as ou
 

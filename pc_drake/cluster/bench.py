@@ -9,12 +9,16 @@ serial ones. A worker that dies is restarted and its chunk planned again.
 from __future__ import annotations
 
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.benchmark.harness import LocalPlanners
 from pc_drake.benchmark.method import MethodUnavailable
 from pc_drake.errors import PcDrakeError
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["ray_planners", "RayPlanners", "CHUNK"]
 
@@ -121,7 +125,7 @@ def ray_planners(ray, *, workers: int | None = None, threads: int = 1):
 
     count = workers or max(1, cluster_cpus(ray) // threads)
 
-    def make(scene, **options):
+    def make(scene: Scene, **options):
         return RayPlanners(ray, scene, workers=count, threads=threads, **options)
 
     return make

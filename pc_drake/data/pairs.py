@@ -16,7 +16,7 @@ import shutil
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable, Literal
+from typing import TYPE_CHECKING, Callable, Literal
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -26,6 +26,9 @@ from pc_drake.errors import ConfigurationError, SceneError
 from pc_drake.files import atomic_path, read_cache
 from pc_drake.paths import cache_dir
 from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, check_fields
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source", "data_estimate"]
 
@@ -90,7 +93,7 @@ class PairData:
         return len(self.xs)
 
 
-def exact_speed_source(scene) -> Callable[[np.ndarray], np.ndarray]:
+def exact_speed_source(scene: Scene) -> Callable[[np.ndarray], np.ndarray]:
     """S*(q) from Drake's exact clearance (``Scene.speed``) for ``(B, dof)`` joint positions."""
     return lambda q: scene.speed(q)
 
@@ -145,7 +148,7 @@ def _speeds(source, scene, x: np.ndarray, bar) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def generate_pairs(scene, config: PairDataConfig, *, speed_source=None, use_cache: bool = True,
+def generate_pairs(scene: Scene, config: PairDataConfig, *, speed_source=None, use_cache: bool = True,
                    progress: bool = True) -> PairData:
     """Sample pairs and their speeds (cached under ``~/.cache/pc_drake/pairs``).
 

@@ -29,6 +29,7 @@ import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
@@ -40,6 +41,9 @@ from pc_drake.errors import ConfigurationError, PcDrakeError, first_line
 from pc_drake.files import atomic_path
 from pc_drake.paths import scene_model_file
 from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, Rule, check_fields
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
            "default_roadmap_path"]
@@ -88,7 +92,7 @@ class RoadmapConfig:
             raise RoadmapError("roadmap nodes must be 0 (default) or at least 2")
 
 
-def default_roadmap_path(scene) -> Path:
+def default_roadmap_path(scene: Scene | str) -> Path:
     """``roadmap.npz`` in the models folder of a ``Scene`` or a built-in scene's name."""
     return scene_model_file(scene, "roadmap.npz")
 
@@ -174,7 +178,7 @@ def edge_travel_time(x_a: np.ndarray, x_b: np.ndarray, inv_a: np.ndarray, inv_mi
     return np.linalg.norm(x_b - x_a, axis=1) * (inv_a + 4.0 * inv_mid + inv_b) / 6.0
 
 
-def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool = True) -> Roadmap:
+def build_roadmap(scene: Scene, config: RoadmapConfig | None = None, *, progress: bool = True) -> Roadmap:
     """Sample free nodes, check the k-nearest edges exactly, cost them with the speed model; double
     the nodes while that still merges components (see ``RoadmapConfig.max_nodes``)."""
     config = config or RoadmapConfig()
@@ -232,7 +236,7 @@ def build_roadmap(scene, config: RoadmapConfig | None = None, *, progress: bool 
     return roadmap
 
 
-def _segments_collide(scene, q: np.ndarray, pairs: np.ndarray, progress: bool, desc: str,
+def _segments_collide(scene: Scene, q: np.ndarray, pairs: np.ndarray, progress: bool, desc: str,
                       deadline: float | None = None) -> tuple[np.ndarray, int]:
     """Whether each edge collides, ``(E,)``, and how many (from the first) were checked before the
     ``deadline`` (``time.perf_counter()`` seconds; None: all)."""
@@ -256,7 +260,7 @@ def _largest_share(n: int, edges: np.ndarray) -> float:
     return float(np.bincount(labels).max() / max(1, n))
 
 
-def _speeds_with_progress(scene, q: np.ndarray, progress: bool, chunk: int = 5000) -> np.ndarray:
+def _speeds_with_progress(scene: Scene, q: np.ndarray, progress: bool, chunk: int = 5000) -> np.ndarray:
     out = []
     bar = tqdm(total=len(q), desc=f"roadmap speeds {scene.name}", unit="cfg", disable=not progress)
     for start in range(0, len(q), chunk):

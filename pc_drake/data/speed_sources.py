@@ -10,11 +10,14 @@ key, so data of one source (or of one trained SADF) is never served for another.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from pc_drake.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["SpeedSource", "SPEED_SOURCES", "make_speed_source"]
 
@@ -31,17 +34,17 @@ class SpeedSource:
         return self.speed(q)
 
 
-def _exact(scene, sadf) -> SpeedSource:
+def _exact(scene: Scene, sadf) -> SpeedSource:
     return SpeedSource("exact", "exact", lambda q: scene.speed(q))
 
 
-def _points(scene, sadf) -> SpeedSource:
+def _points(scene: Scene, sadf) -> SpeedSource:
     from pc_drake.sadf.points import points_speed_source
 
     return SpeedSource("points", "points", points_speed_source(scene))
 
 
-def _sadf(scene, sadf) -> SpeedSource:
+def _sadf(scene: Scene, sadf) -> SpeedSource:
     from pc_drake.sadf.uses import sadf_speed_source
 
     if sadf is None:

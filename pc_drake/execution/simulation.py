@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,9 @@ from pc_drake.errors import ConfigurationError
 from pc_drake.execution.planner_system import PlannerStatus, PlannerSystem
 from pc_drake.execution.timing import TimingConfig
 from pc_drake.settings import COUNT, NON_NEGATIVE, OPTIONAL_NON_NEGATIVE, POSITIVE, check_fields
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["SimulationConfig", "Execution", "ExecutionReport", "build_execution", "apply_collision_filters"]
 
@@ -118,7 +122,7 @@ class ExecutionReport:
         return "\n".join(lines)
 
 
-def apply_collision_filters(scene, plant, scene_graph) -> None:
+def apply_collision_filters(scene: Scene, plant, scene_graph) -> None:
     """Give a (new) plant of ``scene`` the collision filters of the scene's checker (SRDF pairs)."""
     from pydrake.geometry import CollisionFilterDeclaration, GeometrySet
 
@@ -136,7 +140,7 @@ def apply_collision_filters(scene, plant, scene_graph) -> None:
 class Execution:
     """A built execution diagram; ``run()`` simulates it."""
 
-    def __init__(self, scene, diagram, plant, planner_system, loggers: dict, goals, q_initial, config, meshcat=None):
+    def __init__(self, scene: Scene, diagram, plant, planner_system, loggers: dict, goals, q_initial, config, meshcat=None):
         from pydrake.systems.analysis import Simulator
 
         self.scene, self.diagram, self.plant = scene, diagram, plant
@@ -216,7 +220,7 @@ class Execution:
         )
 
 
-def build_execution(scene, planner, goals, *, q_initial, meshcat=None, timing: TimingConfig | None = None,
+def build_execution(scene: Scene, planner, goals, *, q_initial, meshcat=None, timing: TimingConfig | None = None,
                     config: SimulationConfig | None = None) -> Execution:
     """The execution diagram for ``scene``: start at ``q_initial``, visit ``goals`` in order.
 

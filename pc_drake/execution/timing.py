@@ -20,12 +20,16 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, POSITIVE, check_fields
 from pc_drake.planning.shortcut import partial_shortcuts
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["TimingConfig", "TimedPath", "shortcut_path", "smooth_path", "parameterize_path", "joint_limits",
            "sample_trajectory", "shift_trajectory"]
@@ -85,7 +89,7 @@ def joint_limits(plant, config: TimingConfig) -> tuple[np.ndarray, np.ndarray]:
     return v, a
 
 
-def shortcut_path(scene, path: np.ndarray, iterations: int, rng: np.random.Generator) -> np.ndarray:
+def shortcut_path(scene: Scene, path: np.ndarray, iterations: int, rng: np.random.Generator) -> np.ndarray:
     """Random partial shortcuts, each window verified by the exact check; never longer than ``path``."""
     return partial_shortcuts(scene, path, iterations, rng)
 
@@ -106,7 +110,7 @@ def _spline(points: np.ndarray):
     return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(breaks, points.T, zero, zero)
 
 
-def _curve_samples(scene, curve, oversampling: int) -> np.ndarray:
+def _curve_samples(scene: Scene, curve, oversampling: int) -> np.ndarray:
     """Samples of the curve, consecutive ones at most path_resolution / oversampling apart."""
     step = scene.path_resolution / max(1, oversampling)
     n = 64
@@ -119,7 +123,7 @@ def _curve_samples(scene, curve, oversampling: int) -> np.ndarray:
         n = int(n * gap / step * 1.1) + 2
 
 
-def smooth_path(scene, waypoints: np.ndarray, config: TimingConfig):
+def smooth_path(scene: Scene, waypoints: np.ndarray, config: TimingConfig):
     """A smooth collision-free curve through ``waypoints`` or ``None`` (see module docs).
 
     Returns ``(curve, refinements, checked_samples)``; ``curve`` is ``None`` when every
@@ -177,7 +181,7 @@ def _toppra(curve, plant, v: np.ndarray, a: np.ndarray, grid_points: int = 400, 
     return traj
 
 
-def parameterize_path(scene, path, config: TimingConfig | None = None) -> TimedPath:
+def parameterize_path(scene: Scene, path, config: TimingConfig | None = None) -> TimedPath:
     """A timed, collision-free trajectory along a collision-free ``path`` ``(N, dof)`` (rad).
 
     Raises ``ConfigurationError`` if the path itself is not collision-free (the exact check).

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -21,6 +22,9 @@ from pc_drake.errors import SceneError
 from pc_drake.files import write_text_atomic
 from pc_drake.paths import SYSTEMS_DIR
 from pc_drake.scene.viewer import end_effector_points
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["Tour", "load_tour", "find_tour", "REGIONS", "tour_path"]
 
@@ -60,7 +64,7 @@ def tour_path(scene_name: str) -> Path:
     return TOURS_DIR / f"{scene_name}.yaml"
 
 
-def load_tour(scene) -> Tour:
+def load_tour(scene: Scene) -> Tour:
     """The committed tour of a scene (``Scene`` or name)."""
     name = scene if isinstance(scene, str) else scene.name
     path = tour_path(name)
@@ -72,7 +76,7 @@ def load_tour(scene) -> Tour:
                 names=[g["name"] for g in data["goals"]], description=data.get("description", ""))
 
 
-def find_tour(scene, planner, *, samples: int = 30000, seed: int = 0, spread_goals: int = 3) -> Tour:
+def find_tour(scene: Scene, planner, *, samples: int = 30000, seed: int = 0, spread_goals: int = 3) -> Tour:
     """A tour the planner can drive (see module docs)."""
     rng = np.random.default_rng(seed)
     cands = scene.sample_free(samples, rng)

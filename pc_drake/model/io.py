@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 
@@ -11,19 +12,22 @@ from pc_drake.files import atomic_path, load_tensors, read_json_object, write_js
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
 from pc_drake.paths import scene_model_file, scene_models_dir
 
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
+
 __all__ = ["save_time_field", "load_time_field", "default_model_path", "model_output_path"]
 
 FORMAT = "pc_drake.time_field/1"
 
 
-def default_model_path(scene, method: str = "pc") -> Path:
+def default_model_path(scene: Scene | str, method: str = "pc") -> Path:
     """The ``<method>.pt`` to load for a ``Scene`` or a built-in scene's name
     (``pc_drake.paths.scene_model_file``: a built-in scene's trained model in the data home, else its
     shipped model; beside the scene file for a user's scene)."""
     return scene_model_file(scene, f"{method}.pt")
 
 
-def model_output_path(scene, method: str = "pc") -> Path:
+def model_output_path(scene: Scene | str, method: str = "pc") -> Path:
     """Where a training of ``scene`` writes its ``<method>.pt`` by default (``scene_models_dir``: the
     data home for a built-in scene, never the installed package)."""
     return scene_models_dir(scene) / f"{method}.pt"

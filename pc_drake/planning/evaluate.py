@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["TestPairs", "make_test_pairs", "evaluate_planner", "summarize"]
 
@@ -20,7 +24,7 @@ class TestPairs:
     """Whether the straight segment collides (exact check at the scene's resolution)."""
 
 
-def make_test_pairs(scene, n: int, seed: int = 12345) -> TestPairs:
+def make_test_pairs(scene: Scene, n: int, seed: int = 12345) -> TestPairs:
     """``n`` random collision-free pairs with a fixed seed (distinct from training seeds)."""
     rng = np.random.default_rng(seed)
     qs, qg = scene.sample_pairs(n, rng)

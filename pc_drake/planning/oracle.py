@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["CollisionOracle", "ExactOracle", "first_collisions"]
 
@@ -23,7 +26,7 @@ class CollisionOracle(Protocol):
 class ExactOracle:
     """The scene's exact Drake checker (paths densified at ``scene.path_resolution``)."""
 
-    def __init__(self, scene, *, first_stride: int = 16):
+    def __init__(self, scene: Scene, *, first_stride: int = 16):
         self.scene, self.first_stride = scene, first_stride
 
     def configs_free(self, x: np.ndarray) -> np.ndarray:
@@ -34,7 +37,7 @@ class ExactOracle:
         return self.scene.paths_free([self.scene.from_normalized(p) for p in paths], first_stride=self.first_stride)
 
 
-def first_collisions(scene, paths_q: list[np.ndarray]):
+def first_collisions(scene: Scene, paths_q: list[np.ndarray]):
     """Exact check of many paths in one batched call: (free (P,), first colliding segment, last one)."""
     samples, owner, segs = [], [], []
     for i, path in enumerate(paths_q):

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -26,6 +27,9 @@ from pc_drake.planning.oracle import CollisionOracle, ExactOracle, first_collisi
 from pc_drake.planning.replanning import AdaptiveReplanner
 from pc_drake.planning.result import STAGES, Failure, PlanResult
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
@@ -42,7 +46,7 @@ class TimeFieldPlanner:
         roadmap: the scene's ``Roadmap`` for the roadmap tier (None: no such tier).
     """
 
-    def __init__(self, scene, model, config: PlannerConfig | None = None, *, oracle: CollisionOracle | None = None,
+    def __init__(self, scene: Scene, model, config: PlannerConfig | None = None, *, oracle: CollisionOracle | None = None,
                  manifest: dict | None = None, device="cpu", roadmap: Roadmap | None = None):
         self.scene = scene
         self.model = model.to(device).eval()
@@ -67,7 +71,7 @@ class TimeFieldPlanner:
         return self.replanner.router
 
     @classmethod
-    def load(cls, scene, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
+    def load(cls, scene: Scene | str, method: str = "pc", *, path: str | Path | None = None, config: PlannerConfig | None = None,
              device="cpu", oracle: CollisionOracle | None = None,
              roadmap: str | Path | Roadmap | None = None) -> "TimeFieldPlanner":
         """Load the shipped model ``models/<scene>/<method>.pt`` (or ``path``) for ``scene`` (name or Scene).

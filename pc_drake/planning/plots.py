@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.figures import pyplot as _pyplot, save_figure as _save
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["plot_time_field_slice", "plot_rigid_paths"]
 
@@ -54,7 +58,7 @@ def plot_time_field_slice(planner, q_start, q_goal, path: str | Path, *, joints=
     return _save(plt, fig, path)
 
 
-def _world_geometries(scene, robot: bool):
+def _world_geometries(scene: Scene, robot: bool):
     """``(name, vertices (V, 3))`` of every proximity geometry of the robot (in its body frames) or
     of the environment (``pc_drake.scene.geometry``; in the world frame)."""
     from pydrake.geometry import Role
@@ -91,7 +95,7 @@ def _hull_xy(points: np.ndarray) -> np.ndarray:
         return xy[[int(np.argmin(xy[:, 0])), int(np.argmax(xy[:, 0]))]]
 
 
-def plot_rigid_paths(scene, paths: list, path: str | Path, *, footprints: int = 12, title: str = "",
+def plot_rigid_paths(scene: Scene, paths: list, path: str | Path, *, footprints: int = 12, title: str = "",
                      colors=None) -> Path:
     """Top-down view of a rigid-robot scene (SE(2)/SE(3)): the obstacles' footprints (those that
     reach the robot's height band; the floor is left out), each path of the robot's origin, and

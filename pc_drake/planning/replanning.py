@@ -11,7 +11,7 @@ planner then applies the exact check to whatever an approximate oracle accepted.
 from __future__ import annotations
 
 import time
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
@@ -19,6 +19,9 @@ from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.oracle import CollisionOracle
 from pc_drake.planning.roadmap_route import RoadmapRouter
 from pc_drake.planning.seeding import query_rng
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["AdaptiveReplanner"]
 
@@ -38,7 +41,7 @@ class AdaptiveReplanner:
         travel_time: the field's T for ``(B, dof)`` rows.
     """
 
-    def __init__(self, scene, config: PlannerConfig, oracle: CollisionOracle, router: RoadmapRouter | None,
+    def __init__(self, scene: Scene, config: PlannerConfig, oracle: CollisionOracle, router: RoadmapRouter | None,
                  descend: Descend, travel_time: TravelTime):
         self.scene, self.config, self.oracle, self.router = scene, config, oracle, router
         self.descend, self.travel_time = descend, travel_time

@@ -11,6 +11,7 @@ more before it reports success.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -20,6 +21,9 @@ from pc_drake.data.roadmap import Roadmap
 from pc_drake.planning.seeding import query_rng
 from pc_drake.planning.shortcut import partial_shortcuts
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, check_fields
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["RoadmapRouter", "RouteConfig"]
 
@@ -57,7 +61,7 @@ class RoadmapRouter:
         config: ``RouteConfig``.
     """
 
-    def __init__(self, scene, roadmap: Roadmap, config: RouteConfig | None = None):
+    def __init__(self, scene: Scene, roadmap: Roadmap, config: RouteConfig | None = None):
         self.scene, self.roadmap = scene, roadmap
         self.config = config or RouteConfig()
         self._n = len(roadmap)

@@ -9,12 +9,17 @@ Used by the roadmap route (``roadmap_route.py``) and by the execution's timing (
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["partial_shortcuts", "drop_duplicates"]
 
 
-def partial_shortcuts(scene, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
+def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
     """``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units."""
     path = drop_duplicates(np.asarray(path, dtype=float))
     for _ in range(int(attempts)):

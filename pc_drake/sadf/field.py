@@ -14,11 +14,15 @@ the network."""
 from __future__ import annotations
 
 import hashlib
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from pc_drake.errors import ConfigurationError, SceneError
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["ArticulatedSADF"]
 
@@ -32,7 +36,7 @@ class ArticulatedSADF:
         shapes: the ``LinkShape`` list (``shapes.link_shapes(scene)``).
     """
 
-    def __init__(self, scene, net, shapes, *, device="cpu", chunk: int = 256):
+    def __init__(self, scene: Scene, net, shapes, *, device="cpu", chunk: int = 256):
         if chunk < 1:
             raise ConfigurationError(f"chunk must be at least 1, got {chunk}")
         self.scene, self.device, self.chunk = scene, torch.device(device), int(chunk)
@@ -69,7 +73,7 @@ class ArticulatedSADF:
             digest.update(np.ascontiguousarray(shape.sparse, dtype=np.float64).tobytes())
         return digest.hexdigest()[:16]
 
-    def _box_environment(self, scene):
+    def _box_environment(self, scene: Scene):
         """The exact box environment for the cull bound, or ``None`` (other shapes: no culling)."""
         from pc_drake.sadf.points import BoxEnvironment
 

@@ -11,12 +11,17 @@ another shape is refused with a clear error rather than approximated.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import torch
 
 from pc_drake.errors import SceneError
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 from pc_drake.scene.scene import speed_from_distance
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["BoxEnvironment", "box_signed_distance", "point_cloud_clearance", "points_speed_source"]
 
@@ -44,7 +49,7 @@ class BoxEnvironment:
         self.half = torch.as_tensor(half, dtype=dtype)
 
     @classmethod
-    def from_scene(cls, scene, *, dtype=torch.float64) -> "BoxEnvironment":
+    def from_scene(cls, scene: Scene, *, dtype=torch.float64) -> "BoxEnvironment":
         from pydrake.geometry import Box
 
         query = default_query_object(scene)
@@ -79,7 +84,7 @@ class BoxEnvironment:
         return d.reshape(p.shape[:-1])
 
 
-def point_cloud_clearance(scene, *, points: int = 32, chunk: int = 2048):
+def point_cloud_clearance(scene: Scene, *, points: int = 32, chunk: int = 2048):
     """``q (B, dof) -> (B,)``: min over the links' ``points`` surface points (the SADF's sparse
     farthest-point clouds) of the environment's exact distance at those points."""
     from pc_drake.sadf.shapes import link_shapes
@@ -103,7 +108,7 @@ def point_cloud_clearance(scene, *, points: int = 32, chunk: int = 2048):
     return clearance
 
 
-def points_speed_source(scene, *, points: int = 32):
+def points_speed_source(scene: Scene, *, points: int = 32):
     """Training-data speed source ``q -> S*`` from ``point_cloud_clearance`` (environment only:
     self-contact is not seen, as with the SADF source)."""
     clearance = point_cloud_clearance(scene, points=points)

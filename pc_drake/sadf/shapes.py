@@ -8,10 +8,14 @@ surface points; the sparse cloud is 32 of them chosen by farthest-point sampling
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, SceneError
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["LinkShape", "shape_mesh", "body_mesh", "link_shapes", "sample_cloud", "farthest_points",
            "random_primitive"]
@@ -52,7 +56,7 @@ def shape_mesh(shape):
     raise SceneError(f"unsupported shape {type(shape).__name__} for point sampling")
 
 
-def body_mesh(scene, body):
+def body_mesh(scene: Scene, body):
     """The union of a body's proximity geometries in its body frame, or None if it has none."""
     import trimesh
     from pydrake.geometry import Role
@@ -97,7 +101,7 @@ def farthest_points(points: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
     return np.asarray(chosen)
 
 
-def link_shapes(scene, *, dense: int = 1024, sparse: int = 32, seed: int = 0) -> list[LinkShape]:
+def link_shapes(scene: Scene, *, dense: int = 1024, sparse: int = 32, seed: int = 0) -> list[LinkShape]:
     """Clouds of every moving robot link that has collision geometry, in torch-FK body order."""
     plant = scene.plant
     static = {int(b.index()) for b in plant.GetBodiesWeldedTo(plant.world_body())}

@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -30,6 +31,9 @@ from pc_drake.sadf.field import ArticulatedSADF
 from pc_drake.sadf.model import SADFConfig, SADFNet
 from pc_drake.sadf.shapes import farthest_points, link_shapes, random_primitive, sample_cloud
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["SADFTrainConfig", "link_ground_truth", "point_ground_truth", "point_definition_distance",
            "sample_training_configs", "train_sadf", "save_sadf", "load_sadf", "default_sadf_path"]
@@ -65,12 +69,12 @@ class SADFTrainConfig:
                             "threads": COUNT, "seed": NON_NEGATIVE_INT}, "SADF settings: ")
 
 
-def default_sadf_path(scene) -> Path:
+def default_sadf_path(scene: Scene | str) -> Path:
     """``sadf.pt`` in the models folder of a ``Scene`` or a built-in scene's name."""
     return scene_model_file(scene, "sadf.pt")
 
 
-def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: float) -> np.ndarray:
+def link_ground_truth(scene: Scene, q: np.ndarray, link_names: list[str], influence: float) -> np.ndarray:
     """Exact per-link environment distances ``(B, L)`` (m), clipped at ``influence``."""
     from pydrake.planning import RobotCollisionType
 
@@ -93,7 +97,7 @@ def link_ground_truth(scene, q: np.ndarray, link_names: list[str], influence: fl
     return np.minimum(out, influence)
 
 
-def point_ground_truth(scene, points: np.ndarray, influence: float) -> np.ndarray:
+def point_ground_truth(scene: Scene, points: np.ndarray, influence: float) -> np.ndarray:
     """The environment's exact signed distance at world points ``(N, 3)``, clipped at ``influence``."""
     query = default_query_object(scene)
     env = set(environment_geometry_ids(scene))
@@ -105,7 +109,7 @@ def point_ground_truth(scene, points: np.ndarray, influence: float) -> np.ndarra
     return out
 
 
-def point_definition_distance(scene, q: np.ndarray, shapes, influence: float) -> np.ndarray:
+def point_definition_distance(scene: Scene, q: np.ndarray, shapes, influence: float) -> np.ndarray:
     """The paper's definition: min over each link's dense points of the point distance ``(B,)``."""
     kin = scene.torch_kinematics(dtype=torch.float64)
     names = kin.body_names
@@ -118,7 +122,7 @@ def point_definition_distance(scene, q: np.ndarray, shapes, influence: float) ->
     return out
 
 
-def sample_training_configs(scene, n: int, rng: np.random.Generator, d_near: float) -> np.ndarray:
+def sample_training_configs(scene: Scene, n: int, rng: np.random.Generator, d_near: float) -> np.ndarray:
     half = n // 2
     uniform = scene.sample_uniform(n - half, rng)
     near, have = [], 0
@@ -163,7 +167,7 @@ def pretrain_encoder(net: SADFNet, shapes, config: SADFTrainConfig, rng: np.rand
     return loss_v
 
 
-def train_sadf(scene, config: SADFTrainConfig | None = None, *, out: str | Path | None = None,
+def train_sadf(scene: Scene, config: SADFTrainConfig | None = None, *, out: str | Path | None = None,
                progress: bool = True) -> tuple[Path, dict]:
     """Generate ground truth, pretrain the shape encoder, train the SADF; write model + manifest."""
     from pc_drake.provenance import git_commit, machine_info
@@ -254,7 +258,7 @@ def train_sadf(scene, config: SADFTrainConfig | None = None, *, out: str | Path 
     return path, manifest
 
 
-def evaluate_sadf(scene, field_, rng, *, n: int = 1000, influence: float = 0.3) -> dict:
+def evaluate_sadf(scene: Scene, field_, rng, *, n: int = 1000, influence: float = 0.3) -> dict:
     """Accuracy on held-out configurations (uniform and near obstacles) against the exact distance."""
     q = sample_training_configs(scene, n, rng, scene.d_max)
     exact = np.minimum(scene.clearance(q, influence=influence).environment, influence)
@@ -280,7 +284,7 @@ def save_sadf(path, net: SADFNet, shapes, manifest: dict) -> Path:
     return path
 
 
-def load_sadf(scene, path=None, *, device="cpu") -> ArticulatedSADF:
+def load_sadf(scene: Scene, path=None, *, device="cpu") -> ArticulatedSADF:
     """The scene's trained SADF (default ``models/<scene>/sadf.pt``); checks the scene hash."""
     from pc_drake.sadf.shapes import LinkShape
 

@@ -13,14 +13,19 @@ scene's exact Drake path check.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from pc_drake.scene.scene import speed_from_distance
 
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
+
 __all__ = ["sadf_speed_source", "sadf_waypoint_check", "SADFOracle"]
 
 
-def _self_free(scene, q: np.ndarray) -> np.ndarray:
+def _self_free(scene: Scene, q: np.ndarray) -> np.ndarray:
     """Exact self-collision check (no environment): the clearance query's self part."""
     return scene.clearance(q, influence=0.05, workers=1).self > 0.0
 

@@ -13,11 +13,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.errors import PcDrakeError, SceneError
 from pc_drake.files import write_json_atomic, write_text_atomic
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["CellConfig", "Cell", "generate_cell", "cell_sdf", "reach_poses", "load_tasks"]
 
@@ -194,7 +198,7 @@ directives:
 """
 
 
-def reach_poses(scene, targets: list[dict], rng: np.random.Generator, *, tries: int = 40,
+def reach_poses(scene: Scene, targets: list[dict], rng: np.random.Generator, *, tries: int = 40,
                 tolerance: float = 0.01, frame: str = "tool0") -> list[dict]:
     """For each target point, a free configuration inside the planning box whose ``frame`` lies
     within ``tolerance`` of it (inverse kinematics from random initial guesses); targets that no
@@ -225,7 +229,7 @@ def reach_poses(scene, targets: list[dict], rng: np.random.Generator, *, tries: 
     return out
 
 
-def _home(scene, rng: np.random.Generator) -> np.ndarray:
+def _home(scene: Scene, rng: np.random.Generator) -> np.ndarray:
     """The UR5's home pose, or the nearest free configuration found around it."""
     home = np.array(HOME)
     if bool(scene.is_free(home[None])[0]):

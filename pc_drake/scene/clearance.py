@@ -16,8 +16,12 @@ import pickle
 import struct
 import subprocess
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["batched_clearance", "default_workers", "PARALLEL_THRESHOLD", "send", "receive"]
 
@@ -52,7 +56,7 @@ def receive(stream):
     return pickle.loads(stream.read(size))
 
 
-def _workers(scene, count: int) -> list[subprocess.Popen]:
+def _workers(scene: Scene, count: int) -> list[subprocess.Popen]:
     key = (str(scene.config.path), scene.name)
     procs = [p for p in _WORKERS.get(key, []) if p.poll() is None]
     while len(procs) < count:
@@ -78,7 +82,7 @@ def shutdown_workers() -> None:
     _WORKERS.clear()
 
 
-def batched_clearance(scene, q: np.ndarray, *, influence: float, workers: int | None = None):
+def batched_clearance(scene: Scene, q: np.ndarray, *, influence: float, workers: int | None = None):
     """Environment and self clearance for ``(B, dof)`` configurations: two ``(B,)`` arrays."""
     workers = default_workers() if workers is None else max(1, int(workers))
     if workers == 1 or len(q) < PARALLEL_THRESHOLD:

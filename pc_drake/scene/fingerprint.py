@@ -10,13 +10,17 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pc_drake.errors import SceneError, first_line
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["scene_hash", "directive_file_urls"]
 
 
-def scene_hash(scene) -> str:
+def scene_hash(scene: Scene) -> str:
     """SHA-256 (16 hex digits) of everything a model trained on ``scene`` depends on."""
     digest = hashlib.sha256(scene.config.text.encode())
     files = [_resolve_file(scene, url) for url in directive_file_urls(scene.config.directives)]
@@ -41,7 +45,7 @@ def directive_file_urls(directives: list[dict]) -> list[str]:
     return urls
 
 
-def _resolve_file(scene, url: str) -> Path:
+def _resolve_file(scene: Scene, url: str) -> Path:
     if "://" not in url:
         return Path(url)
     try:
@@ -50,14 +54,14 @@ def _resolve_file(scene, url: str) -> Path:
         raise SceneError(f"{scene.config.path}: cannot resolve {url}: {first_line(exc)}") from None
 
 
-def _read(scene, path: Path) -> bytes:
+def _read(scene: Scene, path: Path) -> bytes:
     try:
         return Path(path).read_bytes()
     except OSError as exc:
         raise SceneError(f"{scene.config.path}: cannot read {path} to hash the scene: {first_line(exc)}") from None
 
 
-def _collision_mesh_bytes(scene) -> list[bytes]:
+def _collision_mesh_bytes(scene: Scene) -> list[bytes]:
     """The contents of every mesh file behind the plant's collision (proximity) geometry."""
     from pydrake.geometry import Convex, Mesh, Role
 

@@ -3,10 +3,15 @@ environment, and SceneGraph's query object at the default (static) configuration
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
+
 __all__ = ["environment_geometry_ids", "default_query_object"]
 
 
-def environment_geometry_ids(scene) -> list:
+def environment_geometry_ids(scene: Scene) -> list:
     """The proximity geometries that are not on a robot body (obstacles, floor, anything welded
     that is not the robot), sorted by id: the one definition of "the environment"."""
     from pydrake.geometry import Role
@@ -18,7 +23,7 @@ def environment_geometry_ids(scene) -> list:
                   key=lambda g: g.get_value())
 
 
-def default_query_object(scene):
+def default_query_object(scene: Scene):
     """SceneGraph's query object at the scene's default context (the environment is static)."""
     diagram = scene.diagram
     sg = diagram.scene_graph()

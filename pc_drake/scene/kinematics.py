@@ -11,9 +11,13 @@ construction; ``tests/test_kinematics.py`` checks it against ``EvalBodyPoseInWor
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["TorchKinematics", "forward_kinematics"]
 
@@ -87,7 +91,7 @@ class TorchKinematics:
     X_root: torch.Tensor
 
     @classmethod
-    def from_scene(cls, scene, *, device="cpu", dtype=None) -> "TorchKinematics":
+    def from_scene(cls, scene: Scene, *, device="cpu", dtype=None) -> "TorchKinematics":
         """Read the robot's joint tree from ``scene.plant``."""
         from pydrake.multibody.tree import BodyIndex, PrismaticJoint, RevoluteJoint, WeldJoint
 

@@ -26,10 +26,14 @@ what Drake's distance queries use).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.errors import SceneError
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["MarginGuarantee", "margin_guarantee", "lever_arms", "body_radii"]
 
@@ -76,13 +80,13 @@ class MarginGuarantee:
                 "contact_free": self.contact_free}
 
 
-def margin_guarantee(scene) -> MarginGuarantee:
+def margin_guarantee(scene: Scene) -> MarginGuarantee:
     """The ``MarginGuarantee`` of ``scene``'s exact check at its ``path_resolution``."""
     coords, gain = _base_axes(scene)
     return MarginGuarantee(lever_arms(scene), float(scene.path_resolution), float(scene.d_min), gain, coords)
 
 
-def _base_axes(scene) -> tuple[tuple[int, ...], float]:
+def _base_axes(scene: Scene) -> tuple[tuple[int, ...], float]:
     """The coordinates of the prismatic joints whose chain to the world holds only prismatic and
     welded joints (their axes are fixed in the world), and ``sigma_max`` of those axes."""
     plant = scene.plant
@@ -130,12 +134,12 @@ def _shape_radius(shape) -> float:
     raise SceneError(f"no radius bound for a robot geometry of type {type(shape).__name__}")
 
 
-def body_radii(scene) -> dict[str, float]:
+def body_radii(scene: Scene) -> dict[str, float]:
     """Robot body name -> radius of its collision geometry about the body origin (0: none)."""
     return {scene.plant.get_body(b).name(): r for b, r in _radii_by_index(scene).items()}
 
 
-def _radii_by_index(scene) -> dict:
+def _radii_by_index(scene: Scene) -> dict:
     """Body index -> radius of its collision geometry about the body origin (0: none)."""
     from pydrake.geometry import Role
 
@@ -153,7 +157,7 @@ def _radii_by_index(scene) -> dict:
     return out
 
 
-def lever_arms(scene) -> np.ndarray:
+def lever_arms(scene: Scene) -> np.ndarray:
     """``(dof,)``: for each joint coordinate, the most a robot point moves per unit of it, in every
     configuration (see the module docstring)."""
     plant = scene.plant

@@ -6,10 +6,14 @@ Meshcat always binds to localhost on a free port (never all interfaces).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.files import write_text_atomic
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["make_meshcat", "SceneViewer", "draw_ghost", "end_effector_points", "save_html"]
 
@@ -32,7 +36,7 @@ class SceneViewer:
         meshcat: an existing ``Meshcat`` (default: a new one on localhost).
     """
 
-    def __init__(self, scene, *, meshcat=None):
+    def __init__(self, scene: Scene, *, meshcat=None):
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 
         self.scene = scene
@@ -93,7 +97,7 @@ class SceneViewer:
         return save_html(self.meshcat, path)
 
 
-def _ee_frame(scene, name: str | None = None):
+def _ee_frame(scene: Scene, name: str | None = None):
     from pc_drake.errors import PcDrakeError
 
     plant = scene.plant
@@ -107,7 +111,7 @@ def _ee_frame(scene, name: str | None = None):
     raise PcDrakeError(f"scene {scene.name!r}: no frame or body {name!r} on the robot")
 
 
-def end_effector_points(scene, path, frame: str | None = None) -> np.ndarray:
+def end_effector_points(scene: Scene, path, frame: str | None = None) -> np.ndarray:
     """World positions ``(3, N)`` of the end effector along a joint-space path ``(N, dof)``."""
     plant = scene.plant
     ee = _ee_frame(scene, frame)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import asdict, dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from pc_drake.data.anchors import AnchorConfig, DirectionConfig
 from pc_drake.data.pairs import PairDataConfig
@@ -12,7 +12,11 @@ from pc_drake.data.roadmap import RoadmapConfig
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.model.time_field import TimeFieldConfig
 from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, Rule,
+
                                check_fields)
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["TrainConfig", "METHODS", "train_config_for"]
 
@@ -211,7 +215,7 @@ def _validate(c: TrainConfig) -> None:
         raise PcDrakeError(f"training settings: {exc}") from None
 
 
-def train_config_for(scene, method: str = "pc", overrides: dict | None = None) -> TrainConfig:
+def train_config_for(scene: Scene, method: str = "pc", overrides: dict | None = None) -> TrainConfig:
     """Defaults, then the scene file's ``training:`` section, then ``overrides``.
 
     The scene file may hold method-specific sections under ``training.methods.<method>``.

@@ -13,7 +13,7 @@ import time
 import warnings
 from collections import deque
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import torch
@@ -28,6 +28,9 @@ from pc_drake.training.checkpoint import FORMAT as CHECKPOINT_FORMAT, read_check
 from pc_drake.training.config import TrainConfig
 from pc_drake.training.losses import speed_loss
 from pc_drake.training.objectives import OBJECTIVES, TERMS, PCObjective
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
 
 __all__ = ["Trainer", "TRIVIAL_MARGIN"]
 
@@ -57,7 +60,7 @@ class Trainer:
             ``config.probe_minutes`` and for ``config.early_stop_patience``.
     """
 
-    def __init__(self, scene, config: TrainConfig, run_dir: str | Path, *, device=None,
+    def __init__(self, scene: Scene, config: TrainConfig, run_dir: str | Path, *, device=None,
                  collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True,
                  anchors: AnchorData | None = None, on_checkpoint: Callable[[Path], None] | None = None,
                  directions: DirectionData | None = None, probe: Callable[[TimeField], dict] | None = None):
