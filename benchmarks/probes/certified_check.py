@@ -118,9 +118,9 @@ class CertifiedPathCheck:
             tested += stop - i
             if not free.all():
                 first = i + int(np.argmin(free))
-                return PathCheck(False, first, int(segs[first]), tested)
+                return PathCheck(free=False, first_collision=first, segment=int(segs[first]), num_checked=tested)
             i = stop
-        return PathCheck(True, None, None, tested)
+        return PathCheck(free=True, first_collision=None, segment=None, num_checked=tested)
 
 
 def _rect(cx, cy, yaw, w, h):

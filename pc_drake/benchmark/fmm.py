@@ -128,18 +128,20 @@ class FMMMethod:
         empty = np.zeros((0, dof))
         cs, cg = self._nearest_passable(self._cell(q_start)), self._nearest_passable(self._cell(q_goal))
         if cs is None or cg is None:
-            return MethodOutput(empty, False, time.perf_counter() - t0, {"reason": "start or goal cell blocked"})
+            return MethodOutput(path=empty, claimed=False, time_s=time.perf_counter() - t0,
+                                info={"reason": "start or goal cell blocked"})
         phi = np.ones(self.passable.shape)
         phi[cg] = -1.0
         phi = np.ma.MaskedArray(phi, mask=~self.passable)
         try:
             T = skfmm.travel_time(phi, np.ones(self.passable.shape), dx=self.dx)
         except ValueError as exc:  # e.g. the goal cell is isolated
-            return MethodOutput(empty, False, time.perf_counter() - t0, {"reason": f"skfmm: {exc}"})
+            return MethodOutput(path=empty, claimed=False, time_s=time.perf_counter() - t0, info={"reason": f"skfmm: {exc}"})
         T = np.ma.filled(T, np.inf)
         T[cg] = 0.0
         if not np.isfinite(T[cs]):
-            return MethodOutput(empty, False, time.perf_counter() - t0, {"reason": "start and goal not connected"})
+            return MethodOutput(path=empty, claimed=False, time_s=time.perf_counter() - t0,
+                                info={"reason": "start and goal not connected"})
         cells, cur = [cs], np.array(cs)
         for _ in range(self.cells * dof * 4):
             if tuple(cur) == cg:
@@ -154,6 +156,7 @@ class FMMMethod:
             cur = nbrs[k]
             cells.append(tuple(cur))
         if tuple(cur) != cg:
-            return MethodOutput(empty, False, time.perf_counter() - t0, {"reason": "descent stalled on the grid"})
+            return MethodOutput(path=empty, claimed=False, time_s=time.perf_counter() - t0,
+                                info={"reason": "descent stalled on the grid"})
         path = np.concatenate([np.asarray(q_start)[None], self._centres(np.array(cells)), np.asarray(q_goal)[None]])
-        return MethodOutput(path, True, time.perf_counter() - t0, {"grid_steps": len(cells)})
+        return MethodOutput(path=path, claimed=True, time_s=time.perf_counter() - t0, info={"grid_steps": len(cells)})

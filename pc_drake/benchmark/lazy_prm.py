@@ -159,5 +159,5 @@ class LazyPRMStar:
         finally:
             for node in (g, s):
                 self._detach(node)
-        return MethodOutput(path, path_nodes is not None, time.perf_counter() - t0,
-                            {"roadmap_nodes": len(self.nodes), "grown": grown, "edge_checks": self.edge_checks})
+        return MethodOutput(path=path, claimed=path_nodes is not None, time_s=time.perf_counter() - t0,
+                            info={"roadmap_nodes": len(self.nodes), "grown": grown, "edge_checks": self.edge_checks})

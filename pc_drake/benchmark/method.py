@@ -19,7 +19,7 @@ class MethodUnavailable(PcDrakeError):
     """The method cannot run on this scene (no trained model, grid too large, ...)."""
 
 
-@dataclass
+@dataclass(kw_only=True)
 class MethodOutput:
     path: np.ndarray
     """Waypoints ``(N, dof)`` in radians (empty when the method found nothing)."""

@@ -1,6 +1,6 @@
 """The planners the benchmark compares, behind one interface.
 
-A method answers ``plan(q_start, q_goal) -> MethodOutput(path, claimed, time_s, info)``; it
+A method answers ``plan(q_start, q_goal) -> MethodOutput(path=, claimed=, time_s=, info=)``; it
 never decides success itself: the harness verifies every path with the scene's exact Drake
 path check at ``path_resolution`` (and that it joins the query's start and goal).
 """
@@ -92,8 +92,8 @@ class NeuralMethod:
     def plan(self, q_start, q_goal) -> MethodOutput:
         t0 = time.perf_counter()
         r = self.planner.plan(q_start, q_goal)
-        return MethodOutput(r.path, r.success, time.perf_counter() - t0,
-                            {"replanned": r.replanned, "reason": r.reason, "iterations": r.iterations,
+        return MethodOutput(path=r.path, claimed=r.success, time_s=time.perf_counter() - t0,
+                            info={"replanned": r.replanned, "reason": r.reason, "iterations": r.iterations,
                              "stage": r.stage})
 
 

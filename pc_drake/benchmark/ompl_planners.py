@@ -90,4 +90,4 @@ class OmplMethod:
         if exact:
             p = self.setup.getSolutionPath()
             path = np.array([[p.getState(k)[i] for i in range(self.scene.dof)] for k in range(p.getStateCount())])
-        return MethodOutput(path, exact, time.perf_counter() - t0, {"state_checks": self.checks})
+        return MethodOutput(path=path, claimed=exact, time_s=time.perf_counter() - t0, info={"state_checks": self.checks})

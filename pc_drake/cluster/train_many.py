@@ -40,7 +40,7 @@ class TrainTask:
         return f"{self.scene}/{self.method}"
 
 
-@dataclass
+@dataclass(kw_only=True)
 class TaskOutcome:
     task: TrainTask | None
     spec: str
@@ -67,7 +67,7 @@ def plan_tasks(specs: list[str], methods: list[str], *, out_dir: str | None = No
         try:
             scene = Scene.load(spec)
         except PcDrakeError as exc:
-            failed += [TaskOutcome(None, spec, m, False, error=first_line(exc)) for m in methods]
+            failed += [TaskOutcome(task=None, spec=spec, method=m, ok=False, error=first_line(exc)) for m in methods]
             continue
         for method in methods:
             out = Path(out_dir) / scene.name / f"{method}.pt" if out_dir else model_output_path(scene, method)
@@ -205,11 +205,12 @@ def train_many(ray, tasks: list[TrainTask], *, threads: int = 1, resume: bool = 
             attempts = ray.get(store.status.remote())[1].get(task.key, 1)
             if "error" in result:
                 failed += 1
-                outcomes[refs[ref]] = TaskOutcome(task, task.source, task.method, False, error=result["error"],
+                outcomes[refs[ref]] = TaskOutcome(task=task, spec=task.source, method=task.method, ok=False,
+                                                  error=result["error"],
                                                   attempts=attempts)
             else:
                 manifest = _write_outputs(task, result)
-                outcomes[refs[ref]] = TaskOutcome(task, task.source, task.method, True, manifest=manifest,
+                outcomes[refs[ref]] = TaskOutcome(task=task, spec=task.source, method=task.method, ok=True, manifest=manifest,
                                                   attempts=attempts, resumed=bool(result["resumed"]))
             bar.update(1)
         running, _ = ray.get(store.status.remote())

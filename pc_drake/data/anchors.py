@@ -45,7 +45,7 @@ class AnchorConfig:
                      "anchors.")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class AnchorData:
     """Normalized node pairs ``(N, dof)`` float32 and their roadmap travel times ``(N,)`` float32."""
 
@@ -77,13 +77,13 @@ def roadmap_anchors(roadmap: Roadmap, config: AnchorConfig | None = None, *, pro
         tt.append(times[pick])
     if not xs:
         dof = roadmap.x.shape[1]
-        return AnchorData(np.zeros((0, dof), np.float32), np.zeros((0, dof), np.float32), np.zeros(0, np.float32))
+        return AnchorData(xs=np.zeros((0, dof), np.float32), xg=np.zeros((0, dof), np.float32), time=np.zeros(0, np.float32))
     xs, xg, tt = np.concatenate(xs), np.concatenate(xg), np.concatenate(tt)
     # half of the pairs run the other way, so neither argument of T sees only sources
     flip = rng.random(len(xs)) < 0.5
     xs[flip], xg[flip] = xg[flip].copy(), xs[flip].copy()
     order = rng.permutation(len(xs))[: int(config.pairs)]
-    return AnchorData(xs[order].astype(np.float32), xg[order].astype(np.float32), tt[order].astype(np.float32))
+    return AnchorData(xs=xs[order].astype(np.float32), xg=xg[order].astype(np.float32), time=tt[order].astype(np.float32))
 
 
 @dataclass
@@ -108,7 +108,7 @@ class DirectionConfig:
                             "seed": NON_NEGATIVE_INT}, "directions.")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class DirectionData:
     """Normalized starts and goals ``(N, dof)`` and the unit direction ``(N, dof)`` in which the
     roadmap's shortest route leaves the start towards the goal, all float32."""
@@ -172,9 +172,10 @@ def roadmap_directions(roadmap: Roadmap, config: DirectionConfig | None = None, 
     dof = roadmap.x.shape[1]
     if not xs:
         empty = np.zeros((0, dof), np.float32)
-        return DirectionData(empty, empty.copy(), empty.copy())
+        return DirectionData(xs=empty, xg=empty.copy(), direction=empty.copy())
     order = rng.permutation(sum(len(a) for a in xs))[: int(config.pairs)]
-    return DirectionData(*(np.concatenate(a)[order].astype(np.float32) for a in (xs, xg, dd)))
+    xs, xg, dd = (np.concatenate(a)[order].astype(np.float32) for a in (xs, xg, dd))
+    return DirectionData(xs=xs, xg=xg, direction=dd)
 
 
 def _pick_by_detour(rng, roadmap: Roadmap, reach: np.ndarray, src: int, times: np.ndarray, k: int,

@@ -26,7 +26,7 @@ import numpy as np
 __all__ = ["WalkStats", "band_walk", "walk_queries_per_sample"]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class WalkStats:
     """What a walk did: speed queries, mean queries per recorded step, share of steps that stayed
     put (the shrinkage gave up after ``max_tries``), final interval width."""
@@ -53,7 +53,7 @@ def band_walk(speed_of: Callable[[np.ndarray], np.ndarray], in_band: Callable[[n
     x, s = np.array(x, dtype=float), np.array(s, dtype=float)
     m, dof = x.shape
     if m == 0 or steps <= 0:
-        return np.zeros((0, dof)), np.zeros(0), WalkStats(0, 0.0, 0.0, float(width))
+        return np.zeros((0, dof)), np.zeros(0), WalkStats(queries=0, tries=0.0, stayed=0.0, width=float(width))
     queries = recorded_queries = stayed = 0
     out_x, out_s = [], []
     for step in range(pilot + steps):
@@ -91,7 +91,7 @@ def band_walk(speed_of: Callable[[np.ndarray], np.ndarray], in_band: Callable[[n
         out_x.append(x.copy())
         out_s.append(s.copy())
     return (np.concatenate(out_x), np.concatenate(out_s),
-            WalkStats(queries, recorded_queries / (m * steps), stayed / (m * steps), float(width)))
+            WalkStats(queries=queries, tries=recorded_queries / (m * steps), stayed=stayed / (m * steps), width=float(width)))
 
 
 def walk_queries_per_sample(band_fraction: float, steps: int, pilot: int, tries: float = 2.5) -> float:

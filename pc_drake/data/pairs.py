@@ -78,7 +78,7 @@ class PairDataConfig:
                                      f"got {self.band_sampler!r}")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class PairData:
     """Normalized starts/goals ``(N, dof)`` float32 and speeds ``(N,)`` float32; ``sampler``: how the
     band starts were drawn ('rejection' or 'walk')."""
@@ -101,7 +101,7 @@ def exact_speed_source(scene: Scene) -> Callable[[np.ndarray], np.ndarray]:
 def _read_pairs(path: Path) -> PairData:
     with np.load(path, allow_pickle=False) as data:
         sampler = str(data["sampler"]) if "sampler" in data.files else "rejection"  # older caches: rejection
-        out = PairData(data["xs"], data["xg"], data["speed_s"], data["speed_g"], sampler)
+        out = PairData(xs=data["xs"], xg=data["xg"], speed_s=data["speed_s"], speed_g=data["speed_g"], sampler=sampler)
     if not (out.xs.shape == out.xg.shape and out.xs.ndim == 2 and len(out.speed_s) == len(out.speed_g) == len(out.xs)):
         raise ValueError("arrays of inconsistent shapes")
     return out
@@ -239,8 +239,9 @@ def generate_pairs(scene: Scene, config: PairDataConfig, *, speed_source=None, u
         todo = todo[~ok]
     sg = _chunked_speeds(chunks, "goal", source, scene, xg, bar)
     bar.close()
-    data = PairData(xs.astype(np.float32), xg.astype(np.float32), ss.astype(np.float32), sg.astype(np.float32),
-                    "walk" if walk else "rejection")
+    data = PairData(xs=xs.astype(np.float32), xg=xg.astype(np.float32), speed_s=ss.astype(np.float32),
+                    speed_g=sg.astype(np.float32),
+                    sampler="walk" if walk else "rejection")
     if use_cache:
         with atomic_path(path) as tmp:  # a unique name: concurrent writers each finish
             np.savez(tmp, xs=data.xs, xg=data.xg, speed_s=data.speed_s, speed_g=data.speed_g, sampler=np.array(data.sampler))

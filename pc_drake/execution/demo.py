@@ -19,7 +19,7 @@ __all__ = ["DemoResult", "run_demo", "DEFAULT_SCENE"]
 DEFAULT_SCENE = "ur5_single_cabinet"
 
 
-@dataclass
+@dataclass(kw_only=True)
 class DemoResult:
     report: ExecutionReport
     html: Path | None
@@ -71,4 +71,5 @@ def run_demo(scene=DEFAULT_SCENE, *, goals=None, q_start=None, html: str | Path 
                                 config=config)
     report = record_execution(execution) if meshcat is not None else execution.run()
     out = save_html(meshcat, html) if html is not None else None
-    return DemoResult(report, out, load_s, time.perf_counter() - t0, meshcat.web_url() if meshcat else None)
+    return DemoResult(report=report, html=out, load_time_s=load_s, total_time_s=time.perf_counter() - t0,
+                      meshcat_url=meshcat.web_url() if meshcat else None)

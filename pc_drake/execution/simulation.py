@@ -67,7 +67,7 @@ class SimulationConfig:
                             "clearance_stride": COUNT}, "SimulationConfig.")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ExecutionReport:
     """What happened in one simulated execution."""
 

@@ -59,7 +59,7 @@ class TimingConfig:
                             "check_oversampling": COUNT, "seed": NON_NEGATIVE_INT}, "TimingConfig.")
 
 
-@dataclass
+@dataclass(kw_only=True)
 class TimedPath:
     """A trajectory and how it was made."""
 
@@ -205,17 +205,19 @@ def parameterize_path(scene: Scene, path, config: TimingConfig | None = None) ->
         from pydrake.trajectories import PiecewisePolynomial
 
         traj = PiecewisePolynomial.ZeroOrderHold([0.0, 1e-3], np.repeat(waypoints[:1].T, 2, axis=1))
-        return TimedPath(traj, waypoints, True, v, a)
+        return TimedPath(trajectory=traj, waypoints=waypoints, smooth=True, velocity_limits=v, acceleration_limits=a)
     curve, refinements, checked = smooth_path(scene, waypoints, config)
     if curve is not None:
-        return TimedPath(_toppra(curve, scene.plant, v, a), waypoints, True, v, a, refinements, checked)
+        return TimedPath(trajectory=_toppra(curve, scene.plant, v, a), waypoints=waypoints, smooth=True, velocity_limits=v,
+                         acceleration_limits=a, refinements=refinements, checked_samples=checked)
     # fallback: stop at every waypoint; straight segments are inside the checked polyline
     pieces, t0 = [], 0.0
     for i in range(len(waypoints) - 1):
         seg = _toppra(_spline(waypoints[i:i + 2]), scene.plant, v, a)
         pieces.append(shift_trajectory(seg, t0 - seg.start_time()))
         t0 = pieces[-1].end_time()
-    return TimedPath(CompositeTrajectory(pieces), waypoints, False, v, a, refinements, checked)
+    return TimedPath(trajectory=CompositeTrajectory(pieces), waypoints=waypoints, smooth=False, velocity_limits=v,
+                     acceleration_limits=a, refinements=refinements, checked_samples=checked)
 
 
 def shift_trajectory(traj, offset: float):

@@ -291,4 +291,4 @@ class CompiledTimeField:
         starts, goals, iterations, converged = _descend(
             np.ascontiguousarray(xs, dtype=float), np.ascontiguousarray(xg, dtype=float), self.params, self.kind,
             self.smooth, self.v_max, float(alpha), float(tol), int(max_iters), int(patience))
-        return DescentResult(starts, goals, iterations, converged)
+        return DescentResult(start_branch=starts, goal_branch=goals, iterations=iterations, converged=converged)

@@ -22,7 +22,7 @@ from pc_drake.model.velocity import TorchVelocities, descent_velocities
 __all__ = ["descent_velocities", "bidirectional_descent", "DescentResult"]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class DescentResult:
     """Branches of a batch of descents.
 
@@ -78,7 +78,7 @@ def bidirectional_descent(field, xs, xg, *, alpha: float = 0.02, tol: float = 0.
         active[idx[done | stuck]] = False
         starts.append(s.copy())
         goals.append(g.copy())
-    return DescentResult(np.stack(starts), np.stack(goals), iterations, converged)
+    return DescentResult(start_branch=np.stack(starts), goal_branch=np.stack(goals), iterations=iterations, converged=converged)
 
 
 def _rows(x) -> np.ndarray:

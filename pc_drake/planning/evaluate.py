@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 __all__ = ["TestPairs", "make_test_pairs", "evaluate_planner", "summarize"]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class TestPairs:
     """Random free (start, goal) pairs in radians, and which are challenging."""
 
@@ -28,7 +28,7 @@ def make_test_pairs(scene: Scene, n: int, seed: int = 12345) -> TestPairs:
     """``n`` random collision-free pairs with a fixed seed (distinct from training seeds)."""
     rng = np.random.default_rng(seed)
     qs, qg = scene.sample_pairs(n, rng)
-    return TestPairs(qs, qg, scene.segment_collides(qs, qg))
+    return TestPairs(q_start=qs, q_goal=qg, challenging=scene.segment_collides(qs, qg))
 
 
 def summarize(results, challenging: np.ndarray) -> dict:

@@ -13,7 +13,7 @@ from pc_drake.errors import ConfigurationError
 __all__ = ["PathCheck", "PathChecks", "coarse_to_fine_free"]
 
 
-@dataclass
+@dataclass(kw_only=True)
 class PathCheck:
     """Result of an exact path check."""
 
@@ -58,9 +58,9 @@ class PathChecks:
         samples, segs = self.densify(path, resolution)
         free = self.is_free(samples)
         if np.all(free):
-            return PathCheck(True, None, None, len(samples))
+            return PathCheck(free=True, first_collision=None, segment=None, num_checked=len(samples))
         first = int(np.argmin(free))
-        return PathCheck(False, first, int(segs[first]), len(samples))
+        return PathCheck(free=False, first_collision=first, segment=int(segs[first]), num_checked=len(samples))
 
     def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16) -> np.ndarray:
         """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.

@@ -47,7 +47,7 @@ class _UnsupportedTagFilter(logging.Filter):
 logging.getLogger("drake").addFilter(_UnsupportedTagFilter())
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Clearance:
     """Exact signed distances (m) for a batch of configurations, each of shape ``(B,)``.
 
