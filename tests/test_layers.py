@@ -130,3 +130,21 @@ def test_the_checks_catch_a_cycle_and_an_upward_import(tmp_path, monkeypatch):
                                          "    from pc_drake.planning.b import f\n")
     assert "pc_drake.planning.b" in _graph()["pc_drake.scene.c"]
     assert "pc_drake.planning.b" not in _graph(type_only=False).get("pc_drake.scene.c", set())
+
+
+def test_result_records_are_keyword_only():
+    """A record's fields are named where it is built (``PlanResult(success=..., path=...)``), so adding
+    or reordering a field cannot shift the others silently."""
+    import dataclasses
+    import importlib
+
+    records = {"planning.result": ["PlanResult"], "planning.descent": ["DescentResult"], "planning.evaluate": ["TestPairs"],
+               "scene.path_check": ["PathCheck"], "scene.scene": ["Clearance"], "benchmark.method": ["MethodOutput"],
+               "data.pairs": ["PairData"], "data.anchors": ["AnchorData", "DirectionData"], "data.band_walk": ["WalkStats"],
+               "cluster.train_many": ["TaskOutcome"], "execution.simulation": ["ExecutionReport"],
+               "execution.demo": ["DemoResult"], "execution.timing": ["TimedPath"]}
+    for module, names in records.items():
+        mod = importlib.import_module(f"pc_drake.{module}")
+        for name in names:
+            fields = dataclasses.fields(getattr(mod, name))
+            assert all(f.kw_only for f in fields), f"{module}.{name} takes positional fields"
