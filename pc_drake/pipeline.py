@@ -11,16 +11,19 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
+from pc_drake.data.pairs import generate_pairs
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
 from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
-from pc_drake.errors import ConfigurationError
-from pc_drake.model.io import model_output_path, save_time_field
+from pc_drake.errors import CheckpointError, ConfigurationError
+from pc_drake.model.io import load_time_field, model_output_path, save_time_field
 from pc_drake.paths import scene_runs_dir
 from pc_drake.planning.evaluate import evaluate_planner, make_test_pairs
 from pc_drake.planning.planner import PlannerConfig, TimeFieldPlanner
+from pc_drake.provenance import git_commit, machine_info
+from pc_drake.sadf.train import load_sadf
+from pc_drake.sadf.uses import sadf_waypoint_check
 from pc_drake.training.config import train_config_for
 from pc_drake.training.plots import plot_training_curve
-from pc_drake.provenance import git_commit, machine_info
 from pc_drake.training.trainer import Trainer
 
 if TYPE_CHECKING:
@@ -59,7 +62,6 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
         raise ConfigurationError(f"unknown speed source {speeds!r}; choose one of {', '.join(SPEED_SOURCES)}")
     sadf_speeds = speeds == "sadf"
     if (sadf_speeds or sadf_waypoints) and sadf is None:
-        from pc_drake.sadf.train import load_sadf
 
         sadf = load_sadf(scene)
     source = make_speed_source(speeds, scene, sadf)
@@ -98,13 +100,11 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
             config.minutes = max(0.05 * config.minutes, config.minutes - spent / 60.0)
     data, oracle = None, None
     if speeds != "exact":
-        from pc_drake.data.pairs import generate_pairs
 
         t_data = time.perf_counter()
         data = generate_pairs(scene, config.data, speed_source=source, progress=progress)
         t_data = time.perf_counter() - t_data
     if sadf_waypoints:
-        from pc_drake.sadf.uses import sadf_waypoint_check
 
         oracle = sadf_waypoint_check(sadf)
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
@@ -170,8 +170,6 @@ def descent_probe(scene: Scene, pairs: int):
 def _warm_start(trainer, init) -> dict:
     """Start the fitting from another model of the same robot (obstacles moved, say): its weights,
     whatever scene it was trained for; the network settings must match."""
-    from pc_drake.errors import CheckpointError
-    from pc_drake.model.io import load_time_field
 
     model, manifest = load_time_field(init)  # no scene check: the scene is allowed to differ
     if model.config.to_dict() != trainer.model.config.to_dict():

@@ -15,6 +15,7 @@ import numpy as np
 
 from pc_drake.errors import PcDrakeError
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
+from pc_drake.scene.hulls import hull_triangles
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -35,7 +36,6 @@ def _fcl_geometry(shape):
     if isinstance(shape, Capsule):
         return fcl.Capsule(shape.radius(), shape.length())
     if isinstance(shape, (Mesh, Convex)):
-        from pc_drake.scene.hulls import hull_triangles
 
         verts, tris = hull_triangles(shape)  # Drake's own hull (scaled), so both libraries see one shape
         model = fcl.BVHModel()

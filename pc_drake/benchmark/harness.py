@@ -27,17 +27,18 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pc_drake.benchmark.methods import METHODS, MethodUnavailable, make_method
+from pc_drake.benchmark.methods import METHODS, MethodUnavailable, make_method, model_of, neural_model_sha256
 from pc_drake.benchmark.summary import summarize_method
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.files import read_cache, read_json_object, write_json_atomic
+from pc_drake.planning import make_test_pairs
+from pc_drake.provenance import git_commit, machine_info
+from pc_drake.scene import Scene
+from pc_drake.scene.cells import load_tasks
 
-if TYPE_CHECKING:
-    from pc_drake.scene.scene import Scene
 
 __all__ = ["run_benchmark", "SCHEMA", "LocalPlanners", "plan_record", "verify"]
 
@@ -53,8 +54,6 @@ class _Pairs:
 
 
 def _pairs(scene: Scene, n: int, seed: int) -> _Pairs:
-    from pc_drake.planning import make_test_pairs
-
     p = make_test_pairs(scene, n, seed=seed)
     return _Pairs(p.q_start, p.q_goal, p.challenging)
 
@@ -169,14 +168,12 @@ def _read_run_record(path: Path) -> dict | None:
 
 def same_model(a: str, b: str) -> bool:
     """Whether two benchmark methods plan with the same trained model (pc, pc_paper, pc_noadapt)."""
-    from pc_drake.benchmark.methods import model_of
 
     return model_of(a) is not None and model_of(a) == model_of(b)
 
 
 def _model_sha256(scene: Scene, name: str) -> str | None:
     """The model file (and roadmap) behind a neural method, hashed; None for the other methods."""
-    from pc_drake.benchmark.methods import neural_model_sha256
 
     return neural_model_sha256(scene, name)
 
@@ -202,8 +199,6 @@ def run_benchmark(scene: Scene, methods: list[str], *, pairs: int = 100, seed: i
         tasks: a task-queries file (``pc-drake cell``'s ``cell_<seed>_tasks.json``) planned instead
             of random pairs; ``pairs`` and ``seed`` are then unused, and the table is keyed by the file.
     """
-    from pc_drake.scene import Scene
-    from pc_drake.provenance import git_commit, machine_info
 
     if not hasattr(scene, "plant"):
         scene = Scene.load(scene)
@@ -223,7 +218,6 @@ def run_benchmark(scene: Scene, methods: list[str], *, pairs: int = 100, seed: i
         fmm_cells = default_fmm_cells(scene.dof)
     task_names, task_key = None, None
     if tasks is not None:
-        from pc_drake.scene.cells import load_tasks
 
         if reuse is not None:
             raise ConfigurationError("--reuse goes with random pairs, not with --tasks")

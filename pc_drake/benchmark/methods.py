@@ -14,7 +14,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pc_drake.benchmark.method import MethodOutput, MethodUnavailable
+from pc_drake.data.roadmap import RoadmapError, default_roadmap_path
 from pc_drake.errors import ConfigurationError
+from pc_drake.model.io import default_model_path
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -36,7 +39,6 @@ def model_of(name: str) -> str | None:
 
 
 def _planner_config(name: str):
-    from pc_drake.planning import PlannerConfig
 
     # the other neural methods are their fields alone: the plain descent, no straight segment first
     return {"pc": PlannerConfig(), "pc_paper": PlannerConfig.paper()}.get(name, PlannerConfig(adaptive=False,
@@ -49,8 +51,6 @@ def neural_model_sha256(scene: Scene, name: str) -> str | None:
     None for other methods or no file."""
     from dataclasses import asdict
 
-    from pc_drake.data.roadmap import default_roadmap_path
-    from pc_drake.model.io import default_model_path
 
     if name not in _MODEL_OF or not default_model_path(scene, _MODEL_OF[name]).is_file():
         return None
@@ -68,14 +68,11 @@ class NeuralMethod:
 
     def __init__(self, scene: Scene, name: str):
         model_method = _MODEL_OF[name]
-        from pc_drake.model.io import default_model_path
-        from pc_drake.planning import TimeFieldPlanner
 
         path = default_model_path(scene, model_method)
         if not path.is_file():
             raise MethodUnavailable(f"no trained {model_method} model for {scene.name} ({path}); "
                                     f"train it with `pc-drake train {scene.name} --method {model_method}`")
-        from pc_drake.data.roadmap import RoadmapError
 
         try:
             self.planner = TimeFieldPlanner.load(scene, model_method, config=_planner_config(name))

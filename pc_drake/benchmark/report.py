@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from pc_drake.files import write_text_atomic
+from pc_drake.provenance import machine_info
 
 __all__ = ["write_report"]
 
@@ -13,7 +14,6 @@ __all__ = ["write_report"]
 def write_report(out, lines: list[str], rows: list[dict], *, quiet: bool = False) -> None:
     """``out.md`` (the ``lines``) and ``out.json`` (the machine and the ``rows``); prints the table
     unless ``quiet``."""
-    from pc_drake.provenance import machine_info
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

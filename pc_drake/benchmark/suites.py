@@ -12,9 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pc_drake.benchmark.harness import run_benchmark
+from pc_drake.benchmark.methods import METHODS
+from pc_drake.benchmark.tables import plot_results, to_markdown
 from pc_drake.errors import ConfigurationError
 from pc_drake.files import write_json_atomic, write_text_atomic
 from pc_drake.paths import DATA_HOME, REPO_ROOT
+from pc_drake.scene import list_scenes
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_COUNT, POSITIVE, check_fields
 
 __all__ = ["Suite", "SUITES_FILE", "load_suites", "run_suite"]
@@ -39,9 +43,6 @@ class Suite:
     extra: dict = field(default_factory=dict)
 
     def validate(self) -> None:
-        from pc_drake.benchmark.methods import METHODS
-        from pc_drake.scene import list_scenes
-
         where = f"{SUITES_FILE.name}: suite {self.name!r}:"
         check_fields(self, {"pairs": COUNT, "seed": NON_NEGATIVE_INT, "time_limit": POSITIVE, "first": OPTIONAL_COUNT},
                      f"{where} ")
@@ -87,8 +88,6 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
 def run_suite(suite: Suite, *, scenes: list[str] | None = None, methods: list[str] | None = None,
               progress: bool = True, run_root: str | Path | None = None) -> list[Path]:
     """Run ``suite`` (or only ``scenes`` / ``methods`` of it); returns the tables written (.json)."""
-    from pc_drake.benchmark.harness import run_benchmark
-    from pc_drake.benchmark.tables import plot_results, to_markdown
 
     chosen_scenes = scenes or suite.scenes
     chosen_methods = methods or suite.methods

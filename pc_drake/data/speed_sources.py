@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from pc_drake.errors import ConfigurationError
+from pc_drake.sadf.points import points_speed_source
+from pc_drake.sadf.uses import sadf_speed_source
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -39,14 +41,10 @@ def _exact(scene: Scene, sadf) -> SpeedSource:
 
 
 def _points(scene: Scene, sadf) -> SpeedSource:
-    from pc_drake.sadf.points import points_speed_source
-
     return SpeedSource("points", "points", points_speed_source(scene))
 
 
 def _sadf(scene: Scene, sadf) -> SpeedSource:
-    from pc_drake.sadf.uses import sadf_speed_source
-
     if sadf is None:
         raise ConfigurationError("the 'sadf' speed source needs a trained SADF (pc-drake train-sadf SCENE)")
     return SpeedSource("sadf", f"sadf:{sadf.fingerprint()}", sadf_speed_source(sadf))

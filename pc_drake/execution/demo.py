@@ -8,11 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
+from pc_drake.errors import SceneError
 from pc_drake.execution.playback import record_execution, save_html
 from pc_drake.execution.simulation import ExecutionReport, SimulationConfig, build_execution
 from pc_drake.execution.timing import TimingConfig
-from pc_drake.errors import SceneError
 from pc_drake.execution.tours import load_tour
+from pc_drake.planning import TimeFieldPlanner
+from pc_drake.scene import Scene
 
 __all__ = ["DemoResult", "run_demo", "DEFAULT_SCENE"]
 
@@ -45,8 +47,6 @@ def run_demo(scene=DEFAULT_SCENE, *, goals=None, q_start=None, html: str | Path 
         html: write the recorded animation here (self-contained HTML).
         meshcat: show it live in this ``Meshcat`` (one is made when ``html`` is given).
     """
-    from pc_drake.planning import TimeFieldPlanner
-    from pc_drake.scene import Scene
     from pc_drake.scene.viewer import make_meshcat
 
     t0 = time.perf_counter()

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
@@ -21,10 +20,10 @@ import yaml
 from pc_drake.errors import SceneError
 from pc_drake.files import write_text_atomic
 from pc_drake.paths import SYSTEMS_DIR
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+from pc_drake.scene import Scene, list_scenes
 from pc_drake.scene.viewer import end_effector_points
 
-if TYPE_CHECKING:
-    from pc_drake.scene.scene import Scene
 
 __all__ = ["Tour", "load_tour", "find_tour", "REGIONS", "tour_path"]
 
@@ -130,9 +129,6 @@ def save_tour(tour: Tour) -> Path:
 
 
 def main(argv=None) -> int:
-    from pc_drake.planning import PlannerConfig, TimeFieldPlanner
-    from pc_drake.scene import Scene, list_scenes
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*", default=None)
     parser.add_argument("--seed", type=int, default=0)

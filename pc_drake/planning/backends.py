@@ -20,8 +20,10 @@ import numpy as np
 import torch
 
 from pc_drake.errors import ConfigurationError
+from pc_drake.model.time_field import TimeField
 from pc_drake.model.velocity import TorchVelocities
 from pc_drake.planning.descent import bidirectional_descent
+from pc_drake.planning.fast_field import NumpyTimeField, velocity
 
 __all__ = ["TorchBackend", "NumpyBackend", "CompiledBackend", "BACKENDS", "FieldBackends"]
 
@@ -45,16 +47,12 @@ class NumpyBackend(_Loop):
     name = "numpy"
 
     def __init__(self, model):
-        from pc_drake.planning.fast_field import NumpyTimeField
-
         self.field = model if isinstance(model, NumpyTimeField) else NumpyTimeField(model)
 
     def travel_time(self, xs, xg) -> np.ndarray:
         return self.field.travel_time(np.asarray(xs, float), np.asarray(xg, float))
 
     def velocities(self, xs, xg) -> tuple[np.ndarray, np.ndarray]:
-        from pc_drake.planning.fast_field import velocity
-
         _, gs, gg = self.field.value_and_grad(xs, xg)
         return velocity(gs), velocity(gg)
 
@@ -100,8 +98,6 @@ class FieldBackends:
         return self._built[name]
 
     def pick(self, rows: int):
-        from pc_drake.model.time_field import TimeField
-
         wanted = self.config.backend
         if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
             if wanted in ("numpy", "compiled"):

@@ -12,6 +12,7 @@ the velocity and the step are one loop with no Python in it. The weights are pac
 from __future__ import annotations
 
 import numpy as np
+from pc_drake.planning.descent import DescentResult
 
 __all__ = ["available", "compiled_before", "CompiledTimeField"]
 
@@ -286,7 +287,6 @@ class CompiledTimeField:
 
     def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
         """``descent.bidirectional_descent``'s ``DescentResult``, from one compiled loop."""
-        from pc_drake.planning.descent import DescentResult
 
         starts, goals, iterations, converged = _descend(
             np.ascontiguousarray(xs, dtype=float), np.ascontiguousarray(xg, dtype=float), self.params, self.kind,

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -25,11 +24,10 @@ from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.oracle import CollisionOracle, ExactOracle, first_collisions
 from pc_drake.planning.replanning import AdaptiveReplanner
-from pc_drake.planning.result import STAGES, Failure, PlanResult
+from pc_drake.planning.result import Failure, PlanResult, STAGES
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
+from pc_drake.scene import Scene
 
-if TYPE_CHECKING:
-    from pc_drake.scene.scene import Scene
 
 __all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
@@ -80,7 +78,6 @@ class TimeFieldPlanner:
         the model file when it exists; a roadmap file of another scene version
         raises ``RoadmapError``. ``config.roadmap=False`` loads none.
         """
-        from pc_drake.scene import Scene
 
         if not hasattr(scene, "plant"):
             scene = Scene.load(scene)

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pc_drake.figures import pyplot as _pyplot, save_figure as _save
+from pc_drake.sadf.shapes import shape_mesh
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 
 if TYPE_CHECKING:
@@ -63,7 +64,6 @@ def _world_geometries(scene: Scene, robot: bool):
     of the environment (``pc_drake.scene.geometry``; in the world frame)."""
     from pydrake.geometry import Role
 
-    from pc_drake.sadf.shapes import shape_mesh
 
     inspector = scene.diagram.scene_graph().model_inspector()
     out = []

@@ -20,6 +20,7 @@ import numpy as np
 import torch
 
 from pc_drake.errors import ConfigurationError, SceneError
+from pc_drake.sadf.points import BoxEnvironment
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -75,7 +76,6 @@ class ArticulatedSADF:
 
     def _box_environment(self, scene: Scene):
         """The exact box environment for the cull bound, or ``None`` (other shapes: no culling)."""
-        from pc_drake.sadf.points import BoxEnvironment
 
         try:
             return BoxEnvironment.from_scene(scene, dtype=torch.float32).to(self.device)

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from pc_drake.errors import SceneError
+from pc_drake.sadf.shapes import link_shapes
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 from pc_drake.scene.scene import speed_from_distance
 
@@ -87,7 +88,6 @@ class BoxEnvironment:
 def point_cloud_clearance(scene: Scene, *, points: int = 32, chunk: int = 2048):
     """``q (B, dof) -> (B,)``: min over the links' ``points`` surface points (the SADF's sparse
     farthest-point clouds) of the environment's exact distance at those points."""
-    from pc_drake.sadf.shapes import link_shapes
 
     shapes = link_shapes(scene, sparse=points)
     env = BoxEnvironment.from_scene(scene)

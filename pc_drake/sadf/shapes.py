@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, SceneError
+from pc_drake.scene.hulls import hull_triangles
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -49,7 +50,6 @@ def shape_mesh(shape):
         m.apply_scale([shape.a(), shape.b(), shape.c()])
         return m
     if isinstance(shape, (Mesh, Convex)):
-        from pc_drake.scene.hulls import hull_triangles
 
         verts, tris = hull_triangles(shape)
         return trimesh.Trimesh(verts, tris, process=True)

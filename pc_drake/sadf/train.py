@@ -25,12 +25,13 @@ from tqdm import tqdm
 
 from pc_drake.errors import CheckpointError, first_line
 from pc_drake.files import atomic_path, load_tensors, write_json_atomic
-from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, check_fields
 from pc_drake.paths import scene_model_file, scene_models_dir
+from pc_drake.provenance import git_commit, machine_info
 from pc_drake.sadf.field import ArticulatedSADF
 from pc_drake.sadf.model import SADFConfig, SADFNet
-from pc_drake.sadf.shapes import farthest_points, link_shapes, random_primitive, sample_cloud
+from pc_drake.sadf.shapes import LinkShape, farthest_points, link_shapes, random_primitive, sample_cloud
 from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
+from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, check_fields
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -170,7 +171,6 @@ def pretrain_encoder(net: SADFNet, shapes, config: SADFTrainConfig, rng: np.rand
 def train_sadf(scene: Scene, config: SADFTrainConfig | None = None, *, out: str | Path | None = None,
                progress: bool = True) -> tuple[Path, dict]:
     """Generate ground truth, pretrain the shape encoder, train the SADF; write model + manifest."""
-    from pc_drake.provenance import git_commit, machine_info
 
     config = config or SADFTrainConfig()
     config.validate()
@@ -286,7 +286,6 @@ def save_sadf(path, net: SADFNet, shapes, manifest: dict) -> Path:
 
 def load_sadf(scene: Scene, path=None, *, device="cpu") -> ArticulatedSADF:
     """The scene's trained SADF (default ``models/<scene>/sadf.pt``); checks the scene hash."""
-    from pc_drake.sadf.shapes import LinkShape
 
     path = Path(path or default_sadf_path(scene))
     if not path.is_file():

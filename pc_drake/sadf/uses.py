@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pc_drake.scene.path_check import coarse_to_fine_free
 from pc_drake.scene.scene import speed_from_distance
 
 if TYPE_CHECKING:
@@ -70,7 +71,5 @@ class SADFOracle:
         return self.check(x)
 
     def paths_free(self, paths: list[np.ndarray]) -> np.ndarray:
-        from pc_drake.scene.path_check import coarse_to_fine_free
-
         samples = [self.scene.to_normalized(self.scene.densify(self.scene.from_normalized(p))[0]) for p in paths]
         return coarse_to_fine_free(samples, self.check)  # same verdict as checking every sample

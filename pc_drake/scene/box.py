@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, SceneError
+from pc_drake.scene.rigid import wrap_into_box
 from pc_drake.settings import NON_NEGATIVE_INT, check
 
 __all__ = ["ConfigurationBox"]
@@ -60,7 +61,6 @@ class ConfigurationBox:
             raise ConfigurationError(f"{name} contains NaN or infinity")
         if check_limits:
             if self.periodic:  # angles given outside the box are the same poses as inside it
-                from pc_drake.scene.rigid import wrap_into_box
 
                 arr = wrap_into_box(arr, self.periodic, self.q_min, self.q_max)
             tol = 1e-9

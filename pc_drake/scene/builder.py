@@ -7,6 +7,7 @@ import numpy as np
 from pc_drake.errors import SceneError, first_line
 from pc_drake.scene.assets import configure_package_map, example_robot_data_dirs
 from pc_drake.scene.config import SceneConfig, dump_directives
+from pc_drake.scene.srdf import held_joints, read_srdf
 
 __all__ = ["start_builder", "weld_joint", "add_missing_actuators"]
 
@@ -67,7 +68,6 @@ def _group_held_joints(config: SceneConfig, parser, plant) -> dict[str, float]:
     """The joints outside the scene's SRDF planning group, with the positions they are held at."""
     from pathlib import Path
 
-    from pc_drake.scene.srdf import held_joints, read_srdf
 
     url = config.robot.srdf
     try:

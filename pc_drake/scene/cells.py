@@ -13,15 +13,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pc_drake.errors import PcDrakeError, SceneError
-from pc_drake.files import write_json_atomic, write_text_atomic
+from pc_drake.files import read_json_object, write_json_atomic, write_text_atomic
+from pc_drake.scene import Scene
 
-if TYPE_CHECKING:
-    from pc_drake.scene.scene import Scene
 
 __all__ = ["CellConfig", "Cell", "generate_cell", "cell_sdf", "reach_poses", "load_tasks"]
 
@@ -244,7 +242,6 @@ def _home(scene: Scene, rng: np.random.Generator) -> np.ndarray:
 
 def generate_cell(seed: int, folder: str | Path, config: CellConfig | None = None) -> Cell:
     """Write a random cell's scene file, obstacles and task queries into ``folder``."""
-    from pc_drake.scene import Scene
 
     config = config or CellConfig()
     folder = Path(folder)
@@ -272,7 +269,6 @@ def generate_cell(seed: int, folder: str | Path, config: CellConfig | None = Non
 
 def load_tasks(path: str | Path, scene) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Task queries of a tasks file written for ``scene``: names, starts and goals ``(N, dof)``."""
-    from pc_drake.files import read_json_object
 
     data = read_json_object(Path(path), SceneError, "tasks file")
     if data.get("scene_hash") != scene.hash:

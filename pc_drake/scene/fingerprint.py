@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pc_drake.errors import SceneError, first_line
+from pc_drake.scene.assets import original_asset
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -65,7 +66,6 @@ def _collision_mesh_bytes(scene: Scene) -> list[bytes]:
     """The contents of every mesh file behind the plant's collision (proximity) geometry."""
     from pydrake.geometry import Convex, Mesh, Role
 
-    from pc_drake.scene.assets import original_asset
 
     inspector = scene.diagram.scene_graph().model_inspector()
     out, seen = [], set()

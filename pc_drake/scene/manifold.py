@@ -19,6 +19,7 @@ lie on. ``exact_distance`` (every triangle, brute force) is the slow reference t
 from __future__ import annotations
 
 import numpy as np
+from pc_drake.errors import SceneError
 
 __all__ = ["manifold_speed", "ManifoldSurface", "bunny_mesh", "sample_surface", "BUNNY_PARTS"]
 
@@ -112,7 +113,6 @@ class ManifoldSurface:
     def load(cls, path, d_max: float, beta: float) -> "ManifoldSurface":
         import trimesh
 
-        from pc_drake.errors import SceneError
 
         try:
             mesh = trimesh.load(str(path), force="mesh")

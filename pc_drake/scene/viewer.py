@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pc_drake.errors import PcDrakeError
 from pc_drake.files import write_text_atomic
 
 if TYPE_CHECKING:
@@ -98,8 +99,6 @@ class SceneViewer:
 
 
 def _ee_frame(scene: Scene, name: str | None = None):
-    from pc_drake.errors import PcDrakeError
-
     plant = scene.plant
     name = name or scene.end_effector
     if name is None:
@@ -145,7 +144,6 @@ def draw_ghost(meshcat, scene, q, name: str, rgba=(0.2, 0.6, 1.0, 0.25)) -> None
 
 def save_html(meshcat, path: str | Path) -> Path:
     """Write meshcat's scene (and recorded animation, if any) as one self-contained HTML file."""
-    from pc_drake.errors import PcDrakeError
 
     path = Path(path)
     try:

@@ -8,11 +8,10 @@ from typing import TYPE_CHECKING, Literal
 
 from pc_drake.data.anchors import AnchorConfig, DirectionConfig
 from pc_drake.data.pairs import PairDataConfig
-from pc_drake.data.roadmap import RoadmapConfig
+from pc_drake.data.roadmap import RoadmapConfig, RoadmapError
 from pc_drake.errors import ConfigurationError, PcDrakeError
 from pc_drake.model.time_field import TimeFieldConfig
 from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_POSITIVE, POSITIVE, Rule,
-
                                check_fields)
 
 if TYPE_CHECKING:
@@ -207,7 +206,6 @@ def _validate(c: TrainConfig) -> None:
         c.data.validate()
     except ConfigurationError as exc:
         raise PcDrakeError(f"training settings: {exc}") from None
-    from pc_drake.data.roadmap import RoadmapError
 
     try:
         c.roadmap.validate()
