@@ -87,7 +87,7 @@ class PairData:
     xg: np.ndarray
     speed_s: np.ndarray
     speed_g: np.ndarray
-    sampler: str = "rejection"
+    sampler: Literal["rejection", "walk"] = "rejection"
 
     def __len__(self) -> int:
         return len(self.xs)

@@ -5,12 +5,14 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from enum import Enum
+from typing import Literal, get_args
 
 import numpy as np
 
-__all__ = ["PlanResult", "Failure", "STAGES"]
+__all__ = ["PlanResult", "Failure", "STAGES", "Stage"]
 
-STAGES = ("straight", "descent", "adaptive", "global", "roadmap")
+Stage = Literal["straight", "descent", "adaptive", "global", "roadmap"]
+STAGES: tuple[str, ...] = get_args(Stage)
 """What produced a successful path: the straight segment (``straight_first``), the plain descent,
 the paper's adaptive rounds, the global round, or the roadmap route (``PlanResult.stage``)."""
 
@@ -48,7 +50,7 @@ class PlanResult:
     """Of ``time_s``: the exact checks of the straight segment and of the descent's path (amortized)."""
     replan_time_s: float = 0.0
     """Of ``time_s``: adaptive replanning, its own checks included (this query's, not amortized)."""
-    stage: str = ""
+    stage: Stage | Literal[""] = ""
     """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
     field's own quality, the others are what replanning rescued."""
     failure: Failure = Failure.NONE

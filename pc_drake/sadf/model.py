@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Literal
 
 import torch
 from torch import nn
@@ -40,7 +41,7 @@ class SADFConfig:
     """Std of the positional frequencies (1/m)."""
     temperature: float = 0.01
     """Soft-min temperature over the points (m)."""
-    point_encoding: str = "grid"
+    point_encoding: Literal["grid", "mlp"] = "grid"
     """'mlp': the paper's per-point MLP over Fourier features of the position; 'grid': a learned
     feature grid over the workspace, trilinearly interpolated (the environment is static, so
     its features can live in space: far cheaper per point on a CPU)."""
