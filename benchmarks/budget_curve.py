@@ -29,7 +29,7 @@ from pc_drake.benchmark.fidelity import MAX_FMM_DOF, fmm_fidelity, roadmap_fidel
 from pc_drake.benchmark.report import write_report
 from pc_drake.data.roadmap import default_roadmap_path, load_roadmap
 from pc_drake.model.io import default_model_path
-from pc_drake.paths import REPO_ROOT
+from pc_drake.paths import DATA_HOME
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene
 from pc_drake.pipeline import train
@@ -102,7 +102,7 @@ def main() -> None:
         path = None
         wall = json.loads(default_model_path(scene.name, "pc").with_suffix(".json").read_text())["training"]["wall_time_s"]
         if minutes is not None:
-            folder = REPO_ROOT / "runs" / "budget" / scene.name / label
+            folder = DATA_HOME / "runs" / "budget" / scene.name / label
             path = folder / "pc.pt"
             if not path.is_file():
                 train(scene, "pc", minutes=minutes, overrides=shipped_recipe(scene.name, args.anchors),

@@ -20,7 +20,7 @@ from pathlib import Path
 
 from pc_drake.benchmark.report import write_report
 from pc_drake.model.time_field import TimeField, TimeFieldConfig
-from pc_drake.paths import REPO_ROOT
+from pc_drake.paths import DATA_HOME
 from pc_drake.scene import Scene
 from pc_drake.pipeline import train
 
@@ -63,8 +63,8 @@ def main() -> None:
     for name in args.variants:
         settings = {**VARIANTS[name], "threads": args.threads, "eval_pairs": args.pairs}
         path, manifest = train(scene, "pc", steps=args.steps, overrides=settings,
-                               out=REPO_ROOT / "runs" / "field_design" / scene.name / f"{name}.pt",
-                               run_dir=REPO_ROOT / "runs" / "field_design" / scene.name / name)
+                               out=DATA_HOME / "runs" / "field_design" / scene.name / f"{name}.pt",
+                               run_dir=DATA_HOME / "runs" / "field_design" / scene.name / name)
         ev = manifest["evaluation"]
         row = {"variant": name, "settings": _describe(VARIANTS[name]), "steps": manifest["training"]["steps"],
                "minutes": manifest["training"]["wall_time_s"] / 60,

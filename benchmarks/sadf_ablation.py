@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from pc_drake.model.io import default_model_path, load_time_field
-from pc_drake.paths import REPO_ROOT
+from pc_drake.paths import DATA_HOME, REPO_ROOT
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.evaluate import evaluate_planner
 from pc_drake.scene import Scene
@@ -163,7 +163,7 @@ def main() -> None:
     _, manifest = load_time_field(shipped, scene=scene)
     steps = args.steps or manifest["training"]["steps"]
     num_pairs = manifest["settings"]["data"]["num_pairs"]
-    folder = Path(args.folder) if args.folder else REPO_ROOT / "runs" / "sadf_ablation" / scene.name
+    folder = Path(args.folder) if args.folder else DATA_HOME / "runs" / "sadf_ablation" / scene.name
     folder.mkdir(parents=True, exist_ok=True)
     if args.train_only:
         for source in args.sources:

@@ -53,7 +53,8 @@ def main() -> None:
     for r in rows:
         loss = "-" if r["final_loss"] is None else f"{r['final_loss']:.3f}" + (
             f" ({r['trivial_loss']:.3f})" if r["trivial_loss"] is not None else "")
-        lines.append(f"| {r['scene']} | {r['method']} | {r['dof']} | {r['steps']:,} | {r['wall_min']:.1f} | {loss} | "
+        steps = "-" if r["steps"] is None else f"{r['steps']:,}"
+        lines.append(f"| {r['scene']} | {r['method']} | {r['dof']} | {steps} | {r['wall_min']:.1f} | {loss} | "
                      f"{pct(r['descent_sr'], r['descent_csr'])} | {pct(r['planner_sr'], r['planner_csr'])} |")
     lines += ["", "From each shipped model's manifest (`models/<scene>/<method>.json`): the evaluation its training "
               "ran on 100 held-out random free pairs (seed 12345), every success verified by the exact Drake check "

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.pairs import generate_pairs
-from pc_drake.data.roadmap import RoadmapError, build_roadmap, load_roadmap, save_roadmap
+from pc_drake.data.roadmap import RoadmapError, build_roadmap, default_roadmap_path, load_roadmap, save_roadmap
 from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
 from pc_drake.errors import CheckpointError, ConfigurationError
 from pc_drake.model.io import load_time_field, model_output_path, save_time_field
@@ -80,7 +80,9 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
             caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]
             caps = [c for c in caps if c is not None]
             config.roadmap.minutes = min(caps) if caps else None
-        roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress)
+        # a built-in scene's shipped roadmap serves too when the model goes to a data home of its own
+        shipped = default_roadmap_path(scene) if out is None else None
+        roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress, also=shipped)
         if config.anchor_weight > 0:
             t_anchor = time.perf_counter()
             anchors = roadmap_anchors(roadmap, config.anchors, progress=progress)
@@ -179,20 +181,21 @@ def _warm_start(trainer, init) -> dict:
     return {"file": str(init), "scene": manifest.get("scene"), "scene_hash": manifest.get("scene_hash")}
 
 
-def _roadmap_for(scene: Scene, config, path: Path, progress: bool):
-    """The scene's roadmap at ``path`` when it was built with the same settings for this scene
-    version, else a new one (written to ``path``). Returns (roadmap, info for the manifest)."""
+def _roadmap_for(scene: Scene, config, path: Path, progress: bool, also: Path | None = None):
+    """The scene's roadmap at ``path`` (or at ``also``, a shipped one) when it was built with the same
+    settings for this scene version, else a new one (written to ``path``). Returns (roadmap, info for
+    the manifest)."""
     from dataclasses import asdict
 
-    if path.is_file():
+    for found in dict.fromkeys(p for p in (path, also) if p is not None and p.is_file()):
         try:
-            roadmap = load_roadmap(path, scene)
+            roadmap = load_roadmap(found, scene)
             if _serves(roadmap.info.get("settings") or {}, roadmap.fully_checked, asdict(config.roadmap)):
                 build_s = roadmap.info.get("build_s") or 0.0
                 if config.roadmap.minutes is not None:  # what building it under this budget would cost
                     edge_s = roadmap.info.get("edge_check_s") or build_s
                     build_s = min(build_s, 60.0 * config.roadmap.minutes + build_s - edge_s)
-                return roadmap, {"file": str(path), "reused": True, "build_s": build_s,
+                return roadmap, {"file": str(found), "reused": True, "build_s": build_s,
                                  "nodes": len(roadmap), "edges": len(roadmap.edges),
                                  "unchecked_edges": int((~roadmap.checked).sum()),
                                  "largest_component_share": roadmap.largest_component_share()}

@@ -323,3 +323,15 @@ def test_a_scene_files_own_budget_wins_over_the_default(capsys, monkeypatch, tmp
     path.write_text(_arm4_text().rstrip("\n") + "\ntraining:\n  methods:\n    pc: {minutes: 2}\n")
     code, out, err = run_cli(capsys, "train", str(path))
     assert code == 2 and seen["minutes"] is None and "budget" not in out
+
+
+def test_the_cli_names_every_training_and_benchmark_method():
+    """The parser names the methods without loading torch; these lists must stay those of the registries."""
+    from pc_drake.benchmark import METHODS as BENCH
+    from pc_drake.cli.benchmarks import BENCH_METHODS
+    from pc_drake.cli.training import TRAIN_METHODS
+    from pc_drake.training.config import METHODS as TRAIN
+    from pc_drake.training.objectives import OBJECTIVES
+
+    assert tuple(TRAIN_METHODS) == tuple(TRAIN) and set(OBJECTIVES) == set(TRAIN)
+    assert tuple(BENCH_METHODS) == tuple(BENCH)

@@ -85,3 +85,16 @@ def test_the_planner_picks_its_backend_by_rows_and_model(arm4):
     assert custom.backends.pick(1).name == "torch"
     with pytest.raises(ConfigurationError, match="needs a TimeField"):
         TimeFieldPlanner(arm4, Straight(), PlannerConfig(backend="numpy")).backends.pick(1)
+
+
+def test_the_torch_velocities_follow_the_model_precision_and_device(arm4):
+    """``bidirectional_descent`` on a bare torch model steps with the model's own dtype and device."""
+    from pc_drake.model.velocity import TorchVelocities
+
+    model = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False)).model
+    v = TorchVelocities(model.double())
+    first = next(model.parameters())
+    assert v.dtype == torch.float64 and v.device == first.device
+    xs = np.random.default_rng(0).random((3, 4)) - 0.5
+    vs, vg = v.velocities(xs, -xs)
+    assert vs.dtype == np.float64 and vs.shape == (3, 4) and np.all(np.linalg.norm(vs, axis=1) <= 1 + 1e-9)

@@ -1,4 +1,4 @@
-"""A regular (non-editable) install works: a wheel built from this tree, installed into a fresh
+"""A regular (non-editable) install works: a wheel built from this tree (through an sdist), installed into a fresh
 virtualenv, finds every built-in scene and shipped model from inside the package, plans, and writes
 what it trains to the user's data home, never into the installed package."""
 
@@ -60,8 +60,12 @@ def installed(tmp_path_factory):
     source = root / "source"
     shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(".git", ".venv", "runs", "build", "cache", "*.egg-info",
                                                                 "__pycache__", ".pytest_cache"))
+    # through an sdist, as `python -m build` does: the wheel built from it has the shipped data only if
+    # the sdist carried it (MANIFEST.in)
+    _run([sys.executable, "setup.py", "-q", "sdist", "-d", str(root / "sdist")], cwd=source)
+    sdist = next((root / "sdist").glob("pc_drake-*.tar.gz"))
     _run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(root / "dist"),
-          str(source)])
+          str(sdist)])
     wheel = next((root / "dist").glob("pc_drake-*.whl"))
     env_dir = root / "venv"
     venv.EnvBuilder(with_pip=True).create(env_dir)
@@ -101,3 +105,6 @@ def test_wheel_writes_to_the_data_home(installed, tmp_path):
     assert after == before  # nothing written into the installed package
     done = _run([str(script), "scenes"], cwd=tmp_path, env=env)
     assert "ur5_single_cabinet" in done.stdout
+    # the repository's benchmark suites are not part of an installed package: one line, status 2
+    refused = subprocess.run([str(script), "bench-suite", "--list"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert refused.returncode == 2 and "source repository" in refused.stderr and len(refused.stderr.strip().splitlines()) == 1

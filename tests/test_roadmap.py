@@ -278,3 +278,20 @@ def test_training_reuses_a_roadmap_only_when_it_serves(monkeypatch):
     assert not _serves(budget, False, full)  # a budgeted roadmap does not serve an unbudgeted training
     assert _serves({**recipe, "minutes": 5.0}, False, budget) and not _serves({**recipe, "minutes": 1.0}, False, budget)
     assert not _serves({**full, "neighbors": 8}, True, full)
+
+
+def test_training_reuses_a_shipped_roadmap_when_its_own_folder_has_none(arm4, tmp_path):
+    """With a data home apart from the shipped models, a training of a built-in scene reads the shipped
+    roadmap (``also``) instead of building one, and builds (into its own folder) when none serves."""
+    from pc_drake.data.roadmap import save_roadmap
+    from pc_drake.pipeline import _roadmap_for
+    from pc_drake.training import train_config_for
+
+    config = train_config_for(arm4, "pc", {"roadmap": {"nodes": 40, "max_nodes": 40}})
+    shipped = save_roadmap(build_roadmap(arm4, config.roadmap, progress=False), tmp_path / "shipped" / "roadmap.npz")
+    own = tmp_path / "home" / "roadmap.npz"
+    roadmap, info = _roadmap_for(arm4, config, own, progress=False, also=shipped)
+    assert info["reused"] and info["file"] == str(shipped) and not own.exists() and len(roadmap) == 40
+    other = train_config_for(arm4, "pc", {"roadmap": {"nodes": 50, "max_nodes": 50}})
+    roadmap, info = _roadmap_for(arm4, other, own, progress=False, also=shipped)
+    assert not info["reused"] and own.is_file() and len(roadmap) == 50

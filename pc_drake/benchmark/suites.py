@@ -17,7 +17,7 @@ from pc_drake.benchmark.methods import METHODS
 from pc_drake.benchmark.tables import plot_results, to_markdown
 from pc_drake.errors import ConfigurationError
 from pc_drake.files import write_json_atomic, write_text_atomic
-from pc_drake.paths import DATA_HOME, REPO_ROOT
+from pc_drake.paths import DATA_HOME, REPO_ROOT, SOURCE_CHECKOUT
 from pc_drake.scene import list_scenes
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_COUNT, POSITIVE, check_fields
 
@@ -65,6 +65,9 @@ class Suite:
 
 def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
     """The suites of a suites file, validated (a bad entry is a one-line ``ConfigurationError``)."""
+    if not SOURCE_CHECKOUT and Path(path) == SUITES_FILE:
+        raise ConfigurationError("the declared suites (benchmarks/suites.yaml) and their tables live in the source "
+                                 "repository: run bench-suite from a checkout, or pass --file")
     import yaml
 
     try:
@@ -88,7 +91,9 @@ def load_suites(path: str | Path = SUITES_FILE) -> dict[str, Suite]:
 def run_suite(suite: Suite, *, scenes: list[str] | None = None, methods: list[str] | None = None,
               progress: bool = True, run_root: str | Path | None = None) -> list[Path]:
     """Run ``suite`` (or only ``scenes`` / ``methods`` of it); returns the tables written (.json)."""
-
+    if not SOURCE_CHECKOUT:  # its tables belong to the repository, never to an installed package
+        raise ConfigurationError("bench-suite writes the repository's benchmark tables: run it from a source "
+                                 "checkout (pc-drake bench writes a table anywhere: --json, --markdown)")
     chosen_scenes = scenes or suite.scenes
     chosen_methods = methods or suite.methods
     bad = [s for s in chosen_scenes if s not in suite.scenes] + [m for m in chosen_methods if m not in suite.methods]

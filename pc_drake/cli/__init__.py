@@ -20,10 +20,16 @@ __all__ = ["main", "build_parser", "parse_vector", "parse_setting", "merge_setti
            "DEFAULT_TRAIN_MINUTES", "TRAIN_METHODS"]
 
 
+HELP_ORDER = ("scenes", "check", "view", "train", "plan", "roadmap", "train-sadf", "demo", "bench", "bench-suite",
+              "train-many", "cell")
+"""The order of ``pc-drake --help`` (a command not named here comes after these)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pc-drake", description="PC-Planner neural motion planning on Drake")
     sub = parser.add_subparsers(dest="command", required=True)
-    for cmd in COMMANDS.values():
+    rank = {name: i for i, name in enumerate(HELP_ORDER)}
+    for cmd in sorted(COMMANDS.values(), key=lambda c: rank.get(c.name, len(rank))):
         cmd.arguments(sub.add_parser(cmd.name, help=cmd.help))
     return parser
 

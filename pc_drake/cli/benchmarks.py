@@ -11,10 +11,12 @@ from pc_drake.errors import ConfigurationError
 from pc_drake.files import write_json_atomic, write_text_atomic
 
 
+BENCH_METHODS = ("rrt_star", "rrt_connect", "lazy_prm_star", "fmm", "ntfields", "pntfields", "pc_noadapt", "pc_paper", "pc")
+"""``pc_drake.benchmark.METHODS`` (tested equal), named here so that the parser does not load the planners."""
+
 def _bench_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene")
-    p.add_argument("--methods", nargs="+", help="comma/space separated, default all: rrt_star rrt_connect "
-                   "lazy_prm_star fmm ntfields pntfields pc_noadapt pc")
+    p.add_argument("--methods", nargs="+", help="comma/space separated, default all: " + " ".join(BENCH_METHODS))
     p.add_argument("--pairs", type=_COUNT, default=100)
     p.add_argument("--seed", type=_NON_NEGATIVE_INT, default=12345)
     p.add_argument("--tasks", metavar="TASKS.json", help="plan these task queries (pc-drake cell's cell_<seed>_tasks.json) "

@@ -16,11 +16,12 @@ DEFAULT_TRAIN_MINUTES = 15.0
 
 
 TRAIN_METHODS = ("pc", "ntfields", "pntfields")
+"""``pc_drake.training.config.METHODS`` (tested equal), named here so that the parser does not load torch."""
 
 
 def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene")
-    p.add_argument("--method", default="pc", choices=["pc", "ntfields", "pntfields"])
+    p.add_argument("--method", default="pc", choices=TRAIN_METHODS)
     p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
                    "generation comes on top; default 15 unless --steps is given or the run resumes); with --resume the "
                    "total, the time already trained included")
@@ -34,7 +35,7 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--batch-size", type=_COUNT)
     p.add_argument("--pairs", type=_COUNT, help="number of training pairs")
     p.add_argument("--seed", type=_NON_NEGATIVE_INT)
-    p.add_argument("--out", help="model file (default models/<scene>/<method>.pt: in this repository for a built-in "
+    p.add_argument("--out", help="model file (default models/<scene>/<method>.pt: in the data home for a built-in "
                    "scene, beside the scene file for yours)")
     p.add_argument("--run-dir", help="checkpoint folder (default runs/<scene>/<method>, beside the scene file for yours)")
     p.add_argument("--device", help="torch device (default: cuda when present, else cpu)")

@@ -15,8 +15,6 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from pc_drake.errors import ConfigurationError
-from pc_drake.sadf.points import points_speed_source
-from pc_drake.sadf.uses import sadf_speed_source
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -41,12 +39,16 @@ def _exact(scene: Scene, sadf) -> SpeedSource:
 
 
 def _points(scene: Scene, sadf) -> SpeedSource:
+    from pc_drake.sadf.points import points_speed_source  # the sadf stage (torch) loads only when used
+
     return SpeedSource("points", "points", points_speed_source(scene))
 
 
 def _sadf(scene: Scene, sadf) -> SpeedSource:
     if sadf is None:
         raise ConfigurationError("the 'sadf' speed source needs a trained SADF (pc-drake train-sadf SCENE)")
+    from pc_drake.sadf.uses import sadf_speed_source
+
     return SpeedSource("sadf", f"sadf:{sadf.fingerprint()}", sadf_speed_source(sadf))
 
 

@@ -63,7 +63,7 @@ def tour_path(scene_name: str) -> Path:
     return TOURS_DIR / f"{scene_name}.yaml"
 
 
-def load_tour(scene: Scene) -> Tour:
+def load_tour(scene: Scene | str) -> Tour:
     """The committed tour of a scene (``Scene`` or name)."""
     name = scene if isinstance(scene, str) else scene.name
     path = tour_path(name)

@@ -38,11 +38,13 @@ class TorchVelocities:
     """A torch time field's T and descent velocities on NumPy rows (float64 out), by autograd, in
     the model's precision and on its device: the form the descent loop steps with."""
 
-    def __init__(self, model, device="cpu"):
+    def __init__(self, model, device=None):
         self.model = model
-        self.device = torch.device(device)
         first = next(iter(model.parameters()), None) if hasattr(model, "parameters") else None
         self.dtype = first.dtype if first is not None else torch.float32
+        # the model's device unless told (a parameterless field: the CPU)
+        self.device = torch.device(device) if device is not None else (first.device if first is not None
+                                                                          else torch.device("cpu"))
 
     def _tensor(self, x) -> torch.Tensor:
         if isinstance(x, torch.Tensor):

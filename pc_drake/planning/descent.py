@@ -6,9 +6,9 @@ normalized per row, clamped to the box [-0.5, 0.5]^dof; a query stops when its t
 branches are within ``tol``. The path is the start branch, then the reversed goal branch.
 
 The loop runs on NumPy float64 rows; the field comes in through ``velocities(s, g)`` of a backend
-(``pc_drake.planning.backends``: torch autograd, the hand-written NumPy network). The compiled
-backend runs this same loop as one numba function (``compiled_field``), tested step for step
-against it.
+(``pc_drake.planning.backends``: torch autograd, in the model's precision and on its device, the rows
+copied there and back each step; the hand-written NumPy network). The compiled backend runs this
+same loop as one numba function (``compiled_field``), tested step for step against it.
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ class TimeFieldPlanner:
         paths = []
         for b in range(len(xs)):
             p = res.path(b)
-            p[0], p[-1] = xs[b], xg[b]  # exact end points (float32 round-off of the torch backend)
+            p[0], p[-1] = xs[b], xg[b]  # the query's own end points, bit for bit
             paths.append(p)
         return paths, res.iterations, res.converged
 

@@ -28,8 +28,6 @@ from pc_drake.scene.builder import start_builder
 from pc_drake.scene.clearance import batched_clearance
 from pc_drake.scene.config import SceneConfig, load_scene_config
 from pc_drake.scene.fingerprint import scene_hash
-from pc_drake.scene.kinematics import TorchKinematics
-from pc_drake.scene.manifold import ManifoldSurface
 from pc_drake.scene.path_check import PathCheck, PathChecks
 
 __all__ = ["Scene", "Clearance", "PathCheck", "list_scenes"]
@@ -138,6 +136,7 @@ class Scene(ConfigurationBox, PathChecks):
         self.surface = None
         """The ``ManifoldSurface`` of a ``speed_model: manifold`` scene, else None."""
         if config.planning.speed_model == "manifold":
+            from pc_drake.scene.manifold import ManifoldSurface  # trimesh loads only for a manifold scene
 
             if not self.end_effector:
                 raise SceneError(f"{config.path}: a manifold scene needs robot.end_effector (the point kept on the surface)")
@@ -341,6 +340,7 @@ class Scene(ConfigurationBox, PathChecks):
     # ------------------------------------------------------------- kinematics
     def torch_kinematics(self, *, device="cpu", dtype=None):
         """A ``TorchKinematics`` built from this plant (see ``pc_drake.scene.kinematics``)."""
+        from pc_drake.scene.kinematics import TorchKinematics  # torch loads only when asked for
 
         return TorchKinematics.from_scene(self, device=device, dtype=dtype)
 
