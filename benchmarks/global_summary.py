@@ -3,7 +3,7 @@ the same tables before it (read from git at ``--before``), RRT-Connect on every 
 
 Reads ``benchmarks/results/bench1000_<scene>.json`` (manipulators) and
 ``benchmarks/results/rigid/<scene>_pc1000.json`` (rigid robots); writes
-``benchmarks/results/global_summary.{md,json}``.
+``benchmarks/results/global_summary.{md,json}`` and the README's compact ``global_headline.{md,json}``.
 
     python benchmarks/global_summary.py --before 35db31f
 """
@@ -104,6 +104,25 @@ def main() -> None:
               "machine's): the side-by-side latency on an idle machine is `benchmarks/results/tier_latency.md`. "
               "`python benchmarks/global_summary.py`."]
     write_report(RESULTS / "global_summary", lines, rows)
+    _headline(rows)
+
+
+def _headline(rows: list[dict]) -> None:
+    """The README's compact table: what the planner and the field score now, beside RRT-Connect and the paper."""
+    lines = ["| scene | dof | pc SR / CSR % | pc SR / CSR % on solvable pairs | plain descent SR % | RRT-Connect SR % | "
+             "pc length / best (median) | paper SR / CSR |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['scene']} | {r['dof']} | {_pct(r['pc_sr'])} / {_pct(r['pc_csr'])} | "
+                     f"{_pct(r['pc_sr_solvable'])} / {_pct(r['pc_csr_solvable'])} | {_pct(r['descent_sr'])} | "
+                     f"{_pct(r['rrt_connect_sr'])} | {_num(r['pc_length_over_best_median'])} | {r['paper']} |")
+    lines += ["", "1,000 random free pairs per scene (seed 12345, never seen in training), RRT-Connect on every pair; every "
+              "success verified by the exact Drake path check. pc is the default planner (descent, adaptive rounds, "
+              "roadmap tier); the plain descent is the field alone. \"Solvable\": the pairs that RRT-Connect or another "
+              "method of the table solved; random free pairs can lie in different connected components, which no "
+              "planner joins. The paper's figures are its own scenes' (3D rooms for the apartment and house bodies). "
+              "Query times and the tiers' shares: `benchmarks/results/global_summary.md`. "
+              "`python benchmarks/global_summary.py`."]
+    write_report(RESULTS / "global_headline", lines, rows, quiet=True)
 
 
 if __name__ == "__main__":
