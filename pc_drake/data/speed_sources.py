@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from pc_drake.data.pairs import exact_speed_source
 from pc_drake.errors import ConfigurationError
 
 if TYPE_CHECKING:
@@ -35,7 +36,7 @@ class SpeedSource:
 
 
 def _exact(scene: Scene, sadf) -> SpeedSource:
-    return SpeedSource("exact", "exact", lambda q: scene.speed(q))
+    return SpeedSource("exact", "exact", exact_speed_source(scene))
 
 
 def _points(scene: Scene, sadf) -> SpeedSource:

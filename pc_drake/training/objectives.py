@@ -37,10 +37,16 @@ class Objective:
     constrained = False
     """Whether the method has the constraint phase (after ``constraint_start``), whose steps cost more."""
 
-    def speed_term(self, trainer, idx) -> torch.Tensor:
-        xs, xg = trainer.xs[idx], trainer.xg[idx]
-        tau, gs, gg, xs_, xg_ = tau_and_gradients(trainer.model, xs, xg, create_graph=True)
+    @staticmethod
+    def predicted_speeds(trainer, idx):
+        """The field's speeds at both ends of pairs ``idx`` (Eikonal), with the gradients and inputs
+        the double backward needs: ``(S_s, S_g, grad_s, grad_g, xs, xg)``."""
+        tau, gs, gg, xs_, xg_ = tau_and_gradients(trainer.model, trainer.xs[idx], trainer.xg[idx], create_graph=True)
         S_s, S_g = eikonal_speeds(tau, gs, gg, xg_ - xs_)
+        return S_s, S_g, gs, gg, xs_, xg_
+
+    def speed_term(self, trainer, idx) -> torch.Tensor:
+        S_s, S_g = self.predicted_speeds(trainer, idx)[:2]
         return speed_loss(S_s, S_g, trainer.ss[idx], trainer.sg[idx])
 
     def terms(self, trainer, idx) -> dict[str, tuple[float, torch.Tensor]]:
@@ -63,9 +69,7 @@ class PNTFieldsObjective(Objective):
 
     def speed_term(self, trainer, idx) -> torch.Tensor:
         c = trainer.config
-        xs, xg = trainer.xs[idx], trainer.xg[idx]
-        tau, gs, gg, xs_, xg_ = tau_and_gradients(trainer.model, xs, xg, create_graph=True)
-        S_s, S_g = eikonal_speeds(tau, gs, gg, xg_ - xs_)
+        S_s, S_g, gs, gg, xs_, xg_ = self.predicted_speeds(trainer, idx)
         k = c.laplacian_probes
         S_s = viscous_speed(S_s, laplacian(gs, xs_, probes=k, generator=trainer.generator), c.viscosity_gamma)
         S_g = viscous_speed(S_g, laplacian(gg, xg_, probes=k, generator=trainer.generator), c.viscosity_gamma)

@@ -251,7 +251,7 @@ class Trainer:
         extra = 0.0
         if self.objective.constrained:  # constraint steps cost more: time one and weight the two phases
             t0 = time.perf_counter()
-            PCObjective.constraint_terms(self)[0].item()
+            self.objective.constraint_terms(self)[0].item()
             extra = time.perf_counter() - t0
         self._constraint_extra = extra
         frac = c.constraint_start if self.objective.constrained else 1.0
