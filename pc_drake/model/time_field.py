@@ -16,6 +16,8 @@ from typing import Literal
 import torch
 from torch import nn
 
+from pc_drake.model.grid_encoding import MultiResolutionGrid
+
 __all__ = ["TimeFieldConfig", "TimeField"]
 
 
@@ -39,6 +41,18 @@ class TimeFieldConfig:
     """'elu' or 'softplus' (beta 10)."""
     smooth_symmetric: bool = False
     """LogSumExp (temperature 10) max/min instead of hard max/min (P-NTFields)."""
+    grid_levels: int = 0
+    """Levels of learned multi-resolution feature grids in the encoder's input
+    (``model.grid_encoding``; 0 = none, the paper's network): local features that can tell the two
+    sides of a thin wall apart."""
+    grid_base_resolution: int = 4
+    """Cells per axis of the coarsest grid level."""
+    grid_growth: float = 1.6
+    """Resolution ratio between successive levels."""
+    grid_features: int = 2
+    """Features per level."""
+    grid_table_size: int = 2 ** 17
+    """Entries per level above which a level hashes its vertices into a table of this size."""
     v_max: float = 1.0
     """Speed scale: tau = v_max * sigmoid(0.1 y)."""
     seed: int = 0
@@ -83,6 +97,14 @@ class TimeField(nn.Module):
             else:
                 self.register_buffer("freqs", torch.zeros(config.dof, 0))
                 in_dim = config.dof
+            if config.grid_levels > 0:
+                self.grid = MultiResolutionGrid(
+                    config.dof, levels=config.grid_levels, base_resolution=config.grid_base_resolution,
+                    growth=config.grid_growth, features=config.grid_features, table_size=config.grid_table_size,
+                    generator=generator)
+                in_dim += self.grid.out_features
+            else:
+                self.grid = None
             w = config.width
             self.encoder = nn.Sequential(
                 nn.Linear(in_dim, w), _activation(config.activation),
@@ -98,10 +120,13 @@ class TimeField(nn.Module):
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
         """c-space encoder f: ``(B, dof)`` -> ``(B, width)``."""
+        parts = [x]
         if self.freqs.shape[1] > 0:
             proj = x @ self.freqs
-            x = torch.cat([x, torch.sin(proj), torch.cos(proj)], dim=-1)
-        return self.encoder(x)
+            parts += [torch.sin(proj), torch.cos(proj)]
+        if self.grid is not None:
+            parts.append(self.grid(x))
+        return self.encoder(torch.cat(parts, dim=-1) if len(parts) > 1 else x)
 
     def symmetric(self, fs: torch.Tensor, fg: torch.Tensor) -> torch.Tensor:
         if self.config.smooth_symmetric:

@@ -99,9 +99,10 @@ class FieldBackends:
 
     def pick(self, rows: int):
         wanted = self.config.backend
-        if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
+        if not isinstance(self.model, TimeField) or self.model.grid is not None:
+            # a custom field or feature grids: only the torch form is known
             if wanted in ("numpy", "compiled"):
-                raise ConfigurationError(f"backend {wanted!r} needs a TimeField model")
+                raise ConfigurationError(f"backend {wanted!r} needs a TimeField model without feature grids")
             return self._get("torch")
         if wanted == "auto":
             if self.device.type != "cpu" or rows > self.config.numpy_max_batch:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pc_drake.errors import ConfigurationError
+
 __all__ = ["NumpyTimeField", "velocity"]
 
 _EPS = 1e-12
@@ -39,6 +41,9 @@ class NumpyTimeField:
         import torch
 
         cfg = model.config
+        if getattr(cfg, "grid_levels", 0) > 0:
+            raise ConfigurationError("the NumPy backend has no feature grids (model.grid_levels > 0): "
+                                     "use backend 'torch'")
         self.config = cfg
         self.act = _act(cfg.activation)
         with torch.no_grad():

@@ -86,7 +86,7 @@ class Trainer:
         self.data_seconds = time.perf_counter() - t0
         torch.manual_seed(config.seed)
         self.model = TimeField(config.model).to(self.device)
-        self.optimizer = torch.optim.AdamW(self.model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        self.optimizer = torch.optim.AdamW(_parameter_groups(self.model, config.weight_decay), lr=config.lr)
         dev = self.device
         self.xs = torch.as_tensor(self.data.xs, device=dev)
         self.xg = torch.as_tensor(self.data.xg, device=dev)
@@ -389,3 +389,13 @@ class Trainer:
 
     def write_log(self, summary: dict) -> None:
         write_json_atomic(self.run_dir / "summary.json", summary, indent=2, default=str)
+
+
+def _parameter_groups(model: TimeField, weight_decay: float) -> list[dict]:
+    """AdamW groups: the network's weights decay; feature-grid tables do not (a cell that few
+    samples reach would otherwise be pulled to zero between its visits, as Instant-NGP notes)."""
+    grid = {id(p) for p in model.grid.parameters()} if model.grid is not None else set()
+    groups = [{"params": [p for p in model.parameters() if id(p) not in grid], "weight_decay": weight_decay}]
+    if grid:  # one group without grids, as checkpoints of the paper's network hold
+        groups.append({"params": [p for p in model.parameters() if id(p) in grid], "weight_decay": 0.0})
+    return groups
