@@ -89,6 +89,30 @@ def test_paper_network_is_unchanged_without_grids():
     assert a.grid is None and a.num_parameters() == b.num_parameters() == 116_033
 
 
-def test_numpy_backend_refuses_grids_in_one_line():
+@pytest.mark.parametrize("dof, table_size", [(3, 2 ** 17), (4, 61)])
+def test_numpy_field_with_grids_matches_torch_autograd(dof, table_size):
+    torch.manual_seed(1)
+    model = TimeField(TimeFieldConfig(dof=dof, grid_levels=3, grid_table_size=table_size)).double()
+    for t in model.grid.tables:
+        t.data.normal_(0.0, 0.3)
+    rng = np.random.default_rng(2)
+    xs, xg = rng.uniform(-0.5, 0.5, (7, dof)), rng.uniform(-0.5, 0.5, (7, dof))
+    xs[0, 0] = 0.5  # on the box's face
+    fast = NumpyTimeField(model)
+    T, gs, gg = fast.value_and_grad(xs, xg)
+    ts, tg = torch.tensor(xs, requires_grad=True), torch.tensor(xg, requires_grad=True)
+    ref = model(ts, tg)
+    ref_s, ref_g = torch.autograd.grad(ref.sum(), (ts, tg))
+    np.testing.assert_allclose(T, ref.detach().numpy(), rtol=1e-10)
+    np.testing.assert_allclose(gs, ref_s.numpy(), atol=1e-9)
+    np.testing.assert_allclose(gg, ref_g.numpy(), atol=1e-9)
+
+
+def test_backends_with_grids_pick_numpy_and_refuse_the_compiled_kernel():
+    from pc_drake.planning.backends import FieldBackends
+    from pc_drake.planning.planner import PlannerConfig
+
+    model = TimeField(TimeFieldConfig(dof=3, grid_levels=2))
+    assert FieldBackends(model, PlannerConfig()).pick(2).name == "numpy"
     with pytest.raises(ConfigurationError, match="feature grids"):
-        NumpyTimeField(TimeField(TimeFieldConfig(dof=3, grid_levels=2)))
+        FieldBackends(model, PlannerConfig(backend="compiled")).pick(2)

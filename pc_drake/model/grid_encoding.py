@@ -20,9 +20,9 @@ import math
 import torch
 from torch import nn
 
-__all__ = ["MultiResolutionGrid", "grid_resolutions"]
+__all__ = ["MultiResolutionGrid", "grid_resolutions", "PRIMES"]
 
-_PRIMES = (1, 2654435761, 805459861, 3674653429, 2097192037, 1434869437, 2165219737, 1674653429, 3344651749)
+PRIMES = (1, 2654435761, 805459861, 3674653429, 2097192037, 1434869437, 2165219737, 1674653429, 3344651749)
 
 
 def grid_resolutions(levels: int, base: int, growth: float) -> list[int]:
@@ -40,8 +40,8 @@ class MultiResolutionGrid(nn.Module):
     def __init__(self, dof: int, *, levels: int, base_resolution: int, growth: float, features: int,
                  table_size: int, generator: torch.Generator | None = None):
         super().__init__()
-        if dof > len(_PRIMES):
-            raise ValueError(f"feature grids support up to {len(_PRIMES)} joints, not {dof}")
+        if dof > len(PRIMES):
+            raise ValueError(f"feature grids support up to {len(PRIMES)} joints, not {dof}")
         self.dof, self.features = dof, features
         self.resolutions = grid_resolutions(levels, base_resolution, growth)
         corners = torch.tensor([[(c >> d) & 1 for d in range(dof)] for c in range(2 ** dof)], dtype=torch.long)
@@ -67,7 +67,7 @@ class MultiResolutionGrid(nn.Module):
             return (cell * strides).sum(-1)
         h = torch.zeros(cell.shape[:-1], dtype=torch.long, device=cell.device)
         for d in range(self.dof):
-            h = h ^ (cell[..., d] * _PRIMES[d])
+            h = h ^ (cell[..., d] * PRIMES[d])
         return h % size
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -99,15 +99,18 @@ class FieldBackends:
 
     def pick(self, rows: int):
         wanted = self.config.backend
-        if not isinstance(self.model, TimeField) or self.model.grid is not None:
-            # a custom field or feature grids: only the torch form is known
+        if not isinstance(self.model, TimeField):  # a custom field: only its torch form is known
             if wanted in ("numpy", "compiled"):
-                raise ConfigurationError(f"backend {wanted!r} needs a TimeField model without feature grids")
+                raise ConfigurationError(f"backend {wanted!r} needs a TimeField model")
             return self._get("torch")
+        grids = self.model.grid is not None  # the compiled kernel has no feature grids
         if wanted == "auto":
             if self.device.type != "cpu" or rows > self.config.numpy_max_batch:
                 return self._get("torch")
-            wanted = "compiled" if _numba_available() else "numpy"
+            wanted = "compiled" if _numba_available() and not grids else "numpy"
+        elif wanted == "compiled" and grids:
+            raise ConfigurationError("backend 'compiled' has no feature grids (model.grid_levels > 0): "
+                                     "use 'numpy' or 'torch'")
         elif wanted == "compiled" and not _numba_available():
             raise ConfigurationError("backend 'compiled' needs numba (pip install numba)")
         return self._get(wanted)

@@ -12,6 +12,8 @@ the velocity and the step are one loop with no Python in it. The weights are pac
 from __future__ import annotations
 
 import numpy as np
+
+from pc_drake.errors import ConfigurationError
 from pc_drake.planning.descent import DescentResult
 
 __all__ = ["available", "compiled_before", "CompiledTimeField"]
@@ -257,6 +259,9 @@ class CompiledTimeField:
     def __init__(self, field):
         if not _HAVE_NUMBA:
             raise RuntimeError("numba is not installed")
+        if getattr(field, "grid", None) is not None:
+            raise ConfigurationError("the compiled backend has no feature grids (model.grid_levels > 0): "
+                                     "use backend 'numpy' or 'torch'")
         cfg = field.config
         self.kind = _ACTIVATIONS[cfg.activation]
         self.smooth = bool(cfg.smooth_symmetric)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_drake.errors import ConfigurationError
+from pc_drake.planning.fast_grid import NumpyGrid
 
 __all__ = ["NumpyTimeField", "velocity"]
 
@@ -41,10 +41,8 @@ class NumpyTimeField:
         import torch
 
         cfg = model.config
-        if getattr(cfg, "grid_levels", 0) > 0:
-            raise ConfigurationError("the NumPy backend has no feature grids (model.grid_levels > 0): "
-                                     "use backend 'torch'")
         self.config = cfg
+        self.grid = NumpyGrid(model.grid) if getattr(model, "grid", None) is not None else None
         self.act = _act(cfg.activation)
         with torch.no_grad():
             self.freqs = model.freqs.detach().cpu().double().numpy()
@@ -81,13 +79,16 @@ class NumpyTimeField:
 
     def _encode(self, x):
         cache = {}
+        parts = [x]
         if self.freqs.shape[1] > 0:
             p = x @ self.freqs
             sp, cp = np.sin(p), np.cos(p)
-            z = np.concatenate([x, sp, cp], axis=1)
+            parts += [sp, cp]
             cache["sin"], cache["cos"] = sp, cp
-        else:
-            z = x
+        if self.grid is not None:
+            features, cache["grid"] = self.grid.forward(x)
+            parts.append(features)
+        z = np.concatenate(parts, axis=1) if len(parts) > 1 else x
         w, b = self.enc_in
         h, d0 = self.act(z @ w.T + b)
         cache["d0"] = d0
@@ -101,11 +102,14 @@ class NumpyTimeField:
         grad = grad @ self.enc_out[0]
         grad = self._blocks_bwd(grad, self.enc_blocks, cache["blocks"])
         grad = (grad * cache["d0"]) @ self.enc_in[0]
-        if self.freqs.shape[1] == 0:
-            return grad
         k = self.freqs.shape[1]
-        gx, gs, gc = grad[:, :dof], grad[:, dof:dof + k], grad[:, dof + k:]
-        return gx + (gs * cache["cos"] - gc * cache["sin"]) @ self.freqs.T
+        gx = grad[:, :dof]
+        if k > 0:
+            gs, gc = grad[:, dof:dof + k], grad[:, dof + k:dof + 2 * k]
+            gx = gx + (gs * cache["cos"] - gc * cache["sin"]) @ self.freqs.T
+        if self.grid is not None:
+            gx = gx + self.grid.backward(grad[:, dof + 2 * k:], cache["grid"])
+        return gx
 
     # ----------------------------------------------------------------- API
     def tau(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray:
