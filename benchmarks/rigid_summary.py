@@ -50,7 +50,7 @@ def main() -> int:
         t = manifest["training"]
         train = f"{t['wall_time_s'] / 60:.1f}, {t['steps']:,}"
         scale = manifest["settings"]["model"]["fourier_scale"]
-        if scale != 1.0:  # retrained with benchmarks/retrain_rigid.sh
+        if scale != 1.0:  # its recipe in benchmarks/trainings.yaml (suite rigid_pc)
             train += f", Fourier scale {scale:g}"
         cells = ["-"] * 9
         dof = "?"
@@ -86,8 +86,8 @@ def main() -> int:
         rows.append({"scene": scene, "dof": dof, "training": train, "cells": cells, "paper": PAPER.get(scene, "92.6-99.8 (3D)"),
                      "sources": [f"{scene}_{k}.json" for k in ("all", "descent1000", "pc1000", "rrtstar20")]})
     emit("")
-    emit("Training: `benchmarks/train_rigid.sh` (pc, one thread, 100,000 pairs; a Fourier scale in the column: "
-          "retrained by `benchmarks/retrain_rigid.sh` with that input frequency scale, see "
+    emit("Training: `pc-drake train-suite rigid_pc` (`benchmarks/trainings.yaml`: pc, one thread, 100,000 pairs; "
+          "a Fourier scale in the column: trained with that input frequency scale, see "
           "`benchmarks/field_design.py`); benchmarks: `pc-drake bench-suite rigid`, `rigid_rrtstar` and `rigid1000` "
           "(10 s per query for the sampling planners; RRT*, "
           "which always spends its 10 s, on the first 20 of the 100 pairs only); every "

@@ -6,19 +6,25 @@ and the throughput (configurations per second) of Drake's boolean check (both co
 the checker's parallel batch call) and of exact clearance (serial and over worker
 processes). Usage::
 
-    python benchmarks/scene_stats.py [SCENE ...] [--samples 20000] [--pairs 1000] [--json out.json]
+    python benchmarks/scene_stats.py [SCENE ...] [--samples 20000] [--pairs 1000] [--out scene_stats]
+
+Results: ``benchmarks/results/scene_stats.{md,json}`` (docs/scenes.md shows the table).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
+from pathlib import Path
 
 import numpy as np
+from tqdm.auto import tqdm
 
+from pc_drake.benchmark.report import write_report
 from pc_drake.scene import Scene, list_scenes
+
+RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def stats(name: str, samples: int, pairs: int, seed: int) -> dict:
@@ -53,19 +59,23 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=20000)
     parser.add_argument("--pairs", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--json", default=None)
+    parser.add_argument("--out", default="scene_stats", help="results stem under benchmarks/results/")
     args = parser.parse_args()
-    rows = [stats(n, args.samples, args.pairs, args.seed) for n in (args.scenes or list_scenes("manipulator"))]
-    print("| scene | dof | free fraction | challenging pairs | check cfg/s (2 threads) | clearance cfg/s (1 proc) | "
-          "clearance cfg/s (2 proc) |")
-    print("|---|---|---|---|---|---|---|")
+    names = args.scenes or list_scenes("manipulator")
+    rows = [stats(n, args.samples, args.pairs, args.seed) for n in tqdm(names, desc="scenes", unit="scene")]
+    lines = ["| scene | dof | free fraction of the box | challenging pairs | check cfg/s (2 threads) | "
+             "clearance cfg/s (1 proc) | clearance cfg/s (2 proc) |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        print(f"| {r['scene']} | {r['dof']} | {r['free_fraction']:.1%} | {r['challenging_fraction']:.1%} | "
-              f"{r['check_per_s']:,.0f} | {r['clearance_per_s_serial']:,.0f} | {r['clearance_per_s_2proc']:,.0f} |")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"machine": platform.processor() or platform.machine(), "date": time.strftime("%Y-%m-%d"),
-                       "rows": rows}, f, indent=2)
+        lines.append(f"| {r['scene']} | {r['dof']} | {r['free_fraction']:.1%} | {r['challenging_fraction']:.1%} | "
+                     f"{r['check_per_s']:,.0f} | {r['clearance_per_s_serial']:,.0f} | "
+                     f"{r['clearance_per_s_2proc']:,.0f} |")
+    lines += ["", f"{args.samples:,} uniform configurations of the planning box per scene (free: no self-contact and "
+              f"at least `d_min` from the environment, by the exact Drake checker); {args.pairs:,} random free pairs, "
+              "\"challenging\" when their straight segment collides at the scene's `path_resolution`. Throughput of "
+              "Drake's boolean check (the checker's parallel batch call) and of exact clearance (one process, two "
+              f"worker processes), on {platform.processor() or platform.machine()}, 2 cores, nothing else running. "
+              f"`python benchmarks/scene_stats.py --samples {args.samples} --pairs {args.pairs}`."]
+    write_report(RESULTS / args.out, lines, rows)
 
 
 if __name__ == "__main__":

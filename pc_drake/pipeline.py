@@ -80,8 +80,10 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
             caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]
             caps = [c for c in caps if c is not None]
             config.roadmap.minutes = min(caps) if caps else None
-        # a built-in scene's shipped roadmap serves too when the model goes to a data home of its own
-        shipped = default_roadmap_path(scene) if out is None else None
+        # the scene's own roadmap (a built-in scene's shipped one) serves too when the model goes
+        # elsewhere (a data home, --out): it is checked against the scene version, and its build
+        # time counts in the budget all the same
+        shipped = default_roadmap_path(scene)
         roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress, also=shipped)
         if config.anchor_weight > 0:
             t_anchor = time.perf_counter()

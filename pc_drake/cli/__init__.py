@@ -20,7 +20,7 @@ __all__ = ["main", "build_parser", "parse_vector", "parse_setting", "merge_setti
            "DEFAULT_TRAIN_MINUTES", "TRAIN_METHODS"]
 
 
-HELP_ORDER = ("scenes", "check", "view", "train", "plan", "roadmap", "train-sadf", "demo", "bench", "bench-suite",
+HELP_ORDER = ("scenes", "check", "view", "train", "plan", "roadmap", "train-sadf", "demo", "bench", "bench-suite", "train-suite",
               "train-many", "cell")
 """The order of ``pc-drake --help`` (a command not named here comes after these)."""
 

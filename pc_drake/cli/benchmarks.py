@@ -1,4 +1,4 @@
-"""Benchmark commands: ``bench``, ``bench-suite``."""
+"""Benchmark commands: ``bench``, ``bench-suite``, ``train-suite`` (the declared trainings behind the tables)."""
 
 from __future__ import annotations
 
@@ -90,15 +90,45 @@ def _cmd_bench_suite(args) -> int:
 
     import torch
 
-    suites = load_suites(args.file or SUITES_FILE)
-    if args.list or not args.name:
-        for suite in suites.values():
-            print(f"{suite.name}: {suite.description} ({len(suite.scenes)} scenes, {len(suite.methods)} methods, "
-                  f"{suite.pairs} pairs, seed {suite.seed}, {suite.time_limit:g} s)")
+    suite = _chosen(args, load_suites(args.file or SUITES_FILE), lambda s: (
+        f"{len(s.scenes)} scenes, {len(s.methods)} methods, {s.pairs} pairs, seed {s.seed}, {s.time_limit:g} s"))
+    if suite is None:
         return 0
-    if args.name not in suites:
-        raise ConfigurationError(f"unknown suite {args.name!r}; suites: {', '.join(suites)}")
     torch.set_num_threads(args.threads)
-    for path in run_suite(suites[args.name], scenes=_names(args.scenes), methods=_names(args.methods)):
+    for path in run_suite(suite, scenes=_names(args.scenes), methods=_names(args.methods)):
         print(f"wrote {path} (.md, .png)")
     return 0
+
+
+def _train_suite_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", nargs="?", help="the suite (see --list)")
+    p.add_argument("--list", action="store_true", help="list the suites")
+    p.add_argument("--scenes", nargs="+", help="only these of the suite's scenes")
+    p.add_argument("--out-dir", help="models go to OUT_DIR/<scene>/<method>.pt (default: where pc-drake train puts them)")
+    p.add_argument("--file", help="another trainings file (default benchmarks/trainings.yaml)")
+
+
+@command("train-suite", arguments=_train_suite_arguments,
+         help="train a declared suite of models (benchmarks/trainings.yaml), resumable")
+def _cmd_train_suite(args) -> int:
+    from pc_drake.benchmark.training_suites import TRAININGS_FILE, load_training_suites, run_training_suite
+
+    suite = _chosen(args, load_training_suites(args.file or TRAININGS_FILE), lambda s: (
+        f"{len(s.scenes)} scenes, {', '.join(sorted({r.method for r in s.recipes.values()}))}"))
+    if suite is None:
+        return 0
+    for scene, path, trained in run_training_suite(suite, scenes=_names(args.scenes), out_dir=args.out_dir):
+        print(f"{scene}: {path}" + ("" if trained else " (already made by this recipe: skipped)"))
+    return 0
+
+
+def _chosen(args, suites: dict, describe):
+    """The suite ``args.name`` names; with ``--list`` (or no name) prints each suite, one line
+    (``describe(suite)`` in brackets), and returns None."""
+    if args.list or not args.name:
+        for suite in suites.values():
+            print(f"{suite.name}: {suite.description} ({describe(suite)})")
+        return None
+    if args.name not in suites:
+        raise ConfigurationError(f"unknown suite {args.name!r}; suites: {', '.join(suites)}")
+    return suites[args.name]

@@ -1,0 +1,112 @@
+"""Declared trainings: the file states the recipes the shipped models were trained with, bad files are
+one-line errors, and `pc-drake train-suite` trains, records and skips what its recipe already made."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from pc_drake.benchmark.training_suites import (TrainingRecipe, _done, load_training_suites,
+                                                run_training_suite)
+from pc_drake.cli import main
+from pc_drake.errors import ConfigurationError
+from pc_drake.paths import SHIPPED_MODELS_DIR
+
+SUITES = load_training_suites()
+
+
+def _manifest(scene: str, method: str) -> dict:
+    return json.loads((SHIPPED_MODELS_DIR / scene / f"{method}.json").read_text())
+
+
+@pytest.mark.parametrize("name", sorted(SUITES))
+def test_each_recipe_is_the_one_its_shipped_model_records(name):
+    for scene, recipe in SUITES[name].recipes.items():
+        m = _manifest(scene, recipe.method)
+        s = m["settings"]
+        assert s["method"] == recipe.method and s["threads"] == recipe.threads, scene
+        assert s["data"]["num_pairs"] == recipe.pairs, scene
+        # the manifest keeps the fitting's share when a roadmap was built inside the budget
+        budget = (m.get("roadmap") or {}).get("budget_minutes", s["minutes"])
+        assert budget == recipe.minutes, scene
+        if recipe.steps is not None:
+            assert s["steps"] == recipe.steps, scene
+        for section, values in recipe.set.items():
+            for key, value in (values.items() if isinstance(values, dict) else [(None, values)]):
+                got = s[section] if key is None else s[section][key]
+                assert got == value, (scene, section, key)
+
+
+def test_every_shipped_time_field_has_its_declared_training():
+    declared = {(scene, r.method) for suite in SUITES.values() for scene, r in suite.recipes.items()}
+    shipped = {(p.parent.name, p.stem) for p in SHIPPED_MODELS_DIR.glob("*/*.pt")
+               if p.stem in ("pc", "ntfields", "pntfields")}
+    assert shipped == declared
+
+
+@pytest.mark.parametrize("body, message", [
+    ("s: {method: pc, scenes: {arm4_crafted: {}}}", "give minutes or steps"),
+    ("s: {method: pc, minutes: 1, scenes: {nowhere: {}}}", "unknown scene 'nowhere'"),
+    ("s: {method: pc, minutes: 1, size: 3, scenes: {arm4_crafted: {}}}", "unknown keys ['size']"),
+    ("s: {method: rrt, minutes: 1, scenes: {arm4_crafted: {}}}", "method must be one of"),
+    ("s: {method: pc, minutes: -1, scenes: {arm4_crafted: {}}}", "minutes"),
+    ("s: {method: pc, minutes: 1, scenes: {arm4_crafted: {wide: 1}}}", "expected a mapping of"),
+    ("s: {method: pc, minutes: 1}", "needs scenes"),
+    ("[1, 2]", "expected a mapping of suite names"),
+])
+def test_bad_trainings_files_are_one_line_errors(tmp_path, body, message):
+    path = tmp_path / "trainings.yaml"
+    path.write_text(body)
+    with pytest.raises(ConfigurationError, match=message.replace("[", r"\[").replace("]", r"\]")) as err:
+        load_training_suites(path)
+    assert "\n" not in str(err.value)
+
+
+def test_scene_settings_go_over_the_suites(tmp_path):
+    path = tmp_path / "t.yaml"
+    path.write_text("s: {method: pc, minutes: 2, threads: 1, set: {lr: 0.001, model: {width: 32}},\n"
+                    "    scenes: {arm4_crafted: {pairs: 500, set: {lr: 0.002}}, arm6_crafted: {steps: 9}}}")
+    suite = load_training_suites(path)["s"]
+    a, b = suite.recipes["arm4_crafted"], suite.recipes["arm6_crafted"]
+    assert a.overrides() == {"lr": 0.002, "model": {"width": 32}, "threads": 1, "data": {"num_pairs": 500}}
+    assert (b.minutes, b.steps, b.set) == (2, 9, {"lr": 0.001, "model": {"width": 32}})
+
+
+@pytest.mark.integration
+def test_train_suite_trains_records_and_skips_what_it_made(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PC_DRAKE_HOME", str(tmp_path / "home"))
+    path = tmp_path / "t.yaml"
+    path.write_text("tiny:\n  method: pc\n  steps: 30\n  pairs: 3000\n  threads: 1\n"
+                    "  set: {eval_pairs: 4, probe_pairs: 0, build_roadmap: false, constraint_start: 0.5}\n"
+                    "  scenes: {arm4_crafted: {}}\n")
+    suite = load_training_suites(path)["tiny"]
+    runs = tmp_path / "runs"
+    [(scene, model, trained)] = run_training_suite(suite, out_dir=tmp_path / "models", run_root=runs, progress=False)
+    assert trained and model == tmp_path / "models" / "arm4_crafted" / "pc.pt" and model.is_file()
+    manifest = json.loads(model.with_suffix(".json").read_text())
+    assert manifest["training"]["steps"] == 30 and manifest["settings"]["data"]["num_pairs"] == 3000
+    # the same recipe again: nothing trained, the same file
+    [(_, again, trained)] = run_training_suite(suite, out_dir=tmp_path / "models", run_root=runs, progress=False)
+    assert not trained and again == model
+    record = runs / "arm4_crafted" / "done.json"
+    recipe = suite.recipes["arm4_crafted"]
+    assert _done(record, recipe, json.loads(record.read_text())["scene_hash"]) == model
+    # another recipe, or a model file changed since, is not "done"
+    other = TrainingRecipe(**{**recipe.to_dict(), "steps": 31})
+    assert _done(record, other, json.loads(record.read_text())["scene_hash"]) is None
+    model.write_bytes(model.read_bytes() + b"x")
+    assert _done(record, recipe, json.loads(record.read_text())["scene_hash"]) is None
+    # a run folder of another recipe is not mixed into this one
+    changed = tmp_path / "t2.yaml"
+    changed.write_text(path.read_text().replace("steps: 30", "steps: 31"))
+    with pytest.raises(ConfigurationError, match="another recipe"):
+        run_training_suite(load_training_suites(changed)["tiny"], out_dir=tmp_path / "models", run_root=runs,
+                           progress=False)
+
+
+def test_train_suite_cli_lists_and_refuses_unknown_suites(capsys):
+    assert main(["train-suite", "--list"]) == 0
+    assert "rigid_pc:" in capsys.readouterr().out
+    assert main(["train-suite", "nowhere"]) == 2
+    assert "unknown suite 'nowhere'" in capsys.readouterr().err
