@@ -2,8 +2,10 @@
 
 - ``default``: the planner users call (``PlannerConfig()``: the straight segment first, the
   numba-compiled descent, adaptive replanning and the roadmap tier);
-- ``before``: the same planner without the straight segment first and with the NumPy descent
-  (``PlannerConfig.before_fast_path()``), i.e. the planner before them;
+- ``uncertified``: the default planner with every exact check asked of Drake
+  (``PlannerConfig(certificates=False)``: the default before clearance certificates);
+- ``before``: the planner without the straight segment first, with the NumPy descent and without
+  certificates (``PlannerConfig.before_fast_path()``), i.e. the planner before all three;
 - ``descent``: the plain descent (compiled; no straight segment, no replanning): the field alone;
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
@@ -39,7 +41,8 @@ from pc_drake.provenance import git_commit, machine_info
 from pc_drake.scene import Scene, list_scenes
 
 ROOT = Path(__file__).resolve().parents[1]
-PLANNERS = {"default": PlannerConfig, "before": PlannerConfig.before_fast_path,
+PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certificates=False),
+            "before": PlannerConfig.before_fast_path,
             "descent": lambda: PlannerConfig(adaptive=False, straight_first=False)}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
@@ -61,7 +64,8 @@ def _time_planner(scene, planner, pairs, count: int) -> dict:
         ok.append(r.success)
         if r.success:
             stages[r.stage] = stages.get(r.stage, 0) + 1
-            false_ok += int(not scene.check_path(r.path).free)  # the dense check, after the clock
+            # the dense check, Drake on every sample, after the clock
+            false_ok += int(not scene.check_path(r.path, exact=True).free)
     rest = np.array(total) - sum(np.array(v) for v in parts.values())
     return {"median_ms": _ms(total), "p95_ms": 1e3 * float(np.percentile(total, 95)),
             **{f"{k}_median_ms": _ms(v) for k, v in parts.items()}, "rest_median_ms": _ms(rest),
@@ -74,7 +78,7 @@ def _time_rrt(scene, pairs, count: int) -> dict:
     for i in range(count):
         out = method.plan(pairs.q_start[i], pairs.q_goal[i])
         total.append(out.time_s)
-        ok.append(bool(out.claimed) and scene.check_path(np.asarray(out.path)).free)
+        ok.append(bool(out.claimed) and scene.check_path(np.asarray(out.path), exact=True).free)
     return {"median_ms": _ms(total), "p95_ms": 1e3 * float(np.percentile(total, 95)), "sr": float(np.mean(ok))}
 
 
@@ -85,7 +89,7 @@ def _time_batch(scene, pairs_many, config: PlannerConfig) -> dict:
     results = planner.plan_many(pairs_many.q_start, pairs_many.q_goal)
     wall = time.perf_counter() - t0
     n = len(results)
-    false_ok = sum(int(not scene.check_path(r.path).free) for r in results if r.success)
+    false_ok = sum(int(not scene.check_path(r.path, exact=True).free) for r in results if r.success)
     return {"queries": n, "per_query_ms": 1e3 * wall / n,
             "descent_ms": 1e3 * results[0].descent_time_s, "check_ms": 1e3 * results[0].check_time_s,
             "replan_ms": 1e3 * sum(r.replan_time_s for r in results) / n,
@@ -113,6 +117,7 @@ def main() -> int:
         if args.batch:
             many = make_test_pairs(scene, args.batch, seed=54321)
             row["plan_many"] = _time_batch(scene, many, PlannerConfig())
+            row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False))
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False))
         rows.append(row)
         print(json.dumps(row), flush=True)
@@ -132,7 +137,8 @@ def main() -> int:
             verdict = ""
             if label == "default":
                 met = "met" if x["median_ms"] <= target else "missed"
-                verdict = f"<= {target:g} ms: {met}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before"
+                verdict = (f"<= {target:g} ms: {met}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before, "
+                           f"x{r['uncertified']['median_ms'] / x['median_ms']:.1f} vs uncertified")
             stages = ", ".join(f"{k} {v}" for k, v in sorted(x.get("stages", {}).items()))
             lines.append(f"| {r['scene']} | {label} | {x['median_ms']:.2f} | {x['p95_ms']:.1f} | " + " | ".join(parts)
                          + f" | {100 * x['sr']:.1f} | {x.get('false_successes', '-')} | {stages} | {verdict} |")
@@ -140,7 +146,8 @@ def main() -> int:
         lines += ["", "| scene | plan_many of | planner | amortized per query (ms) | descent | exact checks | replanning | "
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
-            for label, name in (("plan_many", "default"), ("plan_many_descent", "no replanning")):
+            for label, name in (("plan_many", "default"), ("plan_many_uncertified", "uncertified"),
+                                ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:
                     met = "met" if b["per_query_ms"] <= 1.0 else "missed"
@@ -150,7 +157,8 @@ def main() -> int:
                                  f"<= 1 ms: {met} |")
     lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
               "descent; `exact checks`: the straight segment (coarse to fine) and the descent's path, every "
-              "sample at `path_resolution`; `replanning`: adaptive rounds and the "
+              "sample at `path_resolution` (certified by the sphere cover, or else asked of Drake); "
+              "`replanning`: adaptive rounds and the "
               "roadmap route with their checks; `rest`: validation, normalization, Python."]
     write_report(args.out, lines, rows)
     return 0

@@ -67,7 +67,7 @@ def verify(scene: Scene, path, q_start, q_goal) -> tuple[bool, str]:
         return False, "path has NaN"
     if np.abs(path[0] - q_start).max() > 1e-6 or np.abs(path[-1] - q_goal).max() > 1e-6:
         return False, "path does not join the query's start and goal"
-    check = scene.check_path(path)
+    check = scene.check_path(path, exact=True)  # Drake on every sample, whatever the planner used
     if not check.free:
         return False, f"exact check: collision on segment {check.segment}"
     return True, ""

@@ -53,6 +53,10 @@ class PlannerConfig:
     with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
     CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
     numpy_max_batch: int = 64
+    certificates: bool = True
+    """Let the exact checks skip Drake for configurations that clearance certificates prove free
+    (``pc_drake.scene.certify``: the robot's sphere cover against the environment's exact shapes);
+    the verdicts are Drake's either way, only faster. A scene without certificates checks as before."""
     roadmap: bool = True
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
     when the descent and the paper's rounds found no valid path: the start and goal are joined to
@@ -101,4 +105,4 @@ class PlannerConfig:
     def before_fast_path(cls, **overrides) -> "PlannerConfig":
         """The default planner without the straight segment first and with the NumPy descent (the
         planner as it was before them: the latency benchmark measures it beside the default)."""
-        return cls(**{"straight_first": False, "backend": "numpy", **overrides})
+        return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, **overrides})

@@ -56,6 +56,8 @@ class TimeFieldPlanner:
         self.manifest = manifest or {}
         self.device = torch.device(device)
         self.backends = FieldBackends(self.model, self.config, self.device)
+        if self.config.certificates:
+            scene.enable_certificates()  # built once per scene (a fraction of a second)
         if roadmap is not None and roadmap.scene_hash != scene.hash:
             raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "
                                f"!= {scene.hash} of {scene.name!r})")
@@ -126,6 +128,7 @@ class TimeFieldPlanner:
     def plan_many(self, q_starts, q_goals) -> list[PlanResult]:
         """Plan a batch of queries ``(B, dof)`` in one batched descent; times are amortized."""
         t0 = time.perf_counter()
+        self.scene.enable_certificates(self.config.certificates)  # this planner's choice on a shared scene
         qs = np.atleast_2d(self.scene.validate_q(q_starts, name="start"))
         qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
         if qs.shape != qg.shape:

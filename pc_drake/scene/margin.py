@@ -35,7 +35,7 @@ from pc_drake.errors import SceneError
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["MarginGuarantee", "margin_guarantee", "lever_arms", "body_radii"]
+__all__ = ["MarginGuarantee", "margin_guarantee", "lever_arms", "body_lever_arms", "body_radii"]
 
 
 @dataclass(frozen=True)
@@ -80,10 +80,12 @@ class MarginGuarantee:
                 "contact_free": self.contact_free}
 
 
-def margin_guarantee(scene: Scene) -> MarginGuarantee:
-    """The ``MarginGuarantee`` of ``scene``'s exact check at its ``path_resolution``."""
+def margin_guarantee(scene: Scene, *, extra_radii: dict[str, float] | None = None) -> MarginGuarantee:
+    """The ``MarginGuarantee`` of ``scene``'s exact check at its ``path_resolution``; ``extra_radii``
+    (body name -> radius) widens a body's radius to cover points beyond its geometry too."""
     coords, gain = _base_axes(scene)
-    return MarginGuarantee(lever_arms(scene), float(scene.path_resolution), float(scene.d_min), gain, coords)
+    return MarginGuarantee(lever_arms(scene, extra_radii=extra_radii), float(scene.path_resolution),
+                           float(scene.d_min), gain, coords)
 
 
 def _base_axes(scene: Scene) -> tuple[tuple[int, ...], float]:
@@ -157,11 +159,21 @@ def _radii_by_index(scene: Scene) -> dict:
     return out
 
 
-def lever_arms(scene: Scene) -> np.ndarray:
+def lever_arms(scene: Scene, *, extra_radii: dict[str, float] | None = None) -> np.ndarray:
     """``(dof,)``: for each joint coordinate, the most a robot point moves per unit of it, in every
-    configuration (see the module docstring)."""
+    configuration (see the module docstring); ``extra_radii`` as in ``margin_guarantee``."""
+    table = body_lever_arms(scene, extra_radii=extra_radii)
+    return np.max(np.stack(list(table.values())), axis=0) if table else np.zeros(scene.dof)
+
+
+def body_lever_arms(scene: Scene, *, extra_radii: dict[str, float] | None = None) -> dict[str, np.ndarray]:
+    """Robot body name -> ``(dof,)``: the most a point of that body moves per unit of each joint
+    coordinate (0 for the joints it is not downstream of), in every configuration."""
     plant = scene.plant
     radii = {int(b): r for b, r in _radii_by_index(scene).items()}
+    for name, r in (extra_radii or {}).items():
+        b = int(plant.GetBodyByName(name, scene.robot_instance).index())
+        radii[b] = max(radii.get(b, 0.0), float(r))
     inboard = {}  # child body index -> its inboard joint
     for j in plant.GetJointIndices(scene.robot_instance):
         joint = plant.get_joint(j)
@@ -185,16 +197,14 @@ def lever_arms(scene: Scene) -> np.ndarray:
             total += float(np.linalg.norm(k.frame_on_parent().GetFixedPoseInBodyFrame().translation()))
             current = int(k.parent_body().index())
 
-    arms = np.zeros(scene.dof)
+    table = {plant.get_body(b).name(): np.zeros(scene.dof) for b in plant.GetBodyIndices(scene.robot_instance)}
     for j in plant.GetJointIndices(scene.robot_instance):
         joint = plant.get_joint(j)
         if joint.num_positions() == 0:
             continue
-        if joint.type_name() == "prismatic":
-            arms[joint.position_start()] = 1.0
-            continue
-        if joint.type_name() != "revolute":
+        if joint.type_name() not in ("prismatic", "revolute"):
             raise SceneError(f"no margin bound for a {joint.type_name()} joint ({joint.name()})")
-        downstream = plant.GetBodiesKinematicallyAffectedBy([j])
-        arms[joint.position_start()] = max((reach(joint, int(b)) for b in downstream), default=0.0)
-    return arms
+        for b in plant.GetBodiesKinematicallyAffectedBy([j]):
+            arm = 1.0 if joint.type_name() == "prismatic" else reach(joint, int(b))
+            table[plant.get_body(b).name()][joint.position_start()] = arm
+    return table

@@ -48,15 +48,16 @@ class PathChecks:
             segs.append(np.full(steps, i))
         return np.concatenate(pieces), np.concatenate(segs)
 
-    def check_path(self, path, resolution: float | None = None) -> PathCheck:
-        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``).
+    def check_path(self, path, resolution: float | None = None, *, exact: bool = False) -> PathCheck:
+        """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``);
+        ``exact``: every sample to Drake even where certificates are enabled (``Scene.is_free``).
 
         Every sample must be free (no self-contact, ``d_min`` from the environment); between samples
         the clearance is at least ``pc_drake.scene.margin.margin_guarantee(scene).clearance``.
         """
         path = self.validate_q(np.atleast_2d(path), name="path", check_limits=False)
         samples, segs = self.densify(path, resolution)
-        free = self.is_free(samples)
+        free = self.is_free(samples, exact=exact)
         if np.all(free):
             return PathCheck(free=True, first_collision=None, segment=None, num_checked=len(samples))
         first = int(np.argmin(free))

@@ -132,6 +132,9 @@ class Scene(ConfigurationBox, PathChecks):
             self_collision_padding=0.0,
         )
         self.disabled_pairs = self._apply_srdf() + self._apply_filtered_pairs()
+        self._certifier = None
+        self.certificates = False
+        """Whether ``is_free`` uses clearance certificates (``enable_certificates``)."""
         self.end_effector = config.robot.end_effector
         self.surface = None
         """The ``ManifoldSurface`` of a ``speed_model: manifold`` scene, else None."""
@@ -243,15 +246,35 @@ class Scene(ConfigurationBox, PathChecks):
         return self._hash
 
     # ------------------------------------------------------------- collisions
-    def is_free(self, q, *, parallel: bool = True) -> np.ndarray | bool:
+    def enable_certificates(self, on: bool = True) -> bool:
+        """Let ``is_free`` skip Drake for configurations that clearance certificates prove free
+        (``pc_drake.scene.certify``; the verdicts stay Drake's). Returns whether the scene has
+        certificates (a scene with a shape they cannot cover has none: every check goes to Drake)."""
+        if on and self._certifier is None:
+            from pc_drake.scene.certify import Certifier
+
+            self._certifier = Certifier.for_scene(self) or False
+        self.certificates = bool(on and self._certifier)
+        return self.certificates
+
+    def is_free(self, q, *, parallel: bool = True, exact: bool = False) -> np.ndarray | bool:
         """Boolean collision check (self-contact or closer than ``d_min`` to obstacles = not free).
 
         Args:
             q: ``(dof,)`` or ``(B, dof)``; not limit-checked.
+            exact: ask Drake about every configuration even where certificates are enabled
+                (``enable_certificates``; the verdicts are the same, only their cost differs).
         Returns:
             a bool for one configuration, else a bool array ``(B,)``.
         """
         arr = self.validate_q(q, check_limits=False)
+        if self.certificates and not exact:
+            flat = np.atleast_2d(arr)
+            free = self._certifier.certified(flat)
+            rest = np.nonzero(~free)[0]
+            if len(rest):
+                free[rest] = self.is_free(flat[rest], parallel=parallel, exact=True)
+            return bool(free[0]) if arr.ndim == 1 else free
         if arr.ndim == 1:
             return self._free_one(arr)
         try:

@@ -1,0 +1,333 @@
+"""Clearance certificates: a fast test that proves configurations free without asking Drake.
+
+``Certifier.certified(q)`` is True for a configuration whose sphere cover
+(``pc_drake.scene.spheres``) clears every environment shape by the checker's padding and whose
+spheres of every pair of robot bodies the checker does not filter keep apart by that pair's
+padding; both are tested only for the pairs the checker tests. The spheres contain the robot's
+collision shapes and the environment's distances are exact or lower bounds, so a certified
+configuration is free by Drake's own verdict: ``Scene.is_free`` asks Drake only about the
+configurations left uncertified, and its answers are the same (``tests/test_certify.py`` checks
+that on thousands of configurations and paths per scene, grazing ones included).
+
+The test is one numba kernel over the configurations (the robot's kinematics in NumPy, a
+bounding sphere per body first, the body's spheres only where that one is close); where numba
+is missing the same function runs as Python.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pc_drake.scene.margin import body_lever_arms
+from pc_drake.scene.spheres import (ENV_BOX, ENV_CAPSULE, ENV_CYLINDER, ENV_POLYTOPE, ENV_SPHERE,
+                                    EnvironmentPrimitives, SphereCover, UnsupportedShape)
+
+if TYPE_CHECKING:
+    from pc_drake.scene.scene import Scene
+
+__all__ = ["Certifier", "numpy_forward_kinematics"]
+
+try:  # pragma: no cover - numba is a dependency; the fallback keeps the module importable
+    import numba
+
+    def _njit(fn):
+        return numba.njit(cache=True)(fn)
+except ImportError:  # pragma: no cover
+    def _njit(fn):
+        return fn
+
+_EPS = 1e-9
+"""Certificates need this much more than the padding (floating point and Drake's own tolerance)."""
+CAP_SAMPLES = 16
+"""A certificate reaches at most this many path samples (``Scene.path_resolution``) along the path:
+pairs whose bounding spheres clear that far are not measured closer."""
+
+
+def numpy_forward_kinematics(q: np.ndarray, kinds, parents, q_index, X_PF, X_MC, axes, X_root) -> np.ndarray:
+    """``pc_drake.scene.kinematics.forward_kinematics`` in NumPy: ``(B, dof)`` -> ``(B, N, 4, 4)``."""
+    q = np.atleast_2d(q)
+    b = len(q)
+    out = np.empty((b, len(kinds), 4, 4))
+    for i, kind in enumerate(kinds):
+        parent = X_root[None] if parents[i] < 0 else out[:, parents[i]]
+        X = parent @ X_PF[i]
+        if kind == 0:  # revolute: Rodrigues about the joint axis
+            x, y, z = axes[i]
+            a = q[:, q_index[i]]
+            c, s = np.cos(a), np.sin(a)
+            C = 1.0 - c
+            R = np.empty((b, 3, 3))
+            R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
+            R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
+            R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
+            M = np.zeros((b, 4, 4))
+            M[:, :3, :3], M[:, 3, 3] = R, 1.0
+            X = X @ M
+        elif kind == 1:  # prismatic
+            M = np.broadcast_to(np.eye(4), (b, 4, 4)).copy()
+            M[:, :3, 3] = axes[i] * q[:, q_index[i], None]
+            X = X @ M
+        out[:, i] = X @ X_MC[i]
+    return out
+
+
+@_njit
+def _polytope_distance(p, k, face_start, faces):
+    """A lower bound on the distance from ``p`` to polytope ``k``: its largest face-plane distance."""
+    best = -1e300
+    for f in range(face_start[k], face_start[k + 1]):
+        best = max(best, faces[f, 0] * p[0] + faces[f, 1] * p[1] + faces[f, 2] * p[2] - faces[f, 3])
+    return best
+
+
+@_njit
+def _shape_distance(p, k, kind, rot, trans, params):
+    """Distance from point ``p`` to analytic environment shape ``k`` (not a polytope); negative inside."""
+    # the point in the shape's frame: R^T (p - t)
+    dx, dy, dz = p[0] - trans[k, 0], p[1] - trans[k, 1], p[2] - trans[k, 2]
+    lx = rot[k, 0, 0] * dx + rot[k, 1, 0] * dy + rot[k, 2, 0] * dz
+    ly = rot[k, 0, 1] * dx + rot[k, 1, 1] * dy + rot[k, 2, 1] * dz
+    lz = rot[k, 0, 2] * dx + rot[k, 1, 2] * dy + rot[k, 2, 2] * dz
+    if kind[k] == ENV_BOX:
+        qx, qy, qz = abs(lx) - params[k, 0], abs(ly) - params[k, 1], abs(lz) - params[k, 2]
+        ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        return np.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+    if kind[k] == ENV_SPHERE:
+        return np.sqrt(lx * lx + ly * ly + lz * lz) - params[k, 0]
+    if kind[k] == ENV_CYLINDER:
+        qr, qz = np.sqrt(lx * lx + ly * ly) - params[k, 0], abs(lz) - params[k, 1]
+        o1, o2 = max(qr, 0.0), max(qz, 0.0)
+        return np.sqrt(o1 * o1 + o2 * o2) + min(max(qr, qz), 0.0)
+    if kind[k] == ENV_CAPSULE:
+        z = min(max(lz, -params[k, 1]), params[k, 1])
+        return np.sqrt(lx * lx + ly * ly + (lz - z) * (lz - z)) - params[k, 0]
+    return lz  # ENV_HALFSPACE: the outward normal is the frame's z, the boundary through its origin
+
+
+@_njit
+def _fk(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out):
+    """World poses of every body for one configuration into ``out (N, 4, 4)`` (as ``numpy_forward_kinematics``)."""
+    M = np.empty((4, 4))
+    T = np.empty((4, 4))
+    for i in range(kinds.shape[0]):
+        P = X_root if parents[i] < 0 else out[parents[i]]
+        for r in range(3):  # T = P @ X_PF[i] (rigid transforms: the last row stays 0 0 0 1)
+            for c in range(4):
+                T[r, c] = P[r, 0] * X_PF[i, 0, c] + P[r, 1] * X_PF[i, 1, c] + P[r, 2] * X_PF[i, 2, c] + P[r, 3] * X_PF[i, 3, c]
+        T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+        for r in range(4):
+            for c in range(4):
+                M[r, c] = 1.0 if r == c else 0.0
+        if kinds[i] == 0:
+            x, y, z = axes[i, 0], axes[i, 1], axes[i, 2]
+            a = q[q_index[i]]
+            co, si = np.cos(a), np.sin(a)
+            C = 1.0 - co
+            M[0, 0], M[0, 1], M[0, 2] = co + x * x * C, x * y * C - z * si, x * z * C + y * si
+            M[1, 0], M[1, 1], M[1, 2] = y * x * C + z * si, co + y * y * C, y * z * C - x * si
+            M[2, 0], M[2, 1], M[2, 2] = z * x * C - y * si, z * y * C + x * si, co + z * z * C
+        elif kinds[i] == 1:
+            a = q[q_index[i]]
+            M[0, 3], M[1, 3], M[2, 3] = axes[i, 0] * a, axes[i, 1] * a, axes[i, 2] * a
+        for r in range(4):  # out[i] = (T @ M) @ X_MC[i]
+            t0 = T[r, 0] * M[0, 0] + T[r, 1] * M[1, 0] + T[r, 2] * M[2, 0]
+            t1 = T[r, 0] * M[0, 1] + T[r, 1] * M[1, 1] + T[r, 2] * M[2, 1]
+            t2 = T[r, 0] * M[0, 2] + T[r, 1] * M[1, 2] + T[r, 2] * M[2, 2]
+            t3 = T[r, 0] * M[0, 3] + T[r, 1] * M[1, 3] + T[r, 2] * M[2, 3] + T[r, 3]
+            for c in range(4):
+                out[i, r, c] = t0 * X_MC[i, 0, c] + t1 * X_MC[i, 1, c] + t2 * X_MC[i, 2, c] + t3 * X_MC[i, 3, c]
+
+
+@_njit
+def _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
+           env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
+           pair_a, pair_b, pair_pad, pair_speed, cap, world, bworld, p):
+    """How far the joints may move from this configuration with every tested pair still clear of
+    its padding: the smallest clearance beyond the padding over the pairs, each divided by how fast
+    that pair can close (metres per unit of joint motion), at most ``cap``; a lower bound. A pair
+    whose bound (its bodies' bounding spheres) already reaches the smallest so far is not measured
+    closer. A pair that fails returns its clearance beyond the padding (<= 0) at once."""
+    nb = poses.shape[0]
+    for s in range(sph_center.shape[0]):
+        b = sph_body[s]
+        for r in range(3):
+            world[s, r] = (poses[b, r, 0] * sph_center[s, 0] + poses[b, r, 1] * sph_center[s, 1]
+                           + poses[b, r, 2] * sph_center[s, 2] + poses[b, r, 3])
+    for b in range(nb):
+        for r in range(3):
+            bworld[b, r] = (poses[b, r, 0] * body_center[b, 0] + poses[b, r, 1] * body_center[b, 1]
+                            + poses[b, r, 2] * body_center[b, 2] + poses[b, r, 3])
+    best = cap
+    for b in range(nb):  # robot against the environment
+        if body_radius[b] < 0.0:
+            continue
+        for k in range(env_kind.shape[0]):
+            if not env_active[b, k]:
+                continue
+            p[0], p[1], p[2] = bworld[b, 0], bworld[b, 1], bworld[b, 2]
+            if env_kind[k] == ENV_POLYTOPE:  # the branch here, not in a helper: numba compiles it far faster
+                whole = _polytope_distance(p, k, face_start, faces)
+            else:
+                whole = _shape_distance(p, k, env_kind, env_rot, env_trans, env_params)
+            whole -= body_radius[b] + env_pad[b, k]
+            if whole / env_speed[b] >= best:  # the whole body clears this shape farther than needed
+                continue
+            for s in range(body_first[b], body_first[b] + body_count[b]):
+                p[0], p[1], p[2] = world[s, 0], world[s, 1], world[s, 2]
+                if env_kind[k] == ENV_POLYTOPE:
+                    v = _polytope_distance(p, k, face_start, faces)
+                else:
+                    v = _shape_distance(p, k, env_kind, env_rot, env_trans, env_params)
+                v -= sph_radius[s] + env_pad[b, k]
+                if v <= _EPS:
+                    return v
+                if v / env_speed[b] < best:
+                    best = v / env_speed[b]
+    for j in range(pair_a.shape[0]):  # robot against itself
+        a, c = pair_a[j], pair_b[j]
+        dx, dy, dz = bworld[a, 0] - bworld[c, 0], bworld[a, 1] - bworld[c, 1], bworld[a, 2] - bworld[c, 2]
+        whole = np.sqrt(dx * dx + dy * dy + dz * dz) - body_radius[a] - body_radius[c] - pair_pad[j]
+        if whole / pair_speed[j] >= best:
+            continue
+        for s in range(body_first[a], body_first[a] + body_count[a]):
+            for t in range(body_first[c], body_first[c] + body_count[c]):
+                dx, dy, dz = world[s, 0] - world[t, 0], world[s, 1] - world[t, 1], world[s, 2] - world[t, 2]
+                v = np.sqrt(dx * dx + dy * dy + dz * dz) - sph_radius[s] - sph_radius[t] - pair_pad[j]
+                if v <= _EPS:
+                    return v
+                if v / pair_speed[j] < best:
+                    best = v / pair_speed[j]
+    return best
+
+
+@_njit
+def _certify(q, cap, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
+             sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
+             env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
+             pair_a, pair_b, pair_pad, pair_speed):
+    """Per configuration, in order: certified free? A certified configuration also certifies the
+    later ones within its reach (``_slack``) in joint space, so consecutive path samples mostly cost
+    a distance in joint space."""
+    n, dof = q.shape
+    nb = kinds.shape[0]
+    ok = np.zeros(n, dtype=np.bool_)
+    poses = np.empty((nb, 4, 4))
+    world = np.empty((sph_center.shape[0], 3))
+    bworld = np.empty((nb, 3))
+    p = np.empty(3)
+    anchor, reach = -1, 0.0
+    for i in range(n):
+        if anchor >= 0:
+            d2 = 0.0
+            for k in range(dof):
+                d2 += (q[i, k] - q[anchor, k]) ** 2
+            if d2 < reach * reach:
+                ok[i] = True
+                continue
+        _fk(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses)
+        s = _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
+                   env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
+                   pair_a, pair_b, pair_pad, pair_speed, cap, world, bworld, p)
+        if s > 0.0:
+            ok[i] = True
+            anchor, reach = i, s
+    return ok
+
+
+class Certifier:
+    """The certificates of one scene; ``Certifier.for_scene`` returns None where the scene has a
+    shape without a conservative cover (a half space on the robot) or a joint the kinematics does
+    not know: that scene's checks all go to Drake."""
+
+    def __init__(self, scene: Scene):
+        from pydrake.multibody.tree import BodyIndex
+
+        from pc_drake.scene.kinematics import TorchKinematics
+
+        if scene.plant.num_positions(scene.robot_instance) != scene.plant.num_positions():
+            raise UnsupportedShape("positions outside the robot: the environment would move with q")
+        import torch
+
+        kin = TorchKinematics.from_scene(scene, dtype=torch.float64)
+        self.kinematics_body_names = list(kin.body_names)
+        """The bodies of ``kinematics`` (and of the sphere cover's ``body`` indices), in order."""
+        self.kinematics = (np.asarray(kin.kinds, dtype=np.int64), np.asarray(kin.parents, dtype=np.int64),
+                           np.asarray(kin.q_index, dtype=np.int64), kin.X_PF.double().numpy().copy(),
+                           kin.X_MC.double().numpy().copy(), kin.axes.double().numpy().copy(),
+                           kin.X_root.double().numpy().copy())
+        cover = SphereCover.from_scene(scene, kin.body_names)
+        order = np.argsort(cover.body, kind="stable")  # each body's spheres in one run
+        self.sph_body, self.sph_center, self.sph_radius = cover.body[order], cover.center[order], cover.radius[order]
+        nb = len(kin.body_names)
+        self.body_count = np.bincount(self.sph_body, minlength=nb).astype(np.int64)
+        self.body_first = np.concatenate([[0], np.cumsum(self.body_count)[:-1]]).astype(np.int64)
+        self.body_center, self.body_radius = cover.bounds()
+        env = EnvironmentPrimitives.from_scene(scene)
+        self.env = env
+        plant, checker = scene.plant, scene.checker
+        filtered = np.asarray(checker.GetFilteredCollisionMatrix())
+        padding = np.asarray(checker.GetPaddingMatrix())
+        plant_index = [int(plant.GetBodyByName(n, scene.robot_instance).index()) for n in kin.body_names]
+        env_index = [int(b.index()) for b in env.body]
+        # filtered: 1 never checked, 0 checked, -1 same robot body (the checker's convention)
+        self.env_active = np.array([[filtered[i, j] == 0 for j in env_index] for i in plant_index],
+                                   dtype=np.bool_).reshape(nb, len(env))
+        self.env_pad = np.array([[padding[i, j] for j in env_index] for i in plant_index]).reshape(nb, len(env))
+        pairs = [(a, c) for a in range(nb) for c in range(a + 1, nb)
+                 if filtered[plant_index[a], plant_index[c]] == 0 and self.body_count[a] and self.body_count[c]]
+        self.pair_a = np.array([a for a, _ in pairs], dtype=np.int64)
+        self.pair_b = np.array([c for _, c in pairs], dtype=np.int64)
+        self.pair_pad = np.array([padding[plant_index[a], plant_index[c]] for a, c in pairs], dtype=float)
+        # robot bodies without spheres but with checked pairs would be unseen: refuse to certify then
+        shapeless = [kin.body_names[b] for b in range(nb) if self.body_count[b] == 0
+                     and _has_proximity(scene, plant.get_body(BodyIndex(plant_index[b])))]
+        if shapeless:  # pragma: no cover - SphereCover covers every proximity geometry of a body
+            raise UnsupportedShape(f"bodies without a cover: {shapeless}")
+        # how fast a pair can close per unit of joint motion: a body's sphere centres move at most its
+        # lever arms (the margin module's, each body's radius taken over its geometry and its spheres'
+        # centres); two robot bodies only by the joints that move one of them and not the other
+        reach = {name: float(np.linalg.norm(self.sph_center[self.sph_body == b], axis=1).max())
+                 for b, name in enumerate(kin.body_names) if self.body_count[b]}
+        table = body_lever_arms(scene, extra_radii=reach)
+        arms = np.stack([table[name] for name in kin.body_names])  # (bodies, dof)
+        self.cap = CAP_SAMPLES * float(scene.path_resolution)
+        self.env_speed = np.maximum(np.linalg.norm(arms, axis=1), 1e-9)
+        moves = arms > 0
+        self.pair_speed = np.array([max(float(np.sqrt(np.sum((arms[c] * (moves[c] & ~moves[a])) ** 2)
+                                                      + np.sum((arms[a] * (moves[a] & ~moves[c])) ** 2))), 1e-9)
+                                    for a, c in pairs], dtype=float)
+
+    @classmethod
+    def for_scene(cls, scene: Scene) -> "Certifier | None":
+        try:
+            return cls(scene)
+        except (UnsupportedShape, NotImplementedError):
+            return None
+
+    @property
+    def num_spheres(self) -> int:
+        return len(self.sph_radius)
+
+    def poses(self, q: np.ndarray) -> np.ndarray:
+        return numpy_forward_kinematics(np.asarray(q, float), *self.kinematics)
+
+    def certified(self, q) -> np.ndarray:
+        """``(B, dof)`` joint positions -> ``(B,)`` bool: proved free (False: not proved, ask Drake)."""
+        q = np.atleast_2d(np.asarray(q, float))
+        if len(q) == 0:
+            return np.zeros(0, dtype=bool)
+        e = self.env
+        return _certify(q, self.cap, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
+                        self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation,
+                        e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_speed,
+                        self.pair_a, self.pair_b, self.pair_pad, self.pair_speed)
+
+
+def _has_proximity(scene: Scene, body) -> bool:
+    from pydrake.geometry import Role
+
+    frame = scene.plant.GetBodyFrameIdIfExists(body.index())
+    inspector = scene.diagram.scene_graph().model_inspector()
+    return frame is not None and len(inspector.GetGeometries(frame, Role.kProximity)) > 0

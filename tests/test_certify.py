@@ -1,0 +1,234 @@
+"""Clearance certificates against Drake: a certified configuration is free by Drake's own check, on
+random configurations, on densified paths and on configurations grazing the padding; and each part
+of the proof is tested apart (the spheres contain the shapes, the environment's distances are
+Drake's or below them, the lever arms bound the motion, the kinematics are Drake's)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.scene import Scene
+from pc_drake.scene.cells import generate_cell
+from pc_drake.scene.certify import Certifier, numpy_forward_kinematics
+from pc_drake.scene.spheres import ENV_POLYTOPE, SphereCover, convex_slab_spheres
+
+SCENES = ["arm4_crafted", "arm6_crafted", "ur5_single_cabinet", "ur5_dual_cabinet", "panda_cabinet", "se2_house_piano",
+          "se3_apartment_bird"]
+
+
+@pytest.fixture(scope="module")
+def cell_scene(tmp_path_factory):
+    """A random UR5 cell: boxes and cylinders."""
+    return Scene.load(generate_cell(3, tmp_path_factory.mktemp("cell")).scene_file)
+
+
+def _certifier(scene) -> Certifier:
+    c = Certifier.for_scene(scene)
+    assert c is not None
+    return c
+
+
+def _grazing(scene, rng, n: int) -> np.ndarray:
+    """Configurations within 1e-4 rad of the boundary of the free space: bisected along segments
+    between free and colliding configurations."""
+    q = scene.sample_uniform(8 * n, rng)
+    free = scene.is_free(q, exact=True)
+    a, b = q[free][:n], q[~free][:n]
+    m = min(len(a), len(b))
+    a, b = a[:m].copy(), b[:m].copy()
+    for _ in range(14):
+        mid = 0.5 * (a + b)
+        ok = scene.is_free(mid, exact=True)
+        a[ok], b[~ok] = mid[ok], mid[~ok]
+    return np.concatenate([a, b])
+
+
+def _assert_sound(scene, cert: Certifier, q: np.ndarray) -> np.ndarray:
+    proved = cert.certified(q)
+    drake = scene.is_free(q, exact=True)
+    assert not np.any(proved & ~drake), f"{int(np.sum(proved & ~drake))} configurations certified but in collision"
+    return proved, drake
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_certified_configurations_are_free_by_drake(scene_by_name, name):
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    rng = np.random.default_rng(0)
+    proved, drake = _assert_sound(scene, cert, scene.sample_uniform(3000, rng))
+    # and the certificates are not vacuous (the rigid bodies in their houses are boxes in narrow rooms)
+    assert proved[drake].mean() > (0.2 if name.startswith("se") else 0.6)
+    grazing = _grazing(scene, rng, 300)
+    _assert_sound(scene, cert, grazing)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_certified_path_samples_are_free_by_drake_and_is_free_keeps_drakes_verdicts(scene_by_name, name):
+    """Paths densified at the scene's resolution, certified walking along them (one certificate
+    reaching the next samples), include segments that graze obstacles; ``is_free`` with
+    certificates gives Drake's verdict on every sample."""
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    rng = np.random.default_rng(1)
+    qs, qg = scene.sample_pairs(120, rng)
+    near = _grazing(scene, rng, 60)
+    steps = rng.normal(size=near.shape)
+    ends = near + steps * (30 * scene.path_resolution / np.linalg.norm(steps, axis=1, keepdims=True))
+    paths = [scene.densify(np.stack([a, b]))[0] for a, b in zip(np.r_[qs, near], np.r_[qg, ends])]
+    samples = 0
+    for p in paths:
+        p = np.clip(p, scene.q_min, scene.q_max)
+        _assert_sound(scene, cert, p)
+        samples += len(p)
+    assert samples > 5000
+    flat = np.concatenate(paths[:40])
+    was = scene.certificates
+    try:
+        assert scene.enable_certificates()
+        np.testing.assert_array_equal(scene.is_free(flat), scene.is_free(flat, exact=True))
+    finally:
+        scene.enable_certificates(was)
+
+
+def test_a_cell_with_cylinders_is_certified_soundly(cell_scene):
+    cert = _certifier(cell_scene)
+    rng = np.random.default_rng(2)
+    proved, drake = _assert_sound(cell_scene, cert, cell_scene.sample_uniform(3000, rng))
+    assert proved[drake].mean() > 0.5
+    _assert_sound(cell_scene, cert, _grazing(cell_scene, rng, 300))
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "panda_cabinet"])
+def test_the_spheres_contain_every_collision_shape(scene_by_name, name):
+    """Points sampled in each body's shapes (meshes: Drake's convex hull) lie in one of its spheres."""
+
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    names = cert.kinematics_body_names
+    cover = SphereCover.from_scene(scene, names)
+    from pydrake.geometry import Role
+
+    from pc_drake.sadf.shapes import shape_mesh
+
+    inspector = scene.diagram.scene_graph().model_inspector()
+    rng = np.random.default_rng(3)
+    checked = 0
+    for b, body_name in enumerate(names):
+        frame = scene.plant.GetBodyFrameIdIfExists(scene.plant.GetBodyByName(body_name, scene.robot_instance).index())
+        for g in inspector.GetGeometries(frame, Role.kProximity) if frame is not None else []:
+            mesh = shape_mesh(inspector.GetShape(g))  # meshes as Drake's convex hull: each shape is convex
+            mesh.apply_transform(inspector.GetPoseInFrame(g).GetAsMatrix4())
+            v = np.asarray(mesh.vertices)
+            inner = rng.dirichlet(np.ones(len(v)) * 0.3, 2000) @ v  # points inside the convex shape
+            pts = np.concatenate([v, mesh.sample(2000, seed=3) if hasattr(mesh, "sample") else v, inner])
+            mine = cover.body == b
+            d = np.linalg.norm(pts[:, None] - cover.center[mine][None], axis=2) - cover.radius[mine][None]
+            assert d.min(axis=1).max() <= 1e-9, body_name
+            checked += len(pts)
+    assert checked > 5000
+
+
+def test_convex_slab_spheres_contain_a_long_thin_hull():
+    rng = np.random.default_rng(4)
+    from scipy.spatial import ConvexHull
+
+    pts = rng.normal(size=(200, 3)) * [0.5, 0.05, 0.03]
+    hull = ConvexHull(pts)
+    c, r = convex_slab_spheres(pts, hull.simplices)
+    assert len(r) > 4  # cut across its long axis
+    inside = pts[hull.vertices]
+    w = rng.dirichlet(np.ones(len(inside)), 3000) @ inside  # points of the hull
+    assert (np.linalg.norm(w[:, None] - c[None], axis=2) - r[None]).min(axis=1).max() <= 1e-12
+    assert r.max() < 0.2  # far tighter than one sphere about the whole hull
+
+
+@pytest.mark.parametrize("name", ["ur5_single_cabinet", "arm4_crafted"])
+def test_environment_distances_are_drakes_or_below(scene_by_name, cell_scene, name):
+    """World points against each environment shape: the certificate's distance equals Drake's signed
+    distance for analytic shapes and never exceeds it for polytopes."""
+    from pc_drake.scene.certify import _polytope_distance, _shape_distance
+    from pc_drake.scene.geometry import default_query_object
+
+    for scene in (scene_by_name(name), cell_scene):
+        cert = _certifier(scene)
+        env = cert.env
+        query = default_query_object(scene)
+        rng = np.random.default_rng(5)
+        lo, hi = env.translation.min(0) - 0.3, env.translation.max(0) + 0.3
+        for p in rng.uniform(lo, hi, (200, 3)):
+            drake = {r.id_G.get_value(): r.distance for r in query.ComputeSignedDistanceToPoint(p, threshold=np.inf)}
+            for k in range(len(env)):
+                gid = _geometry_id(scene, env.names[k])
+                if gid not in drake:
+                    continue
+                if env.kind[k] == ENV_POLYTOPE:
+                    assert _polytope_distance(p, k, env.face_start, env.faces) <= drake[gid] + 1e-9
+                else:
+                    assert _shape_distance(p, k, env.kind, env.rotation, env.translation, env.params) == \
+                        pytest.approx(drake[gid], abs=1e-6)
+
+
+def _geometry_id(scene, name: str) -> int:
+    from pydrake.geometry import Role
+
+    inspector = scene.diagram.scene_graph().model_inspector()
+    for g in inspector.GetAllGeometryIds(Role.kProximity):
+        if inspector.GetName(g) == name:
+            return g.get_value()
+    raise KeyError(name)
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "panda_cabinet"])
+def test_kinematics_and_motion_bounds(scene_by_name, name):
+    """NumPy and compiled kinematics against Drake's body poses; sphere centres move at most their
+    body's speed bound, and two bodies' centres approach at most their pair's."""
+    from pc_drake.scene.certify import _fk
+
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    names = cert.kinematics_body_names
+    rng = np.random.default_rng(6)
+    q = scene.sample_uniform(20, rng)
+    poses = numpy_forward_kinematics(q, *cert.kinematics)
+    one = np.empty(poses.shape[1:])
+    for i in range(len(q)):
+        drake = scene.body_poses(q[i])
+        _fk(q[i], *cert.kinematics, one)
+        np.testing.assert_allclose(one, poses[i], atol=1e-12)
+        for b, n in enumerate(names):
+            np.testing.assert_allclose(poses[i, b], drake[n], atol=1e-9)
+    worst_env, worst_pair = 0.0, 0.0
+    for _ in range(200):
+        a = scene.sample_uniform(1, rng)[0]
+        dq = rng.normal(size=scene.dof)
+        dq *= rng.uniform(0.01, 0.2) / np.linalg.norm(dq)
+        pa, pb = numpy_forward_kinematics(np.stack([a, a + dq]), *cert.kinematics)
+        wa = np.einsum("sij,sj->si", pa[cert.sph_body, :3, :3], cert.sph_center) + pa[cert.sph_body, :3, 3]
+        wb = np.einsum("sij,sj->si", pb[cert.sph_body, :3, :3], cert.sph_center) + pb[cert.sph_body, :3, 3]
+        moved = np.linalg.norm(wb - wa, axis=1) / cert.env_speed[cert.sph_body]
+        worst_env = max(worst_env, moved.max() / np.linalg.norm(dq))
+        for j, (x, y) in enumerate(zip(cert.pair_a, cert.pair_b)):
+            sx, sy = np.nonzero(cert.sph_body == x)[0], np.nonzero(cert.sph_body == y)[0]
+            da = np.linalg.norm(wa[sx][:, None] - wa[sy][None], axis=2)
+            db = np.linalg.norm(wb[sx][:, None] - wb[sy][None], axis=2)
+            worst_pair = max(worst_pair, np.abs(db - da).max() / cert.pair_speed[j] / np.linalg.norm(dq))
+    assert worst_env <= 1 + 1e-9 and worst_pair <= 1 + 1e-9
+    assert worst_env > 0.2  # not vacuous
+
+
+def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
+    scene = scene_by_name("arm4_crafted")
+    pairs = make_test_pairs(scene, 12, seed=777)
+    out = {}
+    for on in (True, False):
+        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(certificates=on))
+        out[on] = planner.plan_many(pairs.q_start, pairs.q_goal)
+        assert scene.certificates == on
+    for a, b in zip(out[True], out[False]):
+        assert (a.success, a.stage) == (b.success, b.stage)
+        np.testing.assert_allclose(a.path, b.path)
+        if a.success:
+            assert scene.check_path(a.path, exact=True).free
+    assert sum(r.success for r in out[True]) >= 6
