@@ -381,6 +381,7 @@ def test_narrow_phase_failures_count_as_collisions(arm4, monkeypatch):
 
     real = arm4.checker
     bad = arm4.sample_free(3, np.random.default_rng(0))
+    monkeypatch.setattr(arm4, "certificates", False)  # Drake's own answers (certified ones skip Drake)
 
     class Throwing:
         def __getattr__(self, name):

@@ -273,8 +273,12 @@ class Scene(ConfigurationBox, PathChecks):
             free = self._certifier.certified(flat)
             rest = np.nonzero(~free)[0]
             if len(rest):
-                free[rest] = self.is_free(flat[rest], parallel=parallel, exact=True)
+                free[rest] = self._drake_free(flat[rest], parallel)
             return bool(free[0]) if arr.ndim == 1 else free
+        return self._drake_free(arr, parallel)
+
+    def _drake_free(self, arr: np.ndarray, parallel: bool) -> np.ndarray | bool:
+        """Drake's boolean check of ``(dof,)`` or ``(B, dof)`` validated configurations."""
         if arr.ndim == 1:
             return self._free_one(arr)
         try:
