@@ -64,6 +64,7 @@ def test_certified_configurations_are_free_by_drake(scene_by_name, name):
     _assert_sound(scene, cert, grazing)
 
 
+@pytest.mark.slow  # thousands of path samples per scene: the full suite's, not the fast subset's
 @pytest.mark.parametrize("name", SCENES)
 def test_certified_path_samples_are_free_by_drake_and_is_free_keeps_drakes_verdicts(scene_by_name, name):
     """Paths densified at the scene's resolution, certified walking along them (one certificate
@@ -92,6 +93,7 @@ def test_certified_path_samples_are_free_by_drake_and_is_free_keeps_drakes_verdi
         scene.enable_certificates(was)
 
 
+@pytest.mark.slow  # generates a cell (inverse kinematics for its task queries)
 def test_a_cell_with_cylinders_is_certified_soundly(cell_scene):
     cert = _certifier(cell_scene)
     rng = np.random.default_rng(2)
@@ -144,6 +146,7 @@ def test_convex_slab_spheres_contain_a_long_thin_hull():
     assert r.max() < 0.2  # far tighter than one sphere about the whole hull
 
 
+@pytest.mark.slow  # uses the generated cell
 @pytest.mark.parametrize("name", ["ur5_single_cabinet", "arm4_crafted"])
 def test_environment_distances_are_drakes_or_below(scene_by_name, cell_scene, name):
     """World points against each environment shape: the certificate's distance equals Drake's signed
@@ -223,7 +226,7 @@ def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     pairs = make_test_pairs(scene, 12, seed=777)
     out = {}
     for on in (True, False):
-        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(certificates=on))
+        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(certificates=on, straight_joins=False))
         out[on] = planner.plan_many(pairs.q_start, pairs.q_goal)
         assert scene.certificates == on
     for a, b in zip(out[True], out[False]):
@@ -232,3 +235,22 @@ def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
         if a.success:
             assert scene.check_path(a.path, exact=True).free
     assert sum(r.success for r in out[True]) >= 6
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
+def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name):
+    """Joining the branches once the certificates prove the segment between them free: the same
+    queries solved or more, every success free by Drake, fewer descent steps in all."""
+    scene = scene_by_name(name)
+    pairs = make_test_pairs(scene, 40, seed=778)
+    out = {}
+    for joins in (True, False):
+        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(straight_joins=joins, adaptive=False))
+        out[joins] = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
+    for r in out[True]:
+        if r.success:
+            assert scene.check_path(r.path, exact=True).free
+    solved = {j: sum(r.success for r in out[j]) for j in out}
+    assert solved[True] >= solved[False] >= 20
+    steps = {j: sum(r.iterations for r in out[j] if r.stage == "descent") for j in out}
+    assert 0 < steps[True] < steps[False]

@@ -53,6 +53,12 @@ class PlannerConfig:
     with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
     CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
     numpy_max_batch: int = 64
+    straight_joins: bool = True
+    """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
+    branches by a straight segment as soon as the certificates prove it free (the descent's work is
+    done once the branches see each other). Off, as ``straight_first``, for the field's own scores."""
+    join_every: int = 4
+    """Descent steps between two tries of ``straight_joins``."""
     certificates: bool = True
     """Let the exact checks skip Drake for configurations that clearance certificates prove free
     (``pc_drake.scene.certify``: the robot's sphere cover against the environment's exact shapes);
@@ -83,7 +89,7 @@ class PlannerConfig:
         check_fields(self, {"alpha": POSITIVE, "tol": POSITIVE, "max_iters": COUNT, "patience": COUNT,
                             "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
                             "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
-                            "numpy_max_batch": COUNT}, "PlannerConfig.")
+                            "numpy_max_batch": COUNT, "join_every": COUNT}, "PlannerConfig.")
         try:
             rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]
         except (TypeError, ValueError):

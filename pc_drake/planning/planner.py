@@ -22,6 +22,7 @@ from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
+from pc_drake.planning.descent import DescentResult
 from pc_drake.planning.oracle import CollisionOracle, ExactOracle, first_collisions
 from pc_drake.planning.replanning import AdaptiveReplanner
 from pc_drake.planning.result import Failure, PlanResult, STAGES
@@ -107,14 +108,61 @@ class TimeFieldPlanner:
         """Batched descent on the backend for this many rows: (paths with the exact end points,
         iterations, converged)."""
         c = self.config
-        res = self.backends.pick(len(xs)).descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters,
-                                                  patience=c.patience)
+        backend = self.backends.pick(len(xs))
+        if c.straight_first and c.straight_joins and self.scene.certificates:
+            res = self._descend_joining(backend, xs, xg)
+        else:
+            res = backend.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
         paths = []
         for b in range(len(xs)):
             p = res.path(b)
             p[0], p[-1] = xs[b], xg[b]  # the query's own end points, bit for bit
             paths.append(p)
         return paths, res.iterations, res.converged
+
+    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray) -> DescentResult:
+        """The descent in stretches of ``join_every`` steps; after each, a branch pair whose straight
+        join the certificates prove free stops there (its path ends start branch, join, goal branch).
+        The stopping rules are the descent's own (``tol``; ``patience`` counted across stretches)."""
+        c = self.config
+        n = len(xs)
+        s, g = np.array(xs, dtype=float), np.array(xg, dtype=float)
+        starts, goals = [s.copy()], [g.copy()]
+        gap = np.linalg.norm(g - s, axis=1)
+        converged = gap < c.tol
+        active = ~converged
+        iterations = np.zeros(n, dtype=int)
+        best_gap, best_it = gap.copy(), np.zeros(n, dtype=int)
+        it = 0
+        certifier = self.scene._certifier
+        while active.any() and it < c.max_iters:
+            idx = np.nonzero(active)[0]
+            k = min(c.join_every, c.max_iters - it)
+            r = backend.descend(s[idx], g[idx], alpha=c.alpha, tol=c.tol, max_iters=k, patience=c.max_iters)
+            steps = r.start_branch.shape[0] - 1
+            for t in range(1, steps + 1):
+                s[idx], g[idx] = r.start_branch[t], r.goal_branch[t]
+                starts.append(s.copy())
+                goals.append(g.copy())
+                moved = t <= r.iterations
+                gap_t = np.linalg.norm(r.goal_branch[t] - r.start_branch[t], axis=1)
+                better = moved & (gap_t < best_gap[idx] - 0.25 * c.alpha)
+                best_gap[idx[better]] = gap_t[better]
+                best_it[idx[better]] = it + t
+            for _ in range(steps, k):  # every row stopped early in this stretch: keep the arrays aligned
+                starts.append(s.copy())
+                goals.append(g.copy())
+            iterations[idx] = it + r.iterations
+            it += k
+            converged[idx[r.converged]] = True
+            stuck = (it - best_it[idx]) > c.patience
+            active[idx[r.converged | stuck | (r.iterations < k)]] = False
+            for i in np.nonzero(active)[0]:
+                qa, qb = self.scene.from_normalized(np.stack([s[i], g[i]]))
+                if certifier.proves_free(self.scene.densify(np.stack([qa, qb]))[0]):
+                    converged[i], active[i] = True, False
+        return DescentResult(start_branch=np.stack(starts), goal_branch=np.stack(goals), iterations=iterations,
+                             converged=converged)
 
     # --------------------------------------------------------------- API
     def plan(self, q_start, q_goal) -> PlanResult:

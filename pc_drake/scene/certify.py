@@ -203,13 +203,14 @@ def _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, bo
 
 
 @_njit
-def _certify(q, cap, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
+def _certify(q, cap, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
              sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
              env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
              pair_a, pair_b, pair_pad, pair_speed):
     """Per configuration, in order: certified free? A certified configuration also certifies the
     later ones within its reach (``_slack``) in joint space, so consecutive path samples mostly cost
-    a distance in joint space."""
+    a distance in joint space. ``stop``: return at the first configuration left unproved (the rest
+    stay False)."""
     n, dof = q.shape
     nb = kinds.shape[0]
     ok = np.zeros(n, dtype=np.bool_)
@@ -233,6 +234,8 @@ def _certify(q, cap, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
         if s > 0.0:
             ok[i] = True
             anchor, reach = i, s
+        elif stop:
+            return ok
     return ok
 
 
@@ -319,10 +322,20 @@ class Certifier:
         if len(q) == 0:
             return np.zeros(0, dtype=bool)
         e = self.env
-        return _certify(q, self.cap, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
+        return _certify(q, self.cap, False, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
                         self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation,
                         e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_speed,
                         self.pair_a, self.pair_b, self.pair_pad, self.pair_speed)
+
+    def proves_free(self, q) -> bool:
+        """Whether every configuration of ``(B, dof)`` is certified (stops at the first that is not)."""
+        q = np.atleast_2d(np.asarray(q, float))
+        e = self.env
+        return bool(_certify(q, self.cap, True, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius,
+                             self.body_center, self.body_radius, self.body_first, self.body_count, e.kind,
+                             e.rotation, e.translation, e.params, e.face_start, e.faces, self.env_pad,
+                             self.env_active, self.env_speed, self.pair_a, self.pair_b, self.pair_pad,
+                             self.pair_speed).all())
 
 
 def _has_proximity(scene: Scene, body) -> bool:

@@ -73,6 +73,11 @@ class PathChecks:
         """
         samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
                    for p in paths]
+        if getattr(self, "certificates", False):
+            # the certificates walk each whole path first (cheap, in order, so one proof reaches
+            # along it); Drake then checks only what they left, coarse to fine
+            proved = [self._certifier.certified(x) for x in samples]
+            return coarse_to_fine_free(samples, lambda q: self.is_free(q, exact=True), first_stride, known_free=proved)
         return coarse_to_fine_free(samples, self.is_free, first_stride)
 
     def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:
@@ -102,12 +107,14 @@ class PathChecks:
         return self.path_length(self.to_normalized(path))
 
 
-def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16) -> np.ndarray:
+def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16, *,
+                        known_free: list[np.ndarray] | None = None) -> np.ndarray:
     """Whether every sample of each path is free, ``(len(samples),)`` bool, checking coarse to fine.
 
     ``samples``: one ``(M_i, dof)`` array per path; ``free_fn``: ``(N, dof) -> (N,)`` bool. Every
     ``first_stride``-th sample of every path goes first, then the samples in between (the stride
-    halving each pass); a path found in collision is not checked further.
+    halving each pass); a path found in collision is not checked further. ``known_free``: per path, the
+    samples already known to be free (certified), which ``free_fn`` is not asked about.
     """
     if first_stride < 1:
         raise ConfigurationError(f"first_stride must be at least 1, got {first_stride}")
@@ -117,7 +124,7 @@ def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 
     owner = np.concatenate([np.full(len(x), i) for i, x in enumerate(samples)])
     local = np.concatenate([np.arange(len(x)) for x in samples])
     flat = np.concatenate(samples)
-    done = np.zeros(len(flat), dtype=bool)
+    done = np.concatenate(known_free).astype(bool) if known_free is not None else np.zeros(len(flat), dtype=bool)
     stride = int(first_stride)
     while True:
         sel = np.nonzero(~done & (local % stride == 0) & ok[owner])[0]
