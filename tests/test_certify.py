@@ -221,6 +221,7 @@ def test_kinematics_and_motion_bounds(scene_by_name, name):
     assert worst_env > 0.2  # not vacuous
 
 
+@pytest.mark.slow  # planner runs: the full suite's
 def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     scene = scene_by_name("arm4_crafted")
     pairs = make_test_pairs(scene, 12, seed=777)
@@ -237,6 +238,7 @@ def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     assert sum(r.success for r in out[True]) >= 6
 
 
+@pytest.mark.slow  # planner runs: the full suite's
 @pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
 def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name):
     """Joining the branches once the certificates prove the segment between them free: the same
@@ -254,3 +256,21 @@ def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name
     assert solved[True] >= solved[False] >= 20
     steps = {j: sum(r.iterations for r in out[j] if r.stage == "descent") for j in out}
     assert 0 < steps[True] < steps[False]
+
+
+@pytest.mark.slow  # planner runs: the full suite's
+@pytest.mark.parametrize("stride", [1, 3, 16])
+def test_paths_free_with_certificates_is_the_full_exact_check(scene_by_name, stride):
+    scene = scene_by_name("ur5_dual_cabinet")
+    rng = np.random.default_rng(9)
+    q = scene.sample_free(40, rng)
+    paths = [np.stack([q[i], q[(i + 1) % 40]]) for i in range(40)] + [np.stack([q[i], q[i + 1], q[i + 7]])
+                                                                      for i in range(10)]
+    expect = np.array([scene.check_path(p, exact=True).free for p in paths])
+    was = scene.certificates
+    try:
+        assert scene.enable_certificates()
+        np.testing.assert_array_equal(scene.paths_free(paths, first_stride=stride), expect)
+    finally:
+        scene.enable_certificates(was)
+    assert expect.any() and (~expect).any()

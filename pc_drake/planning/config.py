@@ -57,7 +57,7 @@ class PlannerConfig:
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is
     done once the branches see each other). Off, as ``straight_first``, for the field's own scores."""
-    join_every: int = 4
+    join_every: int = 8
     """Descent steps between two tries of ``straight_joins``."""
     certificates: bool = True
     """Let the exact checks skip Drake for configurations that clearance certificates prove free

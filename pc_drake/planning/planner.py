@@ -109,7 +109,7 @@ class TimeFieldPlanner:
         iterations, converged)."""
         c = self.config
         backend = self.backends.pick(len(xs))
-        if c.straight_first and c.straight_joins and self.scene.certificates:
+        if c.straight_first and c.straight_joins and self.scene.certifier is not None:
             res = self._descend_joining(backend, xs, xg)
         else:
             res = backend.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
@@ -134,7 +134,7 @@ class TimeFieldPlanner:
         iterations = np.zeros(n, dtype=int)
         best_gap, best_it = gap.copy(), np.zeros(n, dtype=int)
         it = 0
-        certifier = self.scene._certifier
+        certifier = self.scene.certifier
         while active.any() and it < c.max_iters:
             idx = np.nonzero(active)[0]
             k = min(c.join_every, c.max_iters - it)

@@ -73,11 +73,20 @@ class PathChecks:
         """
         samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
                    for p in paths]
-        if getattr(self, "certificates", False):
-            # the certificates walk each whole path first (cheap, in order, so one proof reaches
-            # along it); Drake then checks only what they left, coarse to fine
-            proved = [self._certifier.certified(x) for x in samples]
-            return coarse_to_fine_free(samples, lambda q: self.is_free(q, exact=True), first_stride, known_free=proved)
+        if getattr(self, "certificates", False) and first_stride > 1 and samples:
+            # every first_stride-th sample first (certificates, then Drake: a colliding path stops
+            # there); on the paths that pass, the certificates walk the whole path in order (one
+            # proof reaches along it) and Drake checks only what they left, coarse to fine
+            ok = coarse_to_fine_free([x[::first_stride] for x in samples], self.is_free, 1)
+            alive = np.nonzero(ok)[0]
+            if len(alive):
+                rest = [samples[i] for i in alive]
+                known = [self._certifier.certified(x) for x in rest]
+                for k in known:
+                    k[::first_stride] = True  # checked free in the first pass
+                ok[alive] = coarse_to_fine_free(rest, lambda q: self.is_free(q, exact=True), first_stride // 2,
+                                                known_free=known)
+            return ok
         return coarse_to_fine_free(samples, self.is_free, first_stride)
 
     def segment_collides(self, q_a: np.ndarray, q_b: np.ndarray, resolution: float | None = None) -> np.ndarray:

@@ -257,6 +257,11 @@ class Scene(ConfigurationBox, PathChecks):
         self.certificates = bool(on and self._certifier)
         return self.certificates
 
+    @property
+    def certifier(self):
+        """The scene's ``certify.Certifier`` while certificates are enabled, else None."""
+        return self._certifier if self.certificates else None
+
     def is_free(self, q, *, parallel: bool = True, exact: bool = False) -> np.ndarray | bool:
         """Boolean collision check (self-contact or closer than ``d_min`` to obstacles = not free).
 
