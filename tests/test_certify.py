@@ -64,7 +64,7 @@ def test_certified_configurations_are_free_by_drake(scene_by_name, name):
     _assert_sound(scene, cert, grazing)
 
 
-@pytest.mark.slow  # thousands of path samples per scene: the full suite's, not the fast subset's
+@pytest.mark.integration  # thousands of path samples per scene: the full suite's, not the fast subset's
 @pytest.mark.parametrize("name", SCENES)
 def test_certified_path_samples_are_free_by_drake_and_is_free_keeps_drakes_verdicts(scene_by_name, name):
     """Paths densified at the scene's resolution, certified walking along them (one certificate
@@ -93,7 +93,7 @@ def test_certified_path_samples_are_free_by_drake_and_is_free_keeps_drakes_verdi
         scene.enable_certificates(was)
 
 
-@pytest.mark.slow  # generates a cell (inverse kinematics for its task queries)
+@pytest.mark.integration  # generates a cell (inverse kinematics for its task queries)
 def test_a_cell_with_cylinders_is_certified_soundly(cell_scene):
     cert = _certifier(cell_scene)
     rng = np.random.default_rng(2)
@@ -146,7 +146,7 @@ def test_convex_slab_spheres_contain_a_long_thin_hull():
     assert r.max() < 0.2  # far tighter than one sphere about the whole hull
 
 
-@pytest.mark.slow  # uses the generated cell
+@pytest.mark.integration  # uses the generated cell
 @pytest.mark.parametrize("name", ["ur5_single_cabinet", "arm4_crafted"])
 def test_environment_distances_are_drakes_or_below(scene_by_name, cell_scene, name):
     """World points against each environment shape: the certificate's distance equals Drake's signed
@@ -221,7 +221,7 @@ def test_kinematics_and_motion_bounds(scene_by_name, name):
     assert worst_env > 0.2  # not vacuous
 
 
-@pytest.mark.slow  # planner runs: the full suite's
+@pytest.mark.integration  # planner runs: the full suite's
 def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     scene = scene_by_name("arm4_crafted")
     pairs = make_test_pairs(scene, 12, seed=777)
@@ -238,7 +238,7 @@ def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     assert sum(r.success for r in out[True]) >= 6
 
 
-@pytest.mark.slow  # planner runs: the full suite's
+@pytest.mark.integration  # planner runs: the full suite's
 @pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
 def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name):
     """Joining the branches once the certificates prove the segment between them free: the same
@@ -258,7 +258,7 @@ def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name
     assert 0 < steps[True] < steps[False]
 
 
-@pytest.mark.slow  # planner runs: the full suite's
+@pytest.mark.integration  # planner runs: the full suite's
 @pytest.mark.parametrize("stride", [1, 3, 16])
 def test_paths_free_with_certificates_is_the_full_exact_check(scene_by_name, stride):
     scene = scene_by_name("ur5_dual_cabinet")
