@@ -11,7 +11,7 @@ import pytest
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene
 from pc_drake.scene.cells import generate_cell
-from pc_drake.scene.certify import Certifier, numpy_forward_kinematics
+from pc_drake.scene.certify import Certifier
 from pc_drake.scene.spheres import ENV_POLYTOPE, SphereCover, convex_slab_spheres
 
 SCENES = ["arm4_crafted", "arm6_crafted", "ur5_single_cabinet", "ur5_dual_cabinet", "panda_cabinet", "se2_house_piano",
@@ -185,16 +185,24 @@ def _geometry_id(scene, name: str) -> int:
 
 @pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "panda_cabinet"])
 def test_kinematics_and_motion_bounds(scene_by_name, name):
-    """NumPy and compiled kinematics against Drake's body poses; sphere centres move at most their
+    """Compiled and torch kinematics against Drake's body poses; sphere centres move at most their
     body's speed bound, and two bodies' centres approach at most their pair's."""
+    import torch
+
     from pc_drake.scene.certify import _fk
 
     scene = scene_by_name(name)
     cert = _certifier(scene)
     names = cert.kinematics_body_names
+    kin = scene.torch_kinematics(dtype=torch.float64)
+    assert kin.body_names == names
+
+    def fk(x):
+        return kin(torch.as_tensor(np.asarray(x, float))).numpy()
+
     rng = np.random.default_rng(6)
     q = scene.sample_uniform(20, rng)
-    poses = numpy_forward_kinematics(q, *cert.kinematics)
+    poses = fk(q)
     one = np.empty(poses.shape[1:])
     for i in range(len(q)):
         drake = scene.body_poses(q[i])
@@ -207,7 +215,7 @@ def test_kinematics_and_motion_bounds(scene_by_name, name):
         a = scene.sample_uniform(1, rng)[0]
         dq = rng.normal(size=scene.dof)
         dq *= rng.uniform(0.01, 0.2) / np.linalg.norm(dq)
-        pa, pb = numpy_forward_kinematics(np.stack([a, a + dq]), *cert.kinematics)
+        pa, pb = fk(np.stack([a, a + dq]))
         wa = np.einsum("sij,sj->si", pa[cert.sph_body, :3, :3], cert.sph_center) + pa[cert.sph_body, :3, 3]
         wb = np.einsum("sij,sj->si", pb[cert.sph_body, :3, :3], cert.sph_center) + pb[cert.sph_body, :3, 3]
         moved = np.linalg.norm(wb - wa, axis=1) / cert.env_speed[cert.sph_body]

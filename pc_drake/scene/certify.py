@@ -27,7 +27,7 @@ from pc_drake.scene.spheres import (ENV_BOX, ENV_CAPSULE, ENV_CYLINDER, ENV_POLY
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["Certifier", "numpy_forward_kinematics"]
+__all__ = ["Certifier"]
 
 try:  # pragma: no cover - numba is a dependency; the fallback keeps the module importable
     import numba
@@ -43,34 +43,6 @@ _EPS = 1e-9
 CAP_SAMPLES = 16
 """A certificate reaches at most this many path samples (``Scene.path_resolution``) along the path:
 pairs whose bounding spheres clear that far are not measured closer."""
-
-
-def numpy_forward_kinematics(q: np.ndarray, kinds, parents, q_index, X_PF, X_MC, axes, X_root) -> np.ndarray:
-    """``pc_drake.scene.kinematics.forward_kinematics`` in NumPy: ``(B, dof)`` -> ``(B, N, 4, 4)``."""
-    q = np.atleast_2d(q)
-    b = len(q)
-    out = np.empty((b, len(kinds), 4, 4))
-    for i, kind in enumerate(kinds):
-        parent = X_root[None] if parents[i] < 0 else out[:, parents[i]]
-        X = parent @ X_PF[i]
-        if kind == 0:  # revolute: Rodrigues about the joint axis
-            x, y, z = axes[i]
-            a = q[:, q_index[i]]
-            c, s = np.cos(a), np.sin(a)
-            C = 1.0 - c
-            R = np.empty((b, 3, 3))
-            R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = c + x * x * C, x * y * C - z * s, x * z * C + y * s
-            R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = y * x * C + z * s, c + y * y * C, y * z * C - x * s
-            R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = z * x * C - y * s, z * y * C + x * s, c + z * z * C
-            M = np.zeros((b, 4, 4))
-            M[:, :3, :3], M[:, 3, 3] = R, 1.0
-            X = X @ M
-        elif kind == 1:  # prismatic
-            M = np.broadcast_to(np.eye(4), (b, 4, 4)).copy()
-            M[:, :3, 3] = axes[i] * q[:, q_index[i], None]
-            X = X @ M
-        out[:, i] = X @ X_MC[i]
-    return out
 
 
 @_njit
@@ -108,7 +80,8 @@ def _shape_distance(p, k, kind, rot, trans, params):
 
 @_njit
 def _fk(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out):
-    """World poses of every body for one configuration into ``out (N, 4, 4)`` (as ``numpy_forward_kinematics``)."""
+    """World poses of every body for one configuration into ``out (N, 4, 4)`` (as
+    ``kinematics.forward_kinematics``, whose arrays these are)."""
     M = np.empty((4, 4))
     T = np.empty((4, 4))
     for i in range(kinds.shape[0]):
@@ -312,9 +285,6 @@ class Certifier:
     @property
     def num_spheres(self) -> int:
         return len(self.sph_radius)
-
-    def poses(self, q: np.ndarray) -> np.ndarray:
-        return numpy_forward_kinematics(np.asarray(q, float), *self.kinematics)
 
     def certified(self, q) -> np.ndarray:
         """``(B, dof)`` joint positions -> ``(B,)`` bool: proved free (False: not proved, ask Drake)."""

@@ -73,7 +73,8 @@ class PathChecks:
         """
         samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
                    for p in paths]
-        if getattr(self, "certificates", False) and first_stride > 1 and samples:
+        certifier = getattr(self, "certifier", None)
+        if certifier is not None and first_stride > 1 and samples:
             # every first_stride-th sample first (certificates, then Drake: a colliding path stops
             # there); on the paths that pass, the certificates walk the whole path in order (one
             # proof reaches along it) and Drake checks only what they left, coarse to fine
@@ -81,7 +82,7 @@ class PathChecks:
             alive = np.nonzero(ok)[0]
             if len(alive):
                 rest = [samples[i] for i in alive]
-                known = [self._certifier.certified(x) for x in rest]
+                known = [certifier.certified(x) for x in rest]
                 for k in known:
                     k[::first_stride] = True  # checked free in the first pass
                 ok[alive] = coarse_to_fine_free(rest, lambda q: self.is_free(q, exact=True), first_stride // 2,
