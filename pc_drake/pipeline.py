@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
+from pc_drake.data.bellman import bellman_graph
 from pc_drake.data.pairs import generate_pairs
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, default_roadmap_path, load_roadmap, save_roadmap
 from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
@@ -71,11 +72,13 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or scene_runs_dir(scene) / method)
     out_path = Path(out or model_output_path(scene, method))
-    roadmap, roadmap_info, anchors, directions = None, None, None, None
+    roadmap, roadmap_info, anchors, directions, bellman = None, None, None, None, None
     if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
         config.anchor_weight = 0.0
         config.direction_weight = 0.0
-    if method == "pc" and (config.build_roadmap or config.anchor_weight > 0 or config.direction_weight > 0):
+        config.bellman_weight = 0.0
+    if method == "pc" and (config.build_roadmap or config.anchor_weight > 0 or config.direction_weight > 0
+                           or config.bellman_weight > 0):
         if config.roadmap.minutes is None:  # the edge-check budget: bounded, the rest checked lazily
             caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]
             caps = [c for c in caps if c is not None]
@@ -95,11 +98,16 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
             directions = roadmap_directions(roadmap, config.directions, progress=progress)
             roadmap_info["directions"] = len(directions)
             roadmap_info["direction_s"] = time.perf_counter() - t_direction
+        if config.bellman_weight > 0:
+            t_bellman = time.perf_counter()
+            bellman = bellman_graph(roadmap, config.bellman)
+            roadmap_info["bellman_states"] = len(bellman)
+            roadmap_info["bellman_s"] = time.perf_counter() - t_bellman
         if config.minutes is not None:
             # the roadmap and the anchors are part of the training budget (a reused roadmap's build
             # time too, so that a budget means the same with and without a roadmap on disk)
             spent = ((roadmap_info.get("build_s") or 0.0) + roadmap_info.get("anchor_s", 0.0)
-                     + roadmap_info.get("direction_s", 0.0))
+                     + roadmap_info.get("direction_s", 0.0) + roadmap_info.get("bellman_s", 0.0))
             roadmap_info["budget_minutes"] = config.minutes
             config.minutes = max(0.05 * config.minutes, config.minutes - spent / 60.0)
     data, oracle = None, None
@@ -112,7 +120,7 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
 
         oracle = sadf_waypoint_check(sadf)
     trainer = Trainer(scene, config, run_dir, device=device, progress=progress, data=data, collision_oracle=oracle,
-                      anchors=anchors, directions=directions, on_checkpoint=on_checkpoint,
+                      anchors=anchors, directions=directions, bellman=bellman, on_checkpoint=on_checkpoint,
                       probe=descent_probe(scene, config.probe_pairs) if config.probe_pairs else None)
     resumed = trainer.load_checkpoint() if resume else False
     warm_start = None

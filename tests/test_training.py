@@ -126,6 +126,20 @@ def _band_violation(model, anchors, slack):
         return float(anchor_loss(T, torch.as_tensor(anchors.time), slack))
 
 
+def _trained_without_and_with(arm4, tiny_data, tmp_path, term: str, **inputs) -> dict:
+    """Two 80-step trainings with ``{term}_weight`` 0 and 2 (``anchor``, ``direction``, ``bellman``),
+    ``inputs`` given to the trainer; the term's logged loss is 0 exactly when its weight is."""
+    trainers = {}
+    for weight in (0.0, 2.0):
+        config = train_config_for(arm4, "pc", {**TINY, "steps": 80, f"{term}_weight": weight})
+        trainer = Trainer(arm4, config, tmp_path / f"{term}{weight}", data=tiny_data, progress=False, **inputs)
+        trainer.fit()
+        parts = [h[f"{term}_loss"] for h in trainer.history if f"{term}_loss" in h]
+        assert (max(parts) == 0.0) == (weight == 0.0)
+        trainers[weight] = trainer
+    return trainers
+
+
 def test_roadmap_anchors_pull_the_field_into_their_band(arm4, tiny_data, tmp_path):
     from pc_drake.data.anchors import AnchorConfig, roadmap_anchors
     from pc_drake.data.roadmap import RoadmapConfig, build_roadmap
@@ -133,16 +147,37 @@ def test_roadmap_anchors_pull_the_field_into_their_band(arm4, tiny_data, tmp_pat
     roadmap = build_roadmap(arm4, RoadmapConfig(nodes=300, max_nodes=400, seed=2), progress=False)
     train_set = roadmap_anchors(roadmap, AnchorConfig(pairs=4000, sources=40, seed=0), progress=False)
     held_out = roadmap_anchors(roadmap, AnchorConfig(pairs=1000, sources=40, seed=1), progress=False)
-    violation = {}
-    for weight in (0.0, 2.0):
-        config = train_config_for(arm4, "pc", {**TINY, "steps": 80, "anchor_weight": weight})
-        trainer = Trainer(arm4, config, tmp_path / f"w{weight}", data=tiny_data, progress=False, anchors=train_set)
-        assert (trainer.anchor_time is None) == (weight == 0.0)
-        trainer.fit()
-        violation[weight] = _band_violation(trainer.model, held_out, config.anchor_slack)
-        anchor_parts = [h["anchor_loss"] for h in trainer.history if "anchor_loss" in h]
-        assert (max(anchor_parts) == 0.0) == (weight == 0.0)
+    trainers = _trained_without_and_with(arm4, tiny_data, tmp_path, "anchor", anchors=train_set)
+    assert trainers[0.0].anchor_time is None and trainers[2.0].anchor_time is not None
+    violation = {w: _band_violation(t.model, held_out, t.config.anchor_slack) for w, t in trainers.items()}
     assert violation[2.0] < 0.7 * violation[0.0]
+
+
+def _backup_residual(model, graph, nodes, goals) -> float:
+    from pc_drake.training.objectives import bellman_targets
+
+    tensors = {k: torch.as_tensor(getattr(graph, k)) for k in ("x", "neighbors", "cost", "near", "component", "states")}
+    target = bellman_targets(model, tensors, torch.as_tensor(nodes), torch.as_tensor(goals))
+    with torch.no_grad():
+        T = model.travel_time(torch.as_tensor(graph.x[nodes]), torch.as_tensor(graph.x[goals]))
+    ok = torch.isfinite(target)
+    return float(torch.abs(torch.log(T[ok]) - torch.log(target[ok])).mean())
+
+
+def test_the_bellman_term_makes_the_field_consistent_with_its_one_hop_backups(arm4, tiny_data, tmp_path):
+    from pc_drake.data.bellman import BellmanConfig, bellman_graph
+    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap
+
+    roadmap = build_roadmap(arm4, RoadmapConfig(nodes=300, max_nodes=400, seed=2), progress=False)
+    graph = bellman_graph(roadmap, BellmanConfig(near_goals=16))
+    rng = np.random.default_rng(5)  # held-out states: the trainer's draws come from its own generator
+    nodes = rng.choice(graph.states, 400)
+    goals = graph.near[nodes, rng.integers(0, graph.near.shape[1], 400)]
+    keep = goals != nodes
+    trainers = _trained_without_and_with(arm4, tiny_data, tmp_path, "bellman", bellman=graph)
+    assert trainers[0.0].bellman is None and trainers[2.0].bellman is not None
+    residual = {w: _backup_residual(t.model, graph, nodes[keep], goals[keep]) for w, t in trainers.items()}
+    assert residual[2.0] < 0.85 * residual[0.0]  # measured 0.33 against 0.44
 
 
 def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_module):
@@ -288,17 +323,13 @@ def test_direction_anchors_turn_the_descent_along_the_roadmaps_routes(arm4, tiny
     roadmap = build_roadmap(arm4, RoadmapConfig(nodes=300, max_nodes=400, seed=2), progress=False)
     train_set = roadmap_directions(roadmap, DirectionConfig(pairs=4000, sources=40, seed=0), progress=False)
     held_out = roadmap_directions(roadmap, DirectionConfig(pairs=1000, sources=40, seed=1), progress=False)
+    trainers = _trained_without_and_with(arm4, tiny_data, tmp_path, "direction", directions=train_set)
+    assert trainers[0.0].direction_data is None and trainers[2.0].direction_data is not None
     agreement = {}
-    for weight in (0.0, 2.0):
-        config = train_config_for(arm4, "pc", {**TINY, "steps": 80, "direction_weight": weight})
-        trainer = Trainer(arm4, config, tmp_path / f"d{weight}", data=tiny_data, progress=False, directions=train_set)
-        assert (trainer.direction_data is None) == (weight == 0.0)
-        trainer.fit()
+    for weight, trainer in trainers.items():
         _, v, _ = descent_velocities(trainer.model, torch.as_tensor(held_out.xs), torch.as_tensor(held_out.xg))
         v = v.numpy()
         agreement[weight] = float(np.mean(np.sum(v * held_out.direction, 1) / np.linalg.norm(v, axis=1)))
-        parts = [h["direction_loss"] for h in trainer.history if "direction_loss" in h]
-        assert (max(parts) == 0.0) == (weight == 0.0)
     # the descent's direction at held-out node pairs follows the route's more closely
     assert agreement[2.0] > agreement[0.0] + 0.05
 

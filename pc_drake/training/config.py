@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 from pc_drake.data.anchors import AnchorConfig, DirectionConfig
+from pc_drake.data.bellman import BellmanConfig
 from pc_drake.data.pairs import PairDataConfig
 from pc_drake.data.roadmap import RoadmapConfig, RoadmapError
 from pc_drake.errors import ConfigurationError, PcDrakeError
@@ -110,10 +111,19 @@ class TrainConfig:
     """Direction anchors per step (one double backward, like the speed term's, on this many pairs)."""
     directions: DirectionConfig = field(default_factory=DirectionConfig)
     """How direction anchors are drawn from the roadmap."""
+    bellman_weight: float = 0.0
+    """pc: weight of the Bellman consistency over the roadmap's edges (``pc_drake.data.bellman``):
+    T(i, g) at roadmap nodes fitted to min_j c_ij + T(j, g) over the node's checked edges, the
+    field's own T as the target; on from the first step (0: off)."""
+    bellman_batch: int = 256
+    """Bellman states per step (one forward pass over their edges, without gradient, and one with)."""
+    bellman: BellmanConfig = field(default_factory=BellmanConfig)
+    """How the Bellman states are drawn from the roadmap."""
     build_roadmap: bool = True
     """pc: build (or reuse) the scene's roadmap first and save it beside the model as
     ``roadmap.npz``, for the planner's roadmap tier; its time is taken from ``minutes``.
-    The anchors need it, so ``anchor_weight > 0`` or ``direction_weight > 0`` builds it regardless."""
+    The anchors and the Bellman term need it: a positive ``anchor_weight``, ``direction_weight`` or
+    ``bellman_weight`` builds it regardless."""
     roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
     """How the roadmap is built."""
     roadmap_share: float = 0.15
@@ -188,7 +198,8 @@ _RULES = {
     "direction_weight": NON_NEGATIVE, "direction_batch": COUNT, "probe_pairs": NON_NEGATIVE_INT,
     "probe_minutes": POSITIVE, "early_stop_patience": NON_NEGATIVE_INT, "directions.pairs": COUNT,
     "directions.sources": COUNT, "directions.lookahead": POSITIVE, "directions.detour_share": FRACTION,
-    "directions.seed": NON_NEGATIVE_INT,
+    "directions.seed": NON_NEGATIVE_INT, "bellman_weight": NON_NEGATIVE, "bellman_batch": COUNT,
+    "bellman.max_edges": COUNT, "bellman.near_goals": COUNT, "bellman.near_share": FRACTION,
     "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
     "roadmap_minutes": OPTIONAL_POSITIVE,
 }

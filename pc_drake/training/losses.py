@@ -104,6 +104,17 @@ def anchor_loss(T, upper, slack: float):
     return (torch.relu(log_t - log_u) + torch.relu(log_u - math.log1p(slack) - log_t)).mean()
 
 
+def bellman_loss(T, target):
+    """Mean smooth-L1 of log T - log target over the rows with a finite target: T at roadmap nodes
+    fitted to its one-hop backup ``min_j c_ij + T(j, g)`` (``pc_drake.data.bellman``), in log so that
+    near and far goals weigh alike."""
+    ok = torch.isfinite(target) & (target > 0)
+    if not bool(ok.any()):
+        return T.sum() * 0.0
+    r = torch.log(T[ok].clamp_min(_EPS)) - torch.log(target[ok])
+    return torch.nn.functional.smooth_l1_loss(r, torch.zeros_like(r), beta=0.1)
+
+
 def direction_loss(grad_s, direction):
     """Mean of 1 - cos(-grad_s T, d): the descent direction at the start kept along the unit
     direction ``d`` in which the roadmap's route leaves it (``pc_drake.data.anchors.roadmap_directions``)."""

@@ -8,7 +8,7 @@ which terms make the loss (``terms``) and what is backpropagated (``backward_los
   target, and the loss scaled by the previous block's loss.
 * ``pc``: the speed loss plus the monotonic and optimal constraints on waypoints planned by the
   network itself (collision-free waypoints only) after the warm-up, and the roadmap's value and
-  direction anchors when their weights are set.
+  direction anchors and the Bellman consistency over its edges when their weights are set.
 
 ``OBJECTIVES`` maps a ``TrainConfig.method`` to its objective.
 """
@@ -20,13 +20,13 @@ import torch
 
 from pc_drake.model.velocity import descent_velocities
 from pc_drake.training.losses import (
-    anchor_loss, direction_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss,
+    anchor_loss, bellman_loss, direction_loss, eikonal_speeds, laplacian, monotonic_loss, optimal_loss, speed_loss,
     tau_and_gradients, viscous_speed,
 )
 
-__all__ = ["Objective", "NTFieldsObjective", "PNTFieldsObjective", "PCObjective", "OBJECTIVES", "TERMS"]
+__all__ = ["bellman_targets", "Objective", "NTFieldsObjective", "PNTFieldsObjective", "PCObjective", "OBJECTIVES", "TERMS"]
 
-TERMS = ("speed", "monotonic", "optimal", "anchor", "direction")
+TERMS = ("speed", "monotonic", "optimal", "anchor", "direction", "bellman")
 """The loss terms every step logs (0 where a method has no such term)."""
 
 
@@ -94,6 +94,8 @@ class PCObjective(Objective):
             out["anchor"] = (c.anchor_weight, self.anchor_term(trainer))
         if trainer.direction_data is not None:
             out["direction"] = (c.direction_weight, self.direction_term(trainer))
+        if trainer.bellman is not None:
+            out["bellman"] = (c.bellman_weight, self.bellman_term(trainer))
         if trainer.constraints_on():
             l_m, l_o = self.constraint_terms(trainer)
             out["monotonic"], out["optimal"] = (c.lambda_m, l_m), (c.lambda_o, l_o)
@@ -140,6 +142,37 @@ class PCObjective(Objective):
         T = trainer.model.travel_time(x, xg[idx])
         grad_s = torch.autograd.grad(T.sum(), x, create_graph=True)[0]
         return direction_loss(grad_s, d[idx])
+
+
+    @staticmethod
+    def bellman_term(trainer) -> torch.Tensor:
+        """T at a batch of roadmap nodes against the one-hop backup over their edges, the field's own
+        T(j, g) at the neighbours as the target (no gradient through it)."""
+        g, c, gen, dev = trainer.bellman, trainer.config, trainer.generator, trainer.device
+        n = c.bellman_batch
+        i = g["states"][torch.randint(0, len(g["states"]), (n,), generator=gen)]
+        near = g["near"][i, torch.randint(0, g["near"].shape[1], (n,), generator=gen)]
+        anywhere = torch.randint(0, len(g["x"]), (n,), generator=gen)
+        anywhere = torch.where(g["component"][anywhere] == g["component"][i], anywhere, near)
+        goal = torch.where(torch.rand(n, generator=gen) < c.bellman.near_share, near, anywhere)
+        keep = goal != i
+        i, goal = i[keep], goal[keep]
+        target = bellman_targets(trainer.model, g, i, goal)
+        T = trainer.model.travel_time(g["x"][i].to(dev), g["x"][goal].to(dev))
+        return bellman_loss(T, target)
+
+
+def bellman_targets(model, graph: dict, nodes: torch.Tensor, goals: torch.Tensor) -> torch.Tensor:
+    """The one-hop backups ``min_j c_ij + T(j, g)`` ``(B,)`` for roadmap ``nodes`` and ``goals``
+    (node indices), over each node's edge table (``BellmanGraph`` as tensors), with the ``model``'s T
+    at the neighbours (exactly 0 at the goal itself), without gradient."""
+    nbr, x = graph["neighbors"][nodes], graph["x"]
+    dev = next(model.parameters()).device
+    with torch.no_grad():
+        k = nbr.shape[1]
+        t_next = model.travel_time(x[nbr.reshape(-1)].to(dev), x[goals].repeat_interleave(k, 0).to(dev)).reshape(-1, k)
+        t_next = torch.where((nbr == goals[:, None]).to(dev), torch.zeros_like(t_next), t_next)
+        return (graph["cost"][nodes].to(dev) + t_next).min(dim=1).values
 
 
 OBJECTIVES: dict[str, Objective] = {o.name: o for o in (NTFieldsObjective(), PNTFieldsObjective(), PCObjective())}

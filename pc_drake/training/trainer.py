@@ -20,6 +20,7 @@ import torch
 from tqdm.auto import tqdm
 
 from pc_drake.data.anchors import AnchorData, DirectionData
+from pc_drake.data.bellman import BellmanGraph
 from pc_drake.data.pairs import PairData, generate_pairs
 from pc_drake.errors import CheckpointError, ConfigurationError, first_line
 from pc_drake.files import atomic_path, write_json_atomic
@@ -53,6 +54,8 @@ class Trainer:
             ``config.anchor_weight > 0``.
         directions: roadmap direction anchors (``roadmap_directions``); used by ``pc`` when
             ``config.direction_weight > 0``.
+        bellman: the roadmap's edge tables (``pc_drake.data.bellman``); used by ``pc`` when
+            ``config.bellman_weight > 0``.
         on_checkpoint: called with the checkpoint's path after each checkpoint is written (a
             cluster task copies it to the driver's run folder, so a retried task resumes there).
         probe: ``model -> {"sr": ..., "csr": ...}``, the plain descent's success on held-out pairs
@@ -63,7 +66,8 @@ class Trainer:
     def __init__(self, scene: Scene, config: TrainConfig, run_dir: str | Path, *, device=None,
                  collision_oracle: Callable | None = None, data: PairData | None = None, progress: bool = True,
                  anchors: AnchorData | None = None, on_checkpoint: Callable[[Path], None] | None = None,
-                 directions: DirectionData | None = None, probe: Callable[[TimeField], dict] | None = None):
+                 directions: DirectionData | None = None, probe: Callable[[TimeField], dict] | None = None,
+                 bellman: BellmanGraph | None = None):
         self.scene = scene
         self.on_checkpoint = on_checkpoint
         self.probe = probe if config.probe_pairs > 0 else None
@@ -118,6 +122,10 @@ class Trainer:
                           and len(directions))
         self.direction_data = (tuple(torch.as_tensor(a, device=dev) for a in
                                      (directions.xs, directions.xg, directions.direction)) if use_directions else None)
+        use_bellman = pc and config.bellman_weight > 0 and bellman is not None and len(bellman)
+        # the tables stay on the CPU (indexed by the CPU generator's draws); rows go to the device
+        self.bellman = ({name: torch.as_tensor(getattr(bellman, name)) for name in
+                         ("x", "neighbors", "cost", "near", "component", "states")} if use_bellman else None)
 
     # ------------------------------------------------------------ schedule
     def lr_at(self, step: int) -> float:
@@ -317,7 +325,7 @@ class Trainer:
                 block, block_parts = [], []
                 continue
             block.append(stats["loss"])
-            block_parts.append((stats["speed"], stats["anchor"], stats["direction"]))
+            block_parts.append((stats["speed"], stats["anchor"], stats["direction"], stats["bellman"]))
             bar.update(1)
             if len(block) >= c.block_steps:
                 if block_t0 is not None and not self.constraints_on():
@@ -332,6 +340,7 @@ class Trainer:
                     parts = np.mean(block_parts, axis=0)
                     self.history.append({"step": self.step, "loss": mean, "speed_loss": float(parts[0]),
                                          "anchor_loss": float(parts[1]), "direction_loss": float(parts[2]),
+                                         "bellman_loss": float(parts[3]),
                                          "lr": self.lr_at(self.step),
                                          "time_s": self.elapsed + time.perf_counter() - session_start})
                 bar.set_postfix(loss=f"{mean:.4f}", lr=f"{self.lr_at(self.step):.1e}",
