@@ -52,6 +52,8 @@ def main() -> int:
         scale = manifest["settings"]["model"]["fourier_scale"]
         if scale != 1.0:  # its recipe in benchmarks/trainings.yaml (suite rigid_pc)
             train += f", Fourier scale {scale:g}"
+        if manifest["settings"].get("anchor_weight"):
+            train += f", anchors {manifest['settings']['anchor_weight']:g}"
         cells = ["-"] * 9
         dof = "?"
         if small is not None:
@@ -67,6 +69,8 @@ def main() -> int:
             cells[6] = f"{pc['solvable']} of {pc['pairs']}" if pc else "-"
             cells[7] = f"{pc['length_over_best']:.2f}" if pc and pc["length_over_best"] else "-"
             cells[8] = f"{pc['time_median_ms']:.1f}" if pc else "-"
+        if pc1000 is not None and "summary" in pc1000["methods"].get("pc_noadapt", {}):
+            big = pc1000  # the plain descent in the 1,000-pair table itself (older tables: a table of its own)
         if big is not None:
             b = big["methods"]["pc_noadapt"]["summary"]
             cells[2] = f"{pct(b['sr'])} / {pct(b['csr'])}"
@@ -84,11 +88,13 @@ def main() -> int:
         cells.insert(6, star_cell)
         emit(f"| {scene} | {dof} | {train} | " + " | ".join(cells) + f" | {PAPER.get(scene, '92.6-99.8 (3D)')} |")
         rows.append({"scene": scene, "dof": dof, "training": train, "cells": cells, "paper": PAPER.get(scene, "92.6-99.8 (3D)"),
-                     "sources": [f"{scene}_{k}.json" for k in ("all", "descent1000", "pc1000", "rrtstar20")]})
+                     "sources": [f"{scene}_{k}.json" for k in ("all", "descent1000", "pc1000", "rrtstar20")
+                                 if (RESULTS / f"{scene}_{k}.json").is_file()]})
     emit("")
     emit("Training: `pc-drake train-suite rigid_pc` (`benchmarks/trainings.yaml`: pc, one thread, 100,000 pairs; "
           "a Fourier scale in the column: trained with that input frequency scale, see "
-          "`benchmarks/field_design.py`); benchmarks: `pc-drake bench-suite rigid`, `rigid_rrtstar` and `rigid1000` "
+          "`benchmarks/field_design.py`; anchors: with the roadmap's travel-time anchors at that weight, see "
+          "`docs/global_structure.md`); benchmarks: `pc-drake bench-suite rigid`, `rigid_rrtstar` and `rigid1000` "
           "(10 s per query for the sampling planners; RRT*, "
           "which always spends its 10 s, on the first 20 of the 100 pairs only); every "
           "success verified by the exact Drake path check. Lengths are L2 over (m, rad) coordinates. "

@@ -89,9 +89,9 @@ class TrainConfig:
     point (after the physics constraints switched on; 0: never). CLI ``--early-stop N``."""
     anchor_weight: float = 0.0
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
-    step (0: the paper's losses). Opt-in (e.g. 0.5): measured on the piano and the cluttered line
-    map, anchors make the field far more right globally (FMM relative error 0.48 -> 0.15 on the
-    piano) but did not raise the plain descent's SR at a 10-minute budget
+    step (0: the paper's losses). The shipped cluttered maps, apartments and toy car use 0.5 (their
+    recipes in ``benchmarks/trainings.yaml``): at equal wall time and the default input frequencies
+    it raised the plain descent's SR by 9-19 points there, and left the piano where it was
     (``docs/global_structure.md``). Used with the exact speeds only (``--speeds exact``)."""
     anchor_batch: int = 1024
     """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
@@ -114,7 +114,8 @@ class TrainConfig:
     bellman_weight: float = 0.0
     """pc: weight of the Bellman consistency over the roadmap's edges (``pc_drake.data.bellman``):
     T(i, g) at roadmap nodes fitted to min_j c_ij + T(j, g) over the node's checked edges, the
-    field's own T as the target; on from the first step (0: off)."""
+    field's own T as the target; on from the first step (0: off). Opt-in: at equal wall time it
+    added nothing to the anchors on the 2D maps and the piano (``docs/global_structure.md``)."""
     bellman_batch: int = 256
     """Bellman states per step (one forward pass over their edges, without gradient, and one with)."""
     bellman: BellmanConfig = field(default_factory=BellmanConfig)
