@@ -18,7 +18,7 @@ manipulators_pc:
   pairs: 150000
   threads: 2
   scenes:
-    arm4_crafted: {minutes: 12}
+    arm4_crafted: {minutes: 12, threads: 1, set: {anchor_weight: 0.5}}
     arm6_crafted: {minutes: 20}
     ur5_single_cabinet: {minutes: 22}
     ur5_dual_cabinet: {minutes: 22}

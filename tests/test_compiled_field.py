@@ -38,11 +38,20 @@ def test_descent_matches_the_numpy_descent(name, scene_by_name):
     compiled = CompiledTimeField(numpy_field)
     rng = np.random.default_rng(1)
     xs, xg = rng.random((5, scene.dof)) - 0.5, rng.random((5, scene.dof)) - 0.5
-    # 60 steps: round-off (1e-15 apart: BLAS and loops add in other orders) grows along a descent
-    # that wanders in a local minimum, to 1e-9 after about 90 steps
-    a = bidirectional_descent(NumpyBackend(numpy_field), xs, xg, max_iters=60)
+    # step for step: each compiled step against the NumPy loop's step from the same state (a whole
+    # descent that wanders in a local minimum amplifies round-off, 1e-15 apart as BLAS and loops add
+    # in other orders, to 1e-9 within 30 steps, so whole runs are compared more loosely)
     b = compiled.descend(xs, xg, alpha=0.02, tol=0.04, max_iters=60, patience=40)
+    for k in range(int(b.iterations.max())):
+        rows = np.nonzero(b.iterations > k)[0]
+        a = bidirectional_descent(NumpyBackend(numpy_field), b.start_branch[k, rows], b.goal_branch[k, rows],
+                                  max_iters=1)
+        np.testing.assert_allclose(a.start_branch[1], b.start_branch[k + 1, rows], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(a.goal_branch[1], b.goal_branch[k + 1, rows], rtol=0, atol=1e-12)
+    # whole runs: the same stopping decisions, the same paths up to the amplified round-off
+    a = bidirectional_descent(NumpyBackend(numpy_field), xs, xg, max_iters=30)
+    b = compiled.descend(xs, xg, alpha=0.02, tol=0.04, max_iters=30, patience=40)
     np.testing.assert_array_equal(a.iterations, b.iterations)
     np.testing.assert_array_equal(a.converged, b.converged)
     for k in range(len(xs)):
-        np.testing.assert_allclose(a.path(k), b.path(k), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.path(k), b.path(k), rtol=0, atol=1e-6)

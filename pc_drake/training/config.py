@@ -89,10 +89,11 @@ class TrainConfig:
     point (after the physics constraints switched on; 0: never). CLI ``--early-stop N``."""
     anchor_weight: float = 0.0
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
-    step (0: the paper's losses). The shipped cluttered maps, apartments and toy car use 0.5 (their
-    recipes in ``benchmarks/trainings.yaml``): at equal wall time and the default input frequencies
-    it raised the plain descent's SR by 9-19 points there, and left the piano where it was
-    (``docs/global_structure.md``). Used with the exact speeds only (``--speeds exact``)."""
+    step (0: the paper's losses). The shipped cluttered maps, the apartment's mobile base and bear, the
+    toy car and arm4 use 0.5 (their recipes in ``benchmarks/trainings.yaml``): at equal wall time and
+    the default input frequencies it raised the plain descent's SR by 5-19 points there, and left the
+    piano and the SE(3) bodies where they were (``docs/global_structure.md``). Used with the exact
+    speeds only (``--speeds exact``)."""
     anchor_batch: int = 1024
     """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
     anchor_slack: float = 0.4
