@@ -33,13 +33,13 @@ def main() -> None:
     scenes = sorted({r["scene"] for r in rows})
     labels = sorted({r["model"] for r in rows}, key=lambda m: (ORDER.index(m) if m in ORDER else len(ORDER), m))
     sr = {(r["scene"], r["model"]): 100.0 * r["sr"] for r in rows}
-    fig, ax = plt.subplots(figsize=(10, 4.2))
+    fig, ax = plt.subplots(figsize=(11, 4.6))
     width = 0.8 / len(labels)
     for k, label in enumerate(labels):
         xs = [i + (k - (len(labels) - 1) / 2) * width for i, s in enumerate(scenes) if (s, label) in sr]
         ys = [sr[(s, label)] for s in scenes if (s, label) in sr]
-        ax.bar(xs, ys, width, label=label)
-    ax.set_xticks(range(len(scenes)), scenes)
+        ax.bar(xs, ys, width, label="shipped before (ffa08db)" if label == "shipped" else label)
+    ax.set_xticks(range(len(scenes)), scenes, rotation=20, ha="right", fontsize=8)
     ax.set_ylabel("plain descent SR % (300 pairs)")
     ax.set_title("The field alone: plain descent (no replanning) by training recipe, equal wall time")
     ax.legend(fontsize=8, ncol=2)
