@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pc_drake.data.roadmap import Roadmap
-from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, check_fields
+from pc_drake.settings import COUNT, FRACTION, check_fields
 
 __all__ = ["BellmanConfig", "BellmanGraph", "bellman_graph"]
 
@@ -37,13 +37,10 @@ class BellmanConfig:
     near_goals: int = 48
     """Nearest nodes (same component) that the near goals are drawn from."""
     near_share: float = 0.5
-    """Share of the goals drawn among the near nodes (the rest: uniform over the node's component)."""
-    seed: int = 2
-    """Seed of the near-goal table's ties (none are random today) and of the trainer's draws."""
-
+    """Share of the goals drawn among the near nodes (the rest: uniform over the node's component).
+    The draws come from the trainer's generator (``TrainConfig.seed``)."""
     def __post_init__(self) -> None:
-        check_fields(self, {"max_edges": COUNT, "near_goals": COUNT, "near_share": FRACTION,
-                            "seed": NON_NEGATIVE_INT}, "bellman.")
+        check_fields(self, {"max_edges": COUNT, "near_goals": COUNT, "near_share": FRACTION}, "bellman.")
 
 
 @dataclass(kw_only=True)
