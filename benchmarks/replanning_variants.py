@@ -71,7 +71,7 @@ def run_variant(scene, name: str, pairs, n: int, model: tuple[str, str | None] =
         t0 = time.perf_counter()
         r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
         times.append(time.perf_counter() - t0)
-        good = verify(scene, r.path, pairs.q_start[i], pairs.q_goal[i])[0]
+        good = r.success and verify(scene, r.path, pairs.q_start[i], pairs.q_goal[i])[0]  # claimed and exact
         ok.append(good)
         stages.append(r.stage if good else "")
         lengths.append(scene.path_length(r.path) if good else np.nan)
@@ -103,15 +103,29 @@ def report(out: Path, rows: dict, *, quiet: bool = True) -> None:
                      f"{r['time_median_ms']:.0f} / {r['time_mean_ms']:.0f} / {r['time_p95_ms']:.0f} | "
                      f"{r['git_commit']} |")
     lines += ["", "Same pairs for every variant of a scene (the first N of the 1,000-pair benchmark set, "
-              "seed 12345); every success verified by the exact Drake path check; one torch thread. "
+              "seed 12345); a success is a path the planner claimed and the exact Drake path check passed; "
+              "one torch thread. CSR and length '-': a row measured when unclaimed free paths counted, "
+              "rescored from its claimed successes (per-pair flags not kept). "
               "Variants: " + "; ".join(f"{k} = {v or 'the default planner'}" for k, v in VARIANTS.items()
                                        if any(r["variant"] == k for r in rows.values())) + "."]
     write_report(out, lines, list(rows.values()), quiet=quiet)
 
 
+def claimed_only(row: dict) -> dict:
+    """A row written when a free path the planner had not claimed (a stalled descent's joined
+    branches) counted as a success, rescored: its claimed successes are those with a stage. The
+    per-pair flags are unknown, so its CSR and length become unknown too (``rescored``)."""
+    if not row.get("stages"):  # rows from before the stages were kept: nothing to tell them by
+        return row
+    claimed = sum(row["stages"].values())
+    if row.get("successes") is not None and claimed < sum(row["successes"]):
+        row.update(sr=claimed / row["pairs"], csr=None, length_mean=None, successes=None, rescored=True)
+    return row
+
+
 def _stored(out: Path) -> dict:
     path = out.with_suffix(".json")
-    return {(r["scene"], r.get("model", "shipped"), r["variant"]): r
+    return {(r["scene"], r.get("model", "shipped"), r["variant"]): claimed_only(r)
             for r in (json.loads(path.read_text())["rows"] if path.is_file() else [])}
 
 

@@ -322,3 +322,35 @@ def test_every_method_has_a_factory():
     from pc_drake.benchmark.methods import FACTORIES, METHODS
 
     assert set(FACTORIES) == set(METHODS) and len(METHODS) == len(set(METHODS))
+
+
+def test_a_free_path_the_method_gave_up_on_is_a_failure(tiny, arm4):
+    """Success is claimed and exact-checked: a method that answers 'no path' with a path that happens
+    to be free (a stalled descent's joined branches) is scored a failure, and an old table's record of
+    that kind is rescored the same way."""
+    import copy
+
+    from pc_drake.benchmark import MethodOutput
+    from pc_drake.benchmark.harness import plan_record, summarize_table
+    from pc_drake.planning import make_test_pairs
+
+    pairs = make_test_pairs(arm4, 4, seed=7)
+    free = [i for i in range(4) if arm4.check_path(np.stack([pairs.q_start[i], pairs.q_goal[i]])).free]
+    assert free, "the tiny set has a straight-line pair"
+    i = free[0]
+
+    class GivesUp:  # returns the (free) straight segment but says it found nothing
+        def plan(self, qs, qg):
+            return MethodOutput(path=np.stack([qs, qg]), claimed=False, time_s=0.0, info={})
+
+    r = plan_record(arm4, GivesUp(), i, pairs.q_start[i], pairs.q_goal[i])
+    assert r["valid_path"] and not r["claimed"] and not r["success"] and r["length"] is None
+    res = copy.deepcopy(tiny[0])
+    rec = res["methods"]["pc"]["records"]
+    solved = [x for x in rec if x["success"]]
+    assert solved
+    solved[0]["claimed"] = False  # an old-rule record: counted because its path was free
+    sr_before = res["methods"]["pc"]["summary"]["sr"]
+    summarize_table(res, make_test_pairs(arm4, 4, seed=7))
+    assert not solved[0]["success"] and solved[0]["valid_path"] and solved[0]["length"] is None
+    assert res["methods"]["pc"]["summary"]["sr"] == pytest.approx(sr_before - 0.25)

@@ -40,7 +40,8 @@ from pc_drake.scene import Scene
 from pc_drake.scene.cells import load_tasks
 
 
-__all__ = ["run_benchmark", "SCHEMA", "LocalPlanners", "plan_record", "verify"]
+__all__ = ["run_benchmark", "SCHEMA", "LocalPlanners", "plan_record", "verify", "scored", "summarize_table",
+           "rescore_table"]
 
 SCHEMA = "pc_drake.bench/1"
 SAVE_EVERY = 10
@@ -73,12 +74,22 @@ def verify(scene: Scene, path, q_start, q_goal) -> tuple[bool, str]:
     return True, ""
 
 
+def scored(record: dict) -> bool:
+    """A record's success: the method claimed its path and the exact check passed it. A path the method
+    gave up on (a stalled descent's joined branches, say) counts as a failure even when it happens to
+    be free: the caller was told there is none. Records written before the rule (``success`` was the
+    check's verdict alone) are scored the same way."""
+    return bool(record["success"] and record.get("claimed", True))
+
+
 def plan_record(scene: Scene, method, i: int, q_start, q_goal, *, keep_paths: bool = False) -> dict:
-    """Plan pair ``i`` with ``method`` and judge the path by the exact check: one benchmark record."""
+    """Plan pair ``i`` with ``method`` and judge the path by the exact check: one benchmark record
+    (``success``: claimed and exact-checked, ``scored``; ``valid_path``: the check's verdict alone)."""
     out = method.plan(q_start, q_goal)
     ok, why = verify(scene, out.path, q_start, q_goal)
-    record = {"pair": int(i), "success": ok, "claimed": bool(out.claimed), "time_s": out.time_s,
-              "length": scene.path_length(out.path) if ok else None,
+    claimed = bool(out.claimed)
+    record = {"pair": int(i), "success": ok and claimed, "valid_path": ok, "claimed": claimed, "time_s": out.time_s,
+              "length": scene.path_length(out.path) if ok and claimed else None,
               "reason": why if out.claimed else (why or "method found no path"),
               "info": {k: v for k, v in out.info.items() if isinstance(v, (int, float, str, bool))}}
     if keep_paths:
@@ -264,14 +275,6 @@ def run_benchmark(scene: Scene, methods: list[str], *, pairs: int = 100, seed: i
         raw.update({m: d for m, d in source.items() if m not in raw and not d.get("unavailable")})
     for source in (stored, carried):
         raw.update({m: d for m, d in source.items() if m not in raw})
-    best = np.full(n_eval, np.inf)
-    solved: dict[str, np.ndarray] = {}
-    for name, data in raw.items():
-        solved[name] = np.zeros(n_eval, dtype=bool)
-        for r in data["records"][:n_eval]:
-            if r["success"]:
-                best[r["pair"]] = min(best[r["pair"]], r["length"])
-                solved[name][r["pair"]] = True
     out = {"schema": SCHEMA, "scene": scene.name, "scene_hash": scene.hash, "dof": scene.dof, "pairs": n_eval,
            "pair_set": pairs, "seed": seed, "time_limit_s": time_limit, "fmm_cells": fmm_cells,
            "challenging": int(p.challenging.sum()), "units": scene.joint_units,
@@ -279,8 +282,7 @@ def run_benchmark(scene: Scene, methods: list[str], *, pairs: int = 100, seed: i
            "git_commit": git_commit(), "machine": machine_info(), "methods": {}}
     if task_names is not None:
         out["tasks"] = {"file": str(tasks), "key": task_key, "names": task_names[:n_eval]}
-    order = [m for m in METHODS if m in raw]
-    for name in order:
+    for name in [m for m in METHODS if m in raw]:
         data = raw[name]
         entry = {"info": data.get("info", {})}
         if data.get("reused_from"):
@@ -288,13 +290,55 @@ def run_benchmark(scene: Scene, methods: list[str], *, pairs: int = 100, seed: i
         if data.get("unavailable"):
             entry["unavailable"] = data["unavailable"]
         else:
-            # a method never makes a pair solvable for itself, nor do other planners of its own model
-            others = [v for m, v in solved.items() if m != name and not same_model(m, name)]
-            by_others = np.any(others, axis=0) if others else np.zeros(n_eval, dtype=bool)
-            entry["summary"] = summarize_method(data["records"][:n_eval], p, best, solvable=by_others)
             entry["records"] = data["records"][:n_eval]
         out["methods"][name] = entry
+    summarize_table(out, p)
     return out
+
+
+def summarize_table(result: dict, pairs: _Pairs) -> dict:
+    """(Re)write every method's ``summary`` of a table from its records, in place: successes scored
+    by ``scored`` (a record of the old rule is rescored, its ``success`` and ``length`` with it), the
+    best length per pair over all methods, and each method's solvable pairs (those another method
+    solved: never the method itself, nor other planners of its own model). Returns ``result``."""
+    n = result["pairs"]
+    for entry in result["methods"].values():
+        for r in entry.get("records", []):
+            if r["success"] and not scored(r):  # an old record: a free path the method did not claim
+                r["valid_path"], r["success"], r["length"] = True, False, None
+    best = np.full(n, np.inf)
+    solved: dict[str, np.ndarray] = {}
+    for name, entry in result["methods"].items():
+        if "records" not in entry:
+            continue
+        solved[name] = np.zeros(n, dtype=bool)
+        for r in entry["records"][:n]:
+            if r["success"]:
+                best[r["pair"]] = min(best[r["pair"]], r["length"])
+                solved[name][r["pair"]] = True
+    for name, entry in result["methods"].items():
+        if "records" not in entry:
+            continue
+        others = [v for m, v in solved.items() if m != name and not same_model(m, name)]
+        by_others = np.any(others, axis=0) if others else np.zeros(n, dtype=bool)
+        entry["summary"] = summarize_method(entry["records"][:n], pairs, best, solvable=by_others)
+    return result
+
+
+def rescore_table(result: dict, scene: Scene) -> dict:
+    """A written table's summaries recomputed from its records (``summarize_table``) over the pairs it
+    was run on: the random pair set of its seed, or its task queries. In place; returns ``result``."""
+    n = result["pairs"]
+    if "tasks" in result:
+        _, t_start, t_goal = load_tasks(result["tasks"]["file"], scene)
+        p = _Pairs(t_start[:n], t_goal[:n], scene.segment_collides(t_start[:n], t_goal[:n]))
+    else:
+        full = _pairs(scene, result.get("pair_set", n), result["seed"])  # older tables: the set was the table
+        p = _Pairs(full.q_start[:n], full.q_goal[:n], full.challenging[:n])
+    if int(p.challenging.sum()) != result["challenging"]:
+        raise PcDrakeError(f"{scene.name}: the table's pairs are not this pair set's ({result['challenging']} "
+                           f"challenging, {int(p.challenging.sum())} now)")
+    return summarize_table(result, p)
 
 
 def _stored_runs(run_path: Path, n_eval: int, exclude: list[str]) -> dict:
