@@ -8,7 +8,8 @@
 #   minutes, steps    the wall-clock budget of the roadmap and the fitting, and/or an optimizer step count
 #   pairs             training pairs (data.num_pairs)
 #   threads           torch threads (two trainings side by side on two cores: 1 each)
-#   set               training settings, as the scene file's training: section (pc-drake train --set)
+#   set               training settings, as the scene file's training: section (pc-drake train --set);
+#                     anchor_weight 0 marks a model trained with the paper's losses, before the anchors' default
 #
 # The baselines were given the step count of the pc model of their scene, with the budget as a bound.
 
@@ -19,10 +20,10 @@ manipulators_pc:
   threads: 2
   scenes:
     arm4_crafted: {minutes: 12, threads: 1, set: {anchor_weight: 0.5}}
-    arm6_crafted: {minutes: 20}
-    ur5_single_cabinet: {minutes: 22}
-    ur5_dual_cabinet: {minutes: 22}
-    panda_cabinet: {minutes: 20, pairs: 200000}
+    arm6_crafted: {minutes: 20, set: {anchor_weight: 0}}
+    ur5_single_cabinet: {minutes: 22, set: {anchor_weight: 0}}
+    ur5_dual_cabinet: {minutes: 22, set: {anchor_weight: 0}}
+    panda_cabinet: {minutes: 20, pairs: 200000, set: {anchor_weight: 0}}
 
 manipulators_ntfields:
   description: the shipped NTFields baselines of the manipulator scenes
@@ -52,17 +53,17 @@ rigid_pc:
   pairs: 100000
   threads: 1
   scenes:
-    se2_line_fixed: {minutes: 8}
-    se2_triangle_fixed: {minutes: 8}
+    se2_line_fixed: {minutes: 8, set: {anchor_weight: 0}}
+    se2_triangle_fixed: {minutes: 8, set: {anchor_weight: 0}}
     se2_line_cluttered: {minutes: 10, set: {anchor_weight: 0.5}}
     se2_triangle_cluttered: {minutes: 10, set: {anchor_weight: 0.5}}
     se2_apartment_mobile_base: {minutes: 10, set: {anchor_weight: 0.5}}
     se2_apartment_bear: {minutes: 10, set: {anchor_weight: 0.5}}
-    se3_apartment_bird: {minutes: 10}
-    se2_house_piano: {minutes: 10}
+    se3_apartment_bird: {minutes: 10, set: {anchor_weight: 0}}
+    se2_house_piano: {minutes: 10, set: {anchor_weight: 0}}
     se2_house_toy_car: {minutes: 10, set: {anchor_weight: 0.5}}
-    se3_house_drone: {minutes: 10}
-    manifold_bunny: {minutes: 8}
+    se3_house_drone: {minutes: 10, set: {anchor_weight: 0}}
+    manifold_bunny: {minutes: 8, set: {anchor_weight: 0}}
 
 rigid_ntfields:
   description: the shipped NTFields baselines of the rigid-body scenes

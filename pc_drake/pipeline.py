@@ -73,12 +73,13 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
     run_dir = Path(run_dir or scene_runs_dir(scene) / method)
     out_path = Path(out or model_output_path(scene, method))
     roadmap, roadmap_info, anchors, directions, bellman = None, None, None, None, None
-    if speeds != "exact":  # a roadmap costed with the exact speeds would leak them into the ablation
+    # a roadmap costed with the exact speeds would leak them into the ablation; without a roadmap
+    # (build_roadmap false) there is nothing to anchor to
+    if speeds != "exact" or not config.build_roadmap:
         config.anchor_weight = 0.0
         config.direction_weight = 0.0
         config.bellman_weight = 0.0
-    if method == "pc" and (config.build_roadmap or config.anchor_weight > 0 or config.direction_weight > 0
-                           or config.bellman_weight > 0):
+    if method == "pc" and config.build_roadmap:
         if config.roadmap.minutes is None:  # the edge-check budget: bounded, the rest checked lazily
             caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]
             caps = [c for c in caps if c is not None]

@@ -240,6 +240,43 @@ def test_parse_setting_builds_the_override_the_training_config_reads(scene_by_na
     assert config.model.width == 64  # untouched defaults stay
 
 
+
+def test_a_warm_start_gets_its_own_budget_and_a_share_of_the_pairs(scene_by_name):
+    """Where the command is silent, --init means WARM_START's budget and its share of the pairs;
+    what the user sets stays, and a resumed run keeps its own settings."""
+    from pc_drake.cli.training import DEFAULT_TRAIN_MINUTES, resolve_budget
+    from pc_drake.training.config import WARM_START, train_config_for
+
+    scene = scene_by_name("arm4_crafted")
+    full = train_config_for(scene, "pc").data.num_pairs
+
+    def resolve(overrides=None, **kw):
+        args = {"minutes": None, "steps": None, "resume": False, "warm": True, **kw}
+        given = dict(overrides or {})
+        minutes, out, notes = resolve_budget(scene, "pc", given, **args)
+        assert given == dict(overrides or {})  # the caller's overrides are not changed
+        return minutes, train_config_for(scene, "pc", out).data.num_pairs, notes
+
+    minutes, pairs, notes = resolve()
+    assert minutes == WARM_START.minutes and pairs == round(WARM_START.pairs_share * full) < full
+    assert any("warm start" in n for n in notes)
+    assert resolve({"data": {"num_pairs": 5000}})[:2] == (WARM_START.minutes, 5000)
+    assert resolve(minutes=7.0)[:2] == (7.0, pairs)
+    assert resolve(steps=10)[:2] == (None, pairs)
+    assert resolve({"minutes": 3})[:2] == (None, pairs)  # a budget in the overrides is the trainer's to read
+    assert resolve(resume=True)[:2] == (None, full)
+    assert resolve(warm=False)[:2] == (DEFAULT_TRAIN_MINUTES, full)
+    assert resolve(warm=False, minutes=2.0) == (2.0, full, [])
+    import argparse
+
+    from pc_drake.cli.training import _train_arguments
+
+    parser = argparse.ArgumentParser()
+    _train_arguments(parser)
+    helps = {a.dest: a.help for a in parser._actions}
+    assert f"{WARM_START.minutes:g} with --init" in helps["minutes"]
+    assert f"{WARM_START.minutes:g}-minute budget and {WARM_START.pairs_share:.0%}" in helps["init"].replace("%%", "%")
+
 def test_parse_vector():
     from pc_drake.cli import parse_vector
     from pc_drake.errors import ConfigurationError

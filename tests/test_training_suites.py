@@ -16,6 +16,10 @@ from pc_drake.paths import SHIPPED_MODELS_DIR
 SUITES = load_training_suites()
 
 
+_BEFORE = {"anchor_weight": 0.0}
+"""Settings newer than some shipped manifests, and what those trainings used."""
+
+
 def _manifest(scene: str, method: str) -> dict:
     return json.loads((SHIPPED_MODELS_DIR / scene / f"{method}.json").read_text())
 
@@ -34,7 +38,8 @@ def test_each_recipe_is_the_one_its_shipped_model_records(name):
             assert s["steps"] == recipe.steps, scene
         for section, values in recipe.set.items():
             for key, value in (values.items() if isinstance(values, dict) else [(None, values)]):
-                got = s[section] if key is None else s[section][key]
+                # a manifest from before a setting existed trained with its value of then
+                got = s.get(section, _BEFORE.get(section)) if key is None else s[section][key]
                 assert got == value, (scene, section, key)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 
 from pc_drake.cli.common import (_COUNT, _NON_NEGATIVE_INT, _POSITIVE, _scene, command, merge_settings,
@@ -23,11 +24,12 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene")
     p.add_argument("--method", default="pc", choices=TRAIN_METHODS)
     p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
-                   "generation comes on top; default 15 unless --steps is given or the run resumes); with --resume the "
-                   "total, the time already trained included")
+                   "generation comes on top; default 15, 4 with --init, unless --steps is given or the run resumes); "
+                   "with --resume the total, the time already trained included")
     p.add_argument("--steps", type=_COUNT, help="optimizer steps (upper bound with --minutes)")
     p.add_argument("--init", metavar="MODEL.pt", help="warm start: begin from this model of the same robot and "
-                   "network (for a scene whose obstacles changed)")
+                   "network (for a scene whose obstacles changed); unless set, a 4-minute budget and 30%% of the "
+                   "training pairs")
     p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint (a checkpoint "
                    "is written every 2 minutes, and at least ten times within a --minutes budget)")
     p.add_argument("--early-stop", type=_COUNT, metavar="N", help="stop once N probes in a row (one a minute, "
@@ -50,6 +52,35 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
                         "data.num_pairs=200000, lambda_m=0.1); the manifest records every setting")
 
 
+def resolve_budget(scene, method: str, overrides: dict, *, minutes: float | None, steps: int | None, resume: bool,
+                   warm: bool) -> tuple[float | None, dict, list[str]]:
+    """What ``pc-drake train`` fills in where the command and the scene file are silent: the budget
+    (``DEFAULT_TRAIN_MINUTES``; a warm start's ``training.config.WARM_START``) and, for a warm start,
+    its share of the training pairs. Returns (minutes, the overrides with the pairs, notes to print);
+    a bad setting raises its one-line error here, before any note."""
+    file_settings = {**scene.config.training, **((scene.config.training.get("methods") or {}).get(method) or {})}
+    budget_silent = (minutes is None and steps is None and not resume
+                     and not {"minutes", "steps"} & (set(overrides) | set(file_settings)))
+    overrides = copy.deepcopy(overrides)
+    notes = []
+    if not (budget_silent or warm):
+        return minutes, overrides, notes
+    from pc_drake.training.config import WARM_START, train_config_for
+
+    config = train_config_for(scene, method, overrides)
+    warm = warm and not resume
+    if warm and "num_pairs" not in {**(file_settings.get("data") or {}), **overrides.get("data", {})}:
+        pairs = max(1, round(WARM_START.pairs_share * config.data.num_pairs))
+        merge_settings(overrides, {"data": {"num_pairs": pairs}})
+        notes.append(f"warm start: {pairs:,} training pairs ({WARM_START.pairs_share:.0%} of "
+                     f"{config.data.num_pairs:,}; --pairs sets them)")
+    if budget_silent:
+        minutes = WARM_START.minutes if warm else DEFAULT_TRAIN_MINUTES
+        notes.append(f"no --minutes or --steps: a {minutes:g}-minute budget for the roadmap and the fitting (data "
+                     f"generation comes on top{'; a warm start' if warm else ''})")
+    return minutes, overrides, notes
+
+
 @command("train", help="train a time field (pc, ntfields or pntfields)", arguments=_train_arguments)
 def _cmd_train(args) -> int:
     from pc_drake.pipeline import train
@@ -70,15 +101,10 @@ def _cmd_train(args) -> int:
         overrides["early_stop_patience"] = args.early_stop
     for item in args.set or []:
         merge_settings(overrides, parse_setting(item))
-    minutes = args.minutes
-    from_file = set(scene.config.training) | set((scene.config.training.get("methods") or {}).get(args.method) or {})
-    if minutes is None and args.steps is None and not args.resume and not {"minutes", "steps"} & (set(overrides) | from_file):
-        from pc_drake.training.config import train_config_for
-
-        train_config_for(scene, args.method, overrides)  # a bad setting is its one-line error before any note
-        minutes = DEFAULT_TRAIN_MINUTES
-        print(f"no --minutes or --steps: a {minutes:g}-minute budget for the roadmap and the fitting (data generation "
-              "comes on top)", flush=True)
+    minutes, overrides, notes = resolve_budget(scene, args.method, overrides, minutes=args.minutes, steps=args.steps,
+                                               resume=args.resume, warm=args.init is not None)
+    for note in notes:
+        print(note, flush=True)
     path, manifest = train(scene, args.method, minutes=minutes, steps=args.steps, resume=args.resume,
                            out=args.out, run_dir=args.run_dir, overrides=overrides, device=args.device,
                            sadf_speeds=args.sadf_speeds, sadf_waypoints=args.sadf_waypoints,

@@ -28,6 +28,9 @@ def read_checkpoint(path: Path, scene, config) -> dict:
     if state.get("scene_hash") != scene.hash:
         raise CheckpointError(f"checkpoint {path} was trained for another scene (hash {state.get('scene_hash')} "
                               f"!= {scene.hash})")
+    if state["config"]["method"] != config.method:
+        raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
+                              f"not {config.method!r}")
     old_weight = state["config"].get("anchor_weight", 0.0)  # checkpoints from before the anchors: none
     same_objective = old_weight == config.anchor_weight and (old_weight == 0 or all(
         state["config"].get(k) == getattr(config, k) for k in ("anchor_slack", "anchor_batch")))
@@ -39,7 +42,4 @@ def read_checkpoint(path: Path, scene, config) -> dict:
                               f"{old_weight}, direction_weight {old_direction}, not {config.anchor_weight}, "
                               f"{config.direction_weight}); resume with the same settings or use another "
                               "--run-dir")
-    if state["config"]["method"] != config.method:
-        raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
-                              f"not {config.method!r}")
     return state

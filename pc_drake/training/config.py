@@ -18,7 +18,7 @@ from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["TrainConfig", "METHODS", "train_config_for"]
+__all__ = ["TrainConfig", "METHODS", "train_config_for", "WarmStartRecipe", "WARM_START"]
 
 METHODS = ("pc", "ntfields", "pntfields")
 
@@ -87,13 +87,14 @@ class TrainConfig:
     early_stop_patience: int = 0
     """Stop the fitting once this many probes in a row have not raised the probe's best SR by a
     point (after the physics constraints switched on; 0: never). CLI ``--early-stop N``."""
-    anchor_weight: float = 0.0
+    anchor_weight: float = 0.5
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
-    step (0: the paper's losses). The shipped cluttered maps, the apartment's mobile base and bear, the
-    toy car and arm4 use 0.5 (their recipes in ``benchmarks/trainings.yaml``): at equal wall time and
-    the default input frequencies it raised the plain descent's SR by 5-19 points there, and left the
-    piano and the SE(3) bodies where they were (``docs/global_structure.md``). Used with the exact
-    speeds only (``--speeds exact``)."""
+    step (0: the paper's losses). At equal wall time and the default input frequencies the anchors
+    raised the plain descent's SR by 5-19 points on the cluttered maps, the apartment's mobile base and
+    bear, the toy car and arm4, and left the piano and the SE(3) bodies where they were
+    (``docs/global_structure.md``); the shipped models' recipes say which were trained with them
+    (``benchmarks/trainings.yaml``). Used with the exact speeds only (``--speeds exact``); the
+    baselines (ntfields, pntfields) have none."""
     anchor_batch: int = 1024
     """Anchor pairs per step (one forward pass, no double backward: cheap beside the speed term)."""
     anchor_slack: float = 0.4
@@ -124,8 +125,8 @@ class TrainConfig:
     build_roadmap: bool = True
     """pc: build (or reuse) the scene's roadmap first and save it beside the model as
     ``roadmap.npz``, for the planner's roadmap tier; its time is taken from ``minutes``.
-    The anchors and the Bellman term need it: a positive ``anchor_weight``, ``direction_weight`` or
-    ``bellman_weight`` builds it regardless."""
+    The anchors, the direction anchors and the Bellman term are drawn from it: false trains without
+    them (their weights read 0, and the manifest records that)."""
     roadmap: RoadmapConfig = field(default_factory=RoadmapConfig)
     """How the roadmap is built."""
     roadmap_share: float = 0.15
@@ -142,6 +143,22 @@ class TrainConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+@dataclass(frozen=True)
+class WarmStartRecipe:
+    """What ``pc-drake train --init`` uses where the command and the scene file are silent: a model
+    of the same robot already holds most of the field, so the fine-tune gets a shorter budget and a
+    share of the training pairs (their generation is most of a warm start's time otherwise:
+    ``benchmarks/results/cells_warm.md``)."""
+
+    minutes: float = 4.0
+    """Budget of the roadmap and the fitting (from scratch: ``cli.training.DEFAULT_TRAIN_MINUTES``)."""
+    pairs_share: float = 0.3
+    """This share of ``data.num_pairs``."""
+
+
+WARM_START = WarmStartRecipe()
 
 
 def _apply(obj, overrides: dict, where: str):
@@ -242,6 +259,8 @@ def train_config_for(scene: Scene, method: str = "pc", overrides: dict | None = 
     _apply(config, overrides or {}, "overrides")
     config.method = method
     config.model.dof = scene.dof
+    if method != "pc":  # the roadmap's terms are pc's: the baselines are the papers' losses
+        config.anchor_weight = config.direction_weight = config.bellman_weight = 0.0
     if method == "pntfields":
         config.model.smooth_symmetric = True
     _validate(config)
