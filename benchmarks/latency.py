@@ -7,6 +7,7 @@
 - ``before``: the planner without the straight segment first, with the NumPy descent and without
   certificates (``PlannerConfig.before_fast_path()``), i.e. the planner before all three;
 - ``descent``: the plain descent (compiled; no straight segment, no replanning): the field alone;
+- ``float32``: the default planner with the compiled network in float32 (``compiled_precision``);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
@@ -43,7 +44,8 @@ from pc_drake.scene import Scene, list_scenes
 ROOT = Path(__file__).resolve().parents[1]
 PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certificates=False),
             "before": PlannerConfig.before_fast_path,
-            "descent": lambda: PlannerConfig(adaptive=False, straight_first=False)}
+            "descent": lambda: PlannerConfig(adaptive=False, straight_first=False),
+            "float32": lambda: PlannerConfig(compiled_precision="float32")}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
 

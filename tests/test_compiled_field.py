@@ -55,3 +55,31 @@ def test_descent_matches_the_numpy_descent(name, scene_by_name):
     np.testing.assert_array_equal(a.converged, b.converged)
     for k in range(len(xs)):
         np.testing.assert_allclose(a.path(k), b.path(k), rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
+def test_float32_arithmetic_agrees_with_float64(name, scene_by_name):
+    """compiled_precision 'float32': T and its gradients within float32's round-off of the float64
+    field, one descent step alike, and a planner whose successes pass the dense exact check."""
+    scene = scene_by_name(name)
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False, compiled_precision="float32"))
+    numpy_field = NumpyTimeField(planner.model)
+    single = CompiledTimeField(numpy_field, np.float32)
+    assert single.params[0].dtype == np.float32
+    rng = np.random.default_rng(2)
+    xs, xg = rng.random((9, scene.dof)) - 0.5, rng.random((9, scene.dof)) - 0.5
+    (t32, s32, g32), (t64, s64, g64) = single.value_and_grad(xs, xg), numpy_field.value_and_grad(xs, xg)
+    assert t32.dtype == np.float32
+    np.testing.assert_allclose(t32, t64, rtol=1e-5)
+    for ours, theirs in ((s32, s64), (g32, g64)):
+        np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-4 * np.abs(theirs).max())
+    a = single.descend(xs, xg, alpha=0.02, tol=0.04, max_iters=1, patience=40)
+    b = bidirectional_descent(NumpyBackend(numpy_field), xs, xg, max_iters=1)
+    assert a.start_branch.dtype == np.float64  # the states stay float64
+    np.testing.assert_allclose(a.start_branch[1], b.start_branch[1], rtol=0, atol=1e-5)
+    pairs = [scene.sample_free(2, np.random.default_rng(s)) for s in range(6)]
+    for q in pairs:
+        r = planner.plan(q[0], q[1])
+        assert not r.success or scene.check_path(r.path).free
+    with pytest.raises(Exception, match="compiled_precision"):
+        PlannerConfig(compiled_precision="float16")

@@ -62,14 +62,14 @@ class CompiledBackend(NumpyBackend):
 
     name = "compiled"
 
-    def __init__(self, model):
+    def __init__(self, model, precision: str = "float64"):
         import pc_drake.planning.compiled_field as compiled_field  # numba loads only when needed
 
         super().__init__(model)
         if not compiled_field.compiled_before():
             print("pc_drake: compiling the planner's descent with numba (once on this machine, about 20 s; "
                   "cached for later runs)", file=sys.stderr, flush=True)
-        self.compiled = compiled_field.CompiledTimeField(self.field)
+        self.compiled = compiled_field.CompiledTimeField(self.field, np.dtype(precision))
 
     def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
         return self.compiled.descend(xs, xg, alpha=alpha, tol=tol, max_iters=max_iters, patience=patience)
@@ -94,7 +94,7 @@ class FieldBackends:
             elif name == "numpy":
                 self._built[name] = NumpyBackend(self.model)
             else:  # the compiled backend shares the NumPy backend's network
-                self._built[name] = BACKENDS[name](self._get("numpy").field)
+                self._built[name] = CompiledBackend(self._get("numpy").field, self.config.compiled_precision)
         return self._built[name]
 
     def pick(self, rows: int):

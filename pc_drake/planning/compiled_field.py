@@ -84,8 +84,8 @@ def _mm(x, w):
 def _blocks(h, t1, b1, t2, b2, kind):
     """Residual blocks forward: the output and each block's activation slopes (for the backward)."""
     n = t1.shape[0]
-    d1s = np.empty((n, h.shape[0], h.shape[1]))
-    dys = np.empty((n, h.shape[0], h.shape[1]))
+    d1s = np.empty((n, h.shape[0], h.shape[1]), h.dtype)
+    dys = np.empty((n, h.shape[0], h.shape[1]), h.dtype)
     for j in range(n):
         a1, d1 = _act(_lin(h, t1[j], b1[j]), kind)
         h, dy = _act(h + _lin(a1, t2[j], b2[j]), kind)
@@ -103,9 +103,9 @@ def _forward_grad(x2, params, kind, smooth, v_max):
     rows, dof = x2.shape
     b = rows // 2
     k = freqs.shape[1]
-    sp = np.empty((rows, k))
-    cp = np.empty((rows, k))
-    z = np.empty((rows, dof + 2 * k))
+    sp = np.empty((rows, k), x2.dtype)
+    cp = np.empty((rows, k), x2.dtype)
+    z = np.empty((rows, dof + 2 * k), x2.dtype)
     z[:, :dof] = x2
     if k > 0:
         p = _mm(x2, freqs)
@@ -118,9 +118,9 @@ def _forward_grad(x2, params, kind, smooth, v_max):
     n_eb = eb_w1.shape[0]
     f = _lin(h, eo_t, eo_b)
     width = f.shape[1]
-    x = np.empty((b, 2 * width))
-    wh0 = np.empty((b, width))
-    wl0 = np.empty((b, width))
+    x = np.empty((b, 2 * width), x2.dtype)
+    wh0 = np.empty((b, width), x2.dtype)
+    wl0 = np.empty((b, width), x2.dtype)
     for i in range(b):
         for j in range(width):
             fs, fg = f[i, j], f[b + i, j]
@@ -142,8 +142,8 @@ def _forward_grad(x2, params, kind, smooth, v_max):
     h, g_d1, g_dy = _blocks(h, gb_t1, gb_b1, gb_t2, gb_b2, kind)
     n_gb = gb_w1.shape[0]
     h2, g1 = _act(_lin(h, gm_t, gm_b), kind)
-    tau = np.empty(b)
-    grad = np.empty((b, go_w.shape[1]))
+    tau = np.empty(b, x2.dtype)
+    grad = np.empty((b, go_w.shape[1]), x2.dtype)
     for i in range(b):
         out = go_b[0]
         for j in range(go_w.shape[1]):
@@ -158,7 +158,7 @@ def _forward_grad(x2, params, kind, smooth, v_max):
         gg = grad * g_dy[j]
         grad = gg + _mm(_mm(gg, gb_w2[j]) * g_d1[j], gb_w1[j])
     grad = _mm(grad * g0, gi_w)
-    gf = np.empty((rows, width))
+    gf = np.empty((rows, width), x2.dtype)
     for i in range(b):
         for j in range(width):
             ghi, glo = grad[i, j], grad[i, width + j]
@@ -178,12 +178,12 @@ def _forward_grad(x2, params, kind, smooth, v_max):
 @_njit
 def _value_and_grad(xs, xg, params, kind, smooth, v_max):
     b = xs.shape[0]
-    x2 = np.empty((2 * b, xs.shape[1]))
+    x2 = np.empty((2 * b, xs.shape[1]), xs.dtype)
     x2[:b] = xs
     x2[b:] = xg
     tau, gts, gtg = _forward_grad(x2, params, kind, smooth, v_max)
     d = xg - xs
-    T = np.empty(b)
+    T = np.empty(b, xs.dtype)
     gs = np.empty_like(xs)
     gg = np.empty_like(xs)
     for i in range(b):
@@ -228,7 +228,8 @@ def _descend(xs, xg, params, kind, smooth, v_max, alpha, tol, max_iters, patienc
         idx = np.nonzero(active)[0]
         if idx.size == 0:
             break
-        _, gs, gg = _value_and_grad(s[idx], g[idx], params, kind, smooth, v_max)
+        dt = params[0].dtype  # the network's precision; the states stay float64
+        _, gs, gg = _value_and_grad(s[idx].astype(dt), g[idx].astype(dt), params, kind, smooth, v_max)
         vs, vg = _velocity(gs), _velocity(gg)
         for m in range(idx.size):
             i = idx[m]
@@ -256,7 +257,7 @@ _ACTIVATIONS = {"elu": 0, "softplus": 1}
 class CompiledTimeField:
     """A ``NumpyTimeField``'s weights packed for the compiled descent."""
 
-    def __init__(self, field):
+    def __init__(self, field, dtype=np.float64):
         if not _HAVE_NUMBA:
             raise RuntimeError("numba is not installed")
         if getattr(field, "grid", None) is not None:
@@ -267,7 +268,10 @@ class CompiledTimeField:
         self.smooth = bool(cfg.smooth_symmetric)
         self.v_max = float(field.v_max)
 
-        c = np.ascontiguousarray
+        self.dtype = np.dtype(dtype)
+
+        def c(a):
+            return np.ascontiguousarray(a, dtype=self.dtype)
 
         def linear(w_b):
             w, b = w_b
@@ -275,7 +279,7 @@ class CompiledTimeField:
 
         def stacked(blocks, which):
             if not blocks:
-                return np.zeros((0, 1, 1)), np.zeros((0, 1, 1)), np.zeros((0, 1))
+                return c(np.zeros((0, 1, 1))), c(np.zeros((0, 1, 1))), c(np.zeros((0, 1)))
             w = np.stack([blk[which][0] for blk in blocks])
             return c(w), c(np.transpose(w, (0, 2, 1))), c(np.stack([blk[which][1] for blk in blocks]))
 
@@ -287,7 +291,7 @@ class CompiledTimeField:
 
     def value_and_grad(self, xs, xg):
         """T ``(B,)`` and dT/ds, dT/dg ``(B, dof)`` (``NumpyTimeField.value_and_grad``)."""
-        return _value_and_grad(np.ascontiguousarray(xs, dtype=float), np.ascontiguousarray(xg, dtype=float),
+        return _value_and_grad(np.ascontiguousarray(xs, dtype=self.dtype), np.ascontiguousarray(xg, dtype=self.dtype),
                                self.params, self.kind, self.smooth, self.v_max)
 
     def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):

@@ -53,6 +53,9 @@ class PlannerConfig:
     with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
     CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
     numpy_max_batch: int = 64
+    compiled_precision: Literal["float64", "float32"] = "float64"
+    """The compiled backend's network arithmetic (the descent's states stay float64): 'float32' halves
+    the weights' memory traffic; its T agrees with float64's to about 1e-6 relative."""
     straight_joins: bool = True
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is
@@ -96,6 +99,9 @@ class PlannerConfig:
             rounds = None
         if rounds is None:
             raise ConfigurationError(f"PlannerConfig.rounds must be [candidates >= 1, radius > 0] pairs, got {self.rounds!r}")
+        if self.compiled_precision not in ("float64", "float32"):
+            raise ConfigurationError("PlannerConfig.compiled_precision must be 'float64' or 'float32', "
+                                     f"got {self.compiled_precision!r}")
         if self.backend not in ("auto", "torch", "numpy", "compiled"):
             raise ConfigurationError("PlannerConfig.backend must be 'auto', 'torch', 'numpy' or 'compiled', "
                                      f"got {self.backend!r}")
