@@ -53,8 +53,8 @@ rigid_pc:
   pairs: 100000
   threads: 1
   scenes:
-    se2_line_fixed: {minutes: 8, set: {anchor_weight: 0}}
-    se2_triangle_fixed: {minutes: 8, set: {anchor_weight: 0}}
+    se2_line_fixed: {minutes: 8, set: {anchor_weight: 0.5}}
+    se2_triangle_fixed: {minutes: 8, set: {anchor_weight: 0.5}}
     se2_line_cluttered: {minutes: 10, set: {anchor_weight: 0.5}}
     se2_triangle_cluttered: {minutes: 10, set: {anchor_weight: 0.5}}
     se2_apartment_mobile_base: {minutes: 10, set: {anchor_weight: 0.5}}
