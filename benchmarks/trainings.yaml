@@ -62,7 +62,7 @@ rigid_pc:
     se3_apartment_bird: {minutes: 10, set: {anchor_weight: 0}}
     se2_house_piano: {minutes: 10, set: {anchor_weight: 0}}
     se2_house_toy_car: {minutes: 10, set: {anchor_weight: 0.5}}
-    se3_house_drone: {minutes: 10, set: {anchor_weight: 0}}
+    se3_house_drone: {minutes: 10, set: {anchor_weight: 0.5}}
     manifold_bunny: {minutes: 8, set: {anchor_weight: 0}}
 
 rigid_ntfields:

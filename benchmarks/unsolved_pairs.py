@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from pc_drake.benchmark.harness import verify
+from pc_drake.benchmark.harness import scored, verify
 from pc_drake.benchmark.ompl_planners import OmplMethod
 from pc_drake.planning import make_test_pairs
 from pc_drake.scene import Scene
@@ -32,7 +32,7 @@ def main() -> int:
             continue
         data = json.loads(f.read_text())
         n = max(n, len(data.get("records", [])))
-        solved |= {r["pair"] for r in data.get("records", []) if r["success"]}
+        solved |= {r["pair"] for r in data.get("records", []) if scored(r)}
     scene = Scene.load(args.scene)
     # the pairs are drawn as a set of meta["pairs"] (older folders did not store it); only the
     # first n were planned (a folder may hold a --first run)

@@ -241,7 +241,7 @@ def test_parse_setting_builds_the_override_the_training_config_reads(scene_by_na
 
 
 
-def test_a_warm_start_gets_its_own_budget_and_a_share_of_the_pairs(scene_by_name):
+def test_a_warm_start_gets_its_own_budget_and_a_share_of_the_pairs(scene_by_name, tmp_path):
     """Where the command is silent, --init means WARM_START's budget and its share of the pairs;
     what the user sets stays, and a resumed run keeps its own settings."""
     from pc_drake.cli.training import DEFAULT_TRAIN_MINUTES, resolve_budget
@@ -264,9 +264,18 @@ def test_a_warm_start_gets_its_own_budget_and_a_share_of_the_pairs(scene_by_name
     assert resolve(minutes=7.0)[:2] == (7.0, pairs)
     assert resolve(steps=10)[:2] == (None, pairs)
     assert resolve({"minutes": 3})[:2] == (None, pairs)  # a budget in the overrides is the trainer's to read
-    assert resolve(resume=True)[:2] == (None, full)
+    assert resolve(resume=True)[:2] == (None, pairs)  # a resumed warm start keeps its pairs, not a budget
+    assert resolve(resume=True, warm=False)[:2] == (None, full)
     assert resolve(warm=False)[:2] == (DEFAULT_TRAIN_MINUTES, full)
     assert resolve(warm=False, minutes=2.0) == (2.0, full, [])
+    # the scene file's pairs stay, also when a method's section holds other data settings
+    from pc_drake.scene import Scene
+
+    own = tmp_path / "arm4_own.yaml"
+    own.write_text((SYSTEMS_DIR / "arm4_crafted.yaml").read_text()
+                   + "\ntraining:\n  data: {num_pairs: 5000}\n  methods: {pc: {data: {seed: 3}}}\n")
+    minutes, out, _ = resolve_budget(Scene.load(own), "pc", {}, minutes=None, steps=None, resume=False, warm=True)
+    assert minutes == WARM_START.minutes and train_config_for(Scene.load(own), "pc", out).data.num_pairs == 5000
     import argparse
 
     from pc_drake.cli.training import _train_arguments

@@ -80,6 +80,6 @@ def test_float32_arithmetic_agrees_with_float64(name, scene_by_name):
     pairs = [scene.sample_free(2, np.random.default_rng(s)) for s in range(6)]
     for q in pairs:
         r = planner.plan(q[0], q[1])
-        assert not r.success or scene.check_path(r.path).free
+        assert not r.success or scene.check_path(r.path, exact=True).free  # Drake on every sample
     with pytest.raises(Exception, match="compiled_precision"):
         PlannerConfig(compiled_precision="float16")

@@ -2,8 +2,9 @@
 
 ``run_benchmark(scene, methods, pairs=..., seed=...)`` plans each pair with each method, then
 verifies every returned path with the scene's exact Drake path check at ``path_resolution``
-(and that it starts at the query's start and ends at its goal); a method's own claim is kept
-only for the record. Per method: SR, CSR (challenging = the straight segment collides), path
+(and that it starts at the query's start and ends at its goal); a success is a path the method
+claimed and the check passed (``scored``: a path the method gave up on counts as a failure, free
+or not). Per method: SR, CSR (challenging = the straight segment collides), path
 length (mean over its successes; against the straight line; against the best path any method
 found on the same pair) and planning time per query (median, mean, p95).
 
@@ -329,6 +330,9 @@ def rescore_table(result: dict, scene: Scene) -> dict:
     """A written table's summaries recomputed from its records (``summarize_table``) over the pairs it
     was run on: the random pair set of its seed, or its task queries. In place; returns ``result``."""
     n = result["pairs"]
+    if result.get("scene_hash") not in (None, scene.hash):
+        raise PcDrakeError(f"{scene.name}: the table was run on another version of the scene "
+                           f"(hash {result['scene_hash']}, now {scene.hash})")
     if "tasks" in result:
         _, t_start, t_goal = load_tasks(result["tasks"]["file"], scene)
         p = _Pairs(t_start[:n], t_goal[:n], scene.segment_collides(t_start[:n], t_goal[:n]))

@@ -1,7 +1,7 @@
 """The interface every benchmarked planner implements (the registry is ``methods.py``).
 
-A method answers ``plan(q_start, q_goal) -> MethodOutput``; it never decides success itself: the
-harness verifies every path with the scene's exact Drake path check.
+A method answers ``plan(q_start, q_goal) -> MethodOutput``; its claim alone never makes a success:
+the harness verifies every claimed path with the scene's exact Drake path check.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The planners the benchmark compares, behind one interface.
 
-A method answers ``plan(q_start, q_goal) -> MethodOutput(path=, claimed=, time_s=, info=)``; it
-never decides success itself: the harness verifies every path with the scene's exact Drake
-path check at ``path_resolution`` (and that it joins the query's start and goal).
+A method answers ``plan(q_start, q_goal) -> MethodOutput(path=, claimed=, time_s=, info=)``; its
+claim alone never makes a success: the harness verifies every claimed path with the scene's exact
+Drake path check at ``path_resolution`` (and that it joins the query's start and goal).
 """
 
 from __future__ import annotations

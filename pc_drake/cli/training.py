@@ -55,21 +55,22 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
 def resolve_budget(scene, method: str, overrides: dict, *, minutes: float | None, steps: int | None, resume: bool,
                    warm: bool) -> tuple[float | None, dict, list[str]]:
     """What ``pc-drake train`` fills in where the command and the scene file are silent: the budget
-    (``DEFAULT_TRAIN_MINUTES``; a warm start's ``training.config.WARM_START``) and, for a warm start,
+    (``DEFAULT_TRAIN_MINUTES``; a warm start's ``training.config.WARM_START``; none on ``--resume``)
+    and, for a warm start (``--init``, resumed or not, so that a resumed warm start keeps its pairs),
     its share of the training pairs. Returns (minutes, the overrides with the pairs, notes to print);
     a bad setting raises its one-line error here, before any note."""
-    file_settings = {**scene.config.training, **((scene.config.training.get("methods") or {}).get(method) or {})}
+    sections = [scene.config.training, (scene.config.training.get("methods") or {}).get(method) or {}, overrides]
     budget_silent = (minutes is None and steps is None and not resume
-                     and not {"minutes", "steps"} & (set(overrides) | set(file_settings)))
+                     and not any({"minutes", "steps"} & set(s) for s in sections))
     overrides = copy.deepcopy(overrides)
+    sections[-1] = overrides
     notes = []
     if not (budget_silent or warm):
         return minutes, overrides, notes
     from pc_drake.training.config import WARM_START, train_config_for
 
     config = train_config_for(scene, method, overrides)
-    warm = warm and not resume
-    if warm and "num_pairs" not in {**(file_settings.get("data") or {}), **overrides.get("data", {})}:
+    if warm and not any("num_pairs" in (s.get("data") or {}) for s in sections):
         pairs = max(1, round(WARM_START.pairs_share * config.data.num_pairs))
         merge_settings(overrides, {"data": {"num_pairs": pairs}})
         notes.append(f"warm start: {pairs:,} training pairs ({WARM_START.pairs_share:.0%} of "

@@ -55,7 +55,7 @@ class PlannerConfig:
     numpy_max_batch: int = 64
     compiled_precision: Literal["float64", "float32"] = "float64"
     """The compiled backend's network arithmetic (the descent's states stay float64): 'float32' halves
-    the weights' memory traffic; its T agrees with float64's to about 1e-6 relative."""
+    the weights' memory traffic; its T agrees with float64's to 1e-5 relative (tested)."""
     straight_joins: bool = True
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is

@@ -90,9 +90,10 @@ class TrainConfig:
     anchor_weight: float = 0.5
     """pc: weight of the roadmap travel-time anchors (``pc_drake.data.anchors``), on from the first
     step (0: the paper's losses). At equal wall time and the default input frequencies the anchors
-    raised the plain descent's SR by 5-19 points on the cluttered maps, the apartment's mobile base and
-    bear, the toy car and arm4, and left the piano and the SE(3) bodies where they were
-    (``docs/global_structure.md``); the shipped models' recipes say which were trained with them
+    raised the plain descent's SR by 5-55 points on the fixed and cluttered maps, the apartment's mobile
+    base and bear, the toy car and arm4, and left the piano and the SE(3) bodies where they were; arm6
+    and the UR5s trained on one thread with them did not beat their shipped two-thread fields
+    (``docs/global_structure.md``). The shipped models' recipes say which were trained with them
     (``benchmarks/trainings.yaml``). Used with the exact speeds only (``--speeds exact``); the
     baselines (ntfields, pntfields) have none."""
     anchor_batch: int = 1024
