@@ -43,6 +43,20 @@ def test_each_recipe_is_the_one_its_shipped_model_records(name):
                 assert got == value, (scene, section, key)
 
 
+@pytest.mark.parametrize("name", sorted(n for n, suite in SUITES.items() if any(
+    r.method == "pc" for r in suite.recipes.values())))
+def test_a_recipe_retrains_its_model_with_the_roadmap_terms_it_was_trained_with(name, scene_by_name):
+    """Today's defaults under a recipe's settings give the anchor, direction and Bellman weights its
+    shipped model was trained with: a recipe silent on a setting whose default changed would not."""
+    from pc_drake.training.config import train_config_for
+
+    for scene, recipe in SUITES[name].recipes.items():
+        config = train_config_for(scene_by_name(scene), recipe.method, recipe.overrides())
+        s = _manifest(scene, recipe.method)["settings"]
+        for key in ("anchor_weight", "direction_weight", "bellman_weight"):
+            assert getattr(config, key) == s.get(key, 0.0), (scene, key)
+
+
 def test_every_shipped_time_field_has_its_declared_training():
     declared = {(scene, r.method) for suite in SUITES.values() for scene, r in suite.recipes.items()}
     shipped = {(p.parent.name, p.stem) for p in SHIPPED_MODELS_DIR.glob("*/*.pt")
