@@ -76,9 +76,7 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
     # a roadmap costed with the exact speeds would leak them into the ablation; without a roadmap
     # (build_roadmap false) there is nothing to anchor to
     if speeds != "exact" or not config.build_roadmap:
-        config.anchor_weight = 0.0
-        config.direction_weight = 0.0
-        config.bellman_weight = 0.0
+        config.drop_roadmap_terms()
     if method == "pc" and config.build_roadmap:
         if config.roadmap.minutes is None:  # the edge-check budget: bounded, the rest checked lazily
             caps = [config.roadmap_minutes, config.roadmap_share * config.minutes if config.minutes else None]

@@ -59,11 +59,10 @@ def resolve_budget(scene, method: str, overrides: dict, *, minutes: float | None
     and, for a warm start (``--init``, resumed or not, so that a resumed warm start keeps its pairs),
     its share of the training pairs. Returns (minutes, the overrides with the pairs, notes to print);
     a bad setting raises its one-line error here, before any note."""
+    overrides = copy.deepcopy(overrides)
     sections = [scene.config.training, (scene.config.training.get("methods") or {}).get(method) or {}, overrides]
     budget_silent = (minutes is None and steps is None and not resume
                      and not any({"minutes", "steps"} & set(s) for s in sections))
-    overrides = copy.deepcopy(overrides)
-    sections[-1] = overrides
     notes = []
     if not (budget_silent or warm):
         return minutes, overrides, notes

@@ -224,11 +224,11 @@ def _descend(xs, xg, params, kind, smooth, v_max, alpha, tol, max_iters, patienc
         converged[i] = gap < tol
         active[i] = not converged[i]
     steps = 0
+    dt = params[0].dtype  # the network's precision; the states stay float64
     for it in range(1, max_iters + 1):
         idx = np.nonzero(active)[0]
         if idx.size == 0:
             break
-        dt = params[0].dtype  # the network's precision; the states stay float64
         _, gs, gg = _value_and_grad(s[idx].astype(dt), g[idx].astype(dt), params, kind, smooth, v_max)
         vs, vg = _velocity(gs), _velocity(gg)
         for m in range(idx.size):

@@ -145,6 +145,10 @@ class TrainConfig:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def drop_roadmap_terms(self) -> None:
+        """Train without the roadmap's terms (anchors, direction anchors, Bellman): their weights read 0."""
+        self.anchor_weight = self.direction_weight = self.bellman_weight = 0.0
+
 
 @dataclass(frozen=True)
 class WarmStartRecipe:
@@ -261,7 +265,7 @@ def train_config_for(scene: Scene, method: str = "pc", overrides: dict | None = 
     config.method = method
     config.model.dof = scene.dof
     if method != "pc":  # the roadmap's terms are pc's: the baselines are the papers' losses
-        config.anchor_weight = config.direction_weight = config.bellman_weight = 0.0
+        config.drop_roadmap_terms()
     if method == "pntfields":
         config.model.smooth_symmetric = True
     _validate(config)
