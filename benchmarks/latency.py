@@ -7,7 +7,10 @@
 - ``before``: the planner without the straight segment first, with the NumPy descent and without
   certificates (``PlannerConfig.before_fast_path()``), i.e. the planner before all three;
 - ``descent``: the plain descent (compiled; no straight segment, no replanning): the field alone;
-- ``float32``: the default planner with the compiled network in float32 (``compiled_precision``);
+- ``float64``: the default planner with the compiled network in float64 (``compiled_precision``;
+  the default is float32);
+- ``no fast fail``: the default planner that replans pairs whose ends reach different roadmap
+  components anyway (``PlannerConfig(fast_fail=False)``);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
@@ -45,7 +48,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certificates=False),
             "before": PlannerConfig.before_fast_path,
             "descent": lambda: PlannerConfig(adaptive=False, straight_first=False),
-            "float32": lambda: PlannerConfig(compiled_precision="float32")}
+            "float64": lambda: PlannerConfig(compiled_precision="float64"),
+            "no fast fail": lambda: PlannerConfig(fast_fail=False)}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
 
@@ -121,6 +125,7 @@ def main() -> int:
             row["plan_many"] = _time_batch(scene, many, PlannerConfig())
             row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False))
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False))
+            row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False))
         rows.append(row)
         print(json.dumps(row), flush=True)
     head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
@@ -149,7 +154,7 @@ def main() -> int:
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
             for label, name in (("plan_many", "default"), ("plan_many_uncertified", "uncertified"),
-                                ("plan_many_descent", "no replanning")):
+                                ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:
                     met = "met" if b["per_query_ms"] <= 1.0 else "missed"

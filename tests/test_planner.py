@@ -208,3 +208,39 @@ def test_straight_segment_first_and_the_field_alone(arm4):
     # (the paths themselves agree up to round-off: BLAS adds batches of other sizes in other orders)
     one_by_one = [default.plan(a, b) for a, b in zip(qs[::-1], qg[::-1])][::-1]
     assert [(r.success, r.stage) for r in results] == [(s.success, s.stage) for s in one_by_one]
+
+
+def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components(arm4):
+    from pc_drake.planning import Failure
+
+    fast = TimeFieldPlanner.load(arm4)
+    slow = TimeFieldPlanner.load(arm4, config=PlannerConfig(fast_fail=False))
+    router = fast.router
+    pairs = make_test_pairs(arm4, 40, seed=7)
+    xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
+    verdict = [router.verdict(a, b) for a, b in zip(xs, xg)]
+    apart = [i for i, v in enumerate(verdict) if v == "components"]
+    assert apart and "same" in verdict
+    rm = router.roadmap
+    for i in apart[:2] + [verdict.index("same")]:  # the attachments against a plain loop of exact checks
+        for x in (xs[i], xg[i]):
+            order = np.argsort(np.linalg.norm(rm.x - x, axis=1))
+            q = arm4.from_normalized(x)
+            free = [int(n) for n in order[:16] if arm4.check_path(np.stack([q, rm.q[n]]), exact=True).free]
+            if not free:
+                free = [int(n) for n in order[16:64] if arm4.check_path(np.stack([q, rm.q[n]]), exact=True).free]
+            assert sorted(router._attachments(x)[0].tolist()) == sorted(free)
+    rounds = []
+    for planner in (fast, slow):  # count the paper's rounds each planner runs
+        original = planner.replanner._through_candidates
+        planner.replanner._through_candidates = lambda *a, _f=original, _p=planner, **k: (rounds.append(_p), _f(*a, **k))[1]
+    idx = np.array(apart[:3] + [i for i, v in enumerate(verdict) if v == "same"][:5])
+    n_apart = len(apart[:3])
+    got, want = fast.plan_many(pairs.q_start[idx], pairs.q_goal[idx]), slow.plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+    for k, (g, w) in enumerate(zip(got, want)):
+        if k < n_apart:  # given up at once; the rounds find nothing there either
+            assert not g.success and not w.success
+            assert g.failure is Failure.DISCONNECTED and g.reason == Failure.DISCONNECTED.value
+        else:  # the others are planned exactly as before
+            assert g.success == w.success and g.stage == w.stage and np.array_equal(g.path, w.path)
+    assert rounds.count(slow) > rounds.count(fast)

@@ -233,6 +233,16 @@ def test_densify_respects_the_resolution(scene, resolution):
     assert len(samples) == expected
     with pytest.raises(ConfigurationError):
         scene.densify(path, 0.0)
+    pieces, owner = [path[:1]], [[0]]  # the batched expression against a plain loop over segments
+    for i, (a, b) in enumerate(zip(path[:-1], path[1:])):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / res)))
+        pieces.append(a + (np.arange(1, n + 1)[:, None] / n) * (b - a))
+        owner.append([i] * n)
+    np.testing.assert_array_equal(samples, np.concatenate(pieces))
+    np.testing.assert_array_equal(segs, np.concatenate(owner))
+    one, one_seg = scene.densify(path[:1], resolution)
+    np.testing.assert_array_equal(one, path[:1])
+    assert one_seg.tolist() == [0]
 
 
 # --------------------------------------------------------------------------- 7

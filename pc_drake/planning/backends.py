@@ -66,10 +66,14 @@ class CompiledBackend(NumpyBackend):
         import pc_drake.planning.compiled_field as compiled_field  # numba loads only when needed
 
         super().__init__(model)
-        if not compiled_field.compiled_before():
-            print("pc_drake: compiling the planner's descent with numba (once on this machine, about 20 s; "
-                  "cached for later runs)", file=sys.stderr, flush=True)
         self.compiled = compiled_field.CompiledTimeField(self.field, np.dtype(precision))
+        if not compiled_field.compiled_before(precision):
+            print(f"pc_drake: compiling the planner's descent ({precision}) with numba (once on this machine, "
+                  "about 20 s; cached for later runs)", file=sys.stderr, flush=True)
+            row = np.zeros((1, self.field.config.dof))
+            self.compiled.descend(row, row, alpha=0.02, tol=0.04, max_iters=1, patience=1)  # compiles now
+            self.compiled.value_and_grad(row, row)
+            compiled_field.mark_compiled(precision)
 
     def descend(self, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int):
         return self.compiled.descend(xs, xg, alpha=alpha, tol=tol, max_iters=max_iters, patience=patience)

@@ -16,7 +16,7 @@ import numpy as np
 from pc_drake.errors import ConfigurationError
 from pc_drake.planning.descent import DescentResult
 
-__all__ = ["available", "compiled_before", "CompiledTimeField"]
+__all__ = ["available", "compiled_before", "mark_compiled", "CompiledTimeField"]
 
 try:  # pragma: no cover - exercised where numba is installed (the default install)
     import numba
@@ -33,14 +33,30 @@ def available() -> bool:
     return _HAVE_NUMBA
 
 
-def compiled_before() -> bool:
-    """Whether numba's on-disk cache holds the descent already (a first use compiles it: about 20 s)."""
+def _marker(precision: str) -> str:
+    """A file beside numba's cache index that says the descent was compiled for ``precision``
+    (numba caches each precision's machine code separately, in one index)."""
+    return f"{_descend._cache._cache_file._index_path}.pc_drake-{np.dtype(precision).name}"
+
+
+def compiled_before(precision: str = "float64") -> bool:
+    """Whether numba's on-disk cache holds the descent for this network precision already (a first
+    use compiles it: about 20 s)."""
     import os
 
     try:
-        return all(os.path.exists(f._cache._cache_file._index_path) for f in (_descend, _value_and_grad))
-    except AttributeError:  # another numba version's internals: say nothing is known
+        return os.path.exists(_marker(precision))
+    except AttributeError:  # another numba version's internals (or no numba): say nothing is known
         return False
+
+
+def mark_compiled(precision: str) -> None:
+    """Record that the descent for ``precision`` is in numba's cache (``compiled_before``)."""
+    try:
+        with open(_marker(precision), "a"):
+            pass
+    except (AttributeError, OSError):  # no cache to mark: the notice is shown again next time
+        pass
 
 
 def _njit(fn):

@@ -52,10 +52,14 @@ class PlannerConfig:
     backward pass, several times faster for a few rows on a CPU), 'compiled' (that descent compiled
     with numba, ``compiled_field``: faster again) or 'auto' (compiled, or numpy without numba, on a
     CPU for batches up to ``numpy_max_batch`` rows; torch otherwise)."""
-    numpy_max_batch: int = 64
-    compiled_precision: Literal["float64", "float32"] = "float64"
+    numpy_max_batch: int = 1024
+    """'auto' descends up to this many rows on the CPU backends and more on torch: the compiled descent
+    costs less per row than torch (on one or two threads) up to a thousand rows, and about the same at
+    two thousand (``benchmarks/probes/descent_backends.py``)."""
+    compiled_precision: Literal["float64", "float32"] = "float32"
     """The compiled backend's network arithmetic (the descent's states stay float64): 'float32' halves
-    the weights' memory traffic; its T agrees with float64's to 1e-5 relative (tested)."""
+    the weights' memory traffic (a descent step 36 µs against 70 on arm6) and its T agrees with
+    float64's to 1e-5 relative (tested); every path is still decided by the exact check."""
     straight_joins: bool = True
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is
@@ -79,6 +83,13 @@ class PlannerConfig:
     """Try the straight segment from start to goal before the descent, and return it when the exact
     check passes (it is the shortest path there is; ``stage`` 'straight'). Off for the paper's
     planner and for ``pc_noadapt`` in the benchmark, whose scores are the field's own."""
+    fast_fail: bool = True
+    """With a roadmap loaded, give a failed descent up at once, before any round, when its start and
+    goal reach only different roadmap components by free straight segments
+    (``RoadmapRouter.verdict``; ``Failure.DISCONNECTED``). Such pairs are the ones no planner
+    joins: on the benchmarks' held-out pairs the verdict marks the pairs that neither RRT-Connect
+    nor any other method solved (``benchmarks/results/roadmap_verdict.md``), and without it each
+    spends every round, up to a second or more. Off: the rounds try anyway."""
     roadmap_before_rounds: bool = False
     """Also route a descent whose path collides through the roadmap before the paper's rounds (the
     rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
@@ -115,6 +126,8 @@ class PlannerConfig:
 
     @classmethod
     def before_fast_path(cls, **overrides) -> "PlannerConfig":
-        """The default planner without the straight segment first and with the NumPy descent (the
-        planner as it was before them: the latency benchmark measures it beside the default)."""
-        return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, **overrides})
+        """The default planner without the straight segment first, with the NumPy descent, without
+        certificates and without the fast fail (the planner as it was before them: the latency
+        benchmark measures it beside the default)."""
+        return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, "fast_fail": False,
+                      **overrides})

@@ -23,8 +23,8 @@ from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.descent import DescentResult
-from pc_drake.planning.oracle import CollisionOracle, ExactOracle, first_collisions
-from pc_drake.planning.replanning import AdaptiveReplanner
+from pc_drake.planning.oracle import CollisionOracle, ExactOracle
+from pc_drake.planning.replanning import DISCONNECTED, AdaptiveReplanner
 from pc_drake.planning.result import Failure, PlanResult, STAGES
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 from pc_drake.scene import Scene
@@ -211,7 +211,9 @@ class TimeFieldPlanner:
             descent_s = time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
             t_check = time.perf_counter()
-            ok, first, last = first_collisions(self.scene, paths_q)
+            # the verdict alone, coarse to fine (a colliding path stops early); where the collisions
+            # lie is found only for the paths that the paper's rounds replan (``AdaptiveReplanner``)
+            ok = self._paths_free(paths_q)
             check_s += time.perf_counter() - t_check
             for m, k in enumerate(todo):
                 i = valid[k]
@@ -229,10 +231,11 @@ class TimeFieldPlanner:
                 if not success and self.config.adaptive:
                     replanned = True
                     t_replan = time.perf_counter()
-                    detour, tier = self.replanner.replan(xs[k], xg[k], path, int(first[m]), int(last[m]),
-                                                         stalled=not conv[m])
+                    detour, tier = self.replanner.replan(xs[k], xg[k], path, stalled=not conv[m])
                     replan_s[i] = time.perf_counter() - t_replan
-                    if detour is None:
+                    if detour is None and tier == DISCONNECTED:
+                        failure, reason = Failure.DISCONNECTED, Failure.DISCONNECTED.value
+                    elif detour is None:
                         reason += "; adaptive replanning found no valid detour"
                         if self.router is not None:
                             reason += " (roadmap tier included)"

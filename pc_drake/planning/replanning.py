@@ -1,6 +1,7 @@
 """Adaptive replanning: what the planner does when a descent fails.
 
-Tiers, in order (``PlannerConfig``): a descent that stalled goes to the roadmap route first
+Tiers, in order (``PlannerConfig``): a query whose start and goal reach only different roadmap
+components is given up (``fast_fail``); a descent that stalled goes to the roadmap route first
 (``roadmap_first``); then the paper's rounds of hypersphere candidates around the collision, each
 candidate joined by two descents; then the route through the scene's roadmap
 (``roadmap_route.RoadmapRouter``), or without one the global round (uniform candidates ranked by
@@ -16,14 +17,17 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from pc_drake.planning.config import PlannerConfig
-from pc_drake.planning.oracle import CollisionOracle
+from pc_drake.planning.oracle import CollisionOracle, first_collisions
 from pc_drake.planning.roadmap_route import RoadmapRouter
 from pc_drake.planning.seeding import query_rng
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["AdaptiveReplanner"]
+__all__ = ["AdaptiveReplanner", "DISCONNECTED"]
+
+DISCONNECTED = "disconnected"
+"""``replan``'s tier when ``PlannerConfig.fast_fail`` gave the query up (no detour)."""
 
 Descend = Callable[[np.ndarray, np.ndarray], tuple[list, np.ndarray, np.ndarray]]
 TravelTime = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -46,13 +50,15 @@ class AdaptiveReplanner:
         self.scene, self.config, self.oracle, self.router = scene, config, oracle, router
         self.descend, self.travel_time = descend, travel_time
 
-    def replan(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int,
-               last: int, stalled: bool = False) -> tuple[np.ndarray | None, str]:
+    def replan(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int | None = None,
+               last: int | None = None, stalled: bool = False) -> tuple[np.ndarray | None, str]:
         """Replanning for one failed path (normalized units): the paper's rounds, then the roadmap
         route (or, without a roadmap, the global round). Returns (detour or None, its ``STAGES`` name).
 
-        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free);
-        ``stalled``: the descent stopped before its branches met.
+        ``first``/``last``: its first and last colliding segments from the exact check (-1 if free;
+        None: found here by the exact check, only if the rounds run);
+        ``stalled``: the descent stopped before its branches met. With ``fast_fail``, a query whose
+        ends reach only different roadmap components returns (None, ``DISCONNECTED``) at once.
 
         A collision-free waypoint next to the collision bounds the free prefix (start side)
         and the free suffix (goal side); around a random waypoint of those, candidates are
@@ -71,12 +77,17 @@ class AdaptiveReplanner:
         def out_of_time() -> bool:
             return limit is not None and time.perf_counter() - started > limit
 
+        if c.fast_fail and self.router is not None and self.router.verdict(xs, xg) == "components":
+            return None, DISCONNECTED
         routed = False  # the roadmap was asked (and had no verified route)
         first_tier = (stalled and c.roadmap_first) or c.roadmap_before_rounds
         if first_tier and self.router is not None and not out_of_time():
             detour, routed = self._route(xs, xg), True
             if detour is not None:
                 return detour, "roadmap"
+        if first is None or last is None:
+            _, head, tail = first_collisions(self.scene, [self.scene.from_normalized(path)])
+            first, last = int(head[0]), int(tail[0])
         if first < 0:  # free but the descent stalled: detour near the joining gap
             first = last = len(path) - 2
         # waypoints up to the colliding segment are free; after it, the segment's own end

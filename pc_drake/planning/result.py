@@ -25,6 +25,7 @@ class Failure(str, Enum):
     GOAL_IN_COLLISION = "goal is in collision"
     STALLED = "descent stalled before the branches met"
     COLLIDES = "path collides"
+    DISCONNECTED = "start and goal reach different roadmap components"
 
 
 @dataclass(kw_only=True)

@@ -70,6 +70,7 @@ class RoadmapRouter:
         self._keys = roadmap.edges[:, 0] * self._n + roadmap.edges[:, 1]
         self._key_order = np.argsort(self._keys)
         self._graph_from_alive()
+        self._attached: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         self.lazy_checks = 0
         """Unchecked edges this router has checked so far (and how many of them collided: ``lazy_blocked``)."""
         self.lazy_blocked = 0
@@ -113,7 +114,27 @@ class RoadmapRouter:
         return False
 
     def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Roadmap nodes joined to ``x`` by a free straight segment, and the segments' travel times."""
+        """Roadmap nodes joined to ``x`` by a free straight segment, and the segments' travel times
+        (remembered for the last few points: ``verdict`` and ``route`` of one query share them)."""
+        key = np.asarray(x, float).tobytes()
+        if key not in self._attached:
+            if len(self._attached) >= 8:
+                self._attached.pop(next(iter(self._attached)))
+            self._attached[key] = self._find_attachments(x)
+        return self._attached[key]
+
+    def verdict(self, xs: np.ndarray, xg: np.ndarray) -> str:
+        """What the attachments alone say of a query: 'same' (start and goal reach a common component
+        by free straight segments), 'components' (only different ones) or 'attach' (one reaches no
+        node). 'components' is no proof that no path exists (the roadmap is sparse), but on the
+        benchmark's held-out pairs it marks the pairs no method solves (``benchmarks/roadmap_verdict.py``)."""
+        ns, _ = self._attachments(np.asarray(xs, float))
+        ng, _ = self._attachments(np.asarray(xg, float)) if len(ns) else (ns, None)
+        if len(ns) == 0 or len(ng) == 0:
+            return "attach"
+        return "same" if set(self.component[ns].tolist()) & set(self.component[ng].tolist()) else "components"
+
+    def _find_attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rm, scene = self.roadmap, self.scene
         done = 0
         for k in (self.config.attach, self.config.attach_wide):
@@ -124,7 +145,9 @@ class RoadmapRouter:
             idx, dist = np.atleast_1d(idx)[done:], np.atleast_1d(dist)[done:]  # the nearer ones failed already
             done = k
             q = scene.from_normalized(x)
-            collides = scene.segment_collides(np.repeat(q[None], len(idx), 0), rm.q[idx])
+            # coarse to fine with the certificates: a colliding segment stops at its first colliding
+            # sample (the same verdict as every sample, at a fraction of the checks)
+            collides = ~scene.paths_free([np.stack([q, rm.q[i]]) for i in idx])
             if (~collides).any():
                 nodes = idx[~collides]
                 # travel time at the node's speed (the query's own clearance is not computed)

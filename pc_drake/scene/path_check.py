@@ -39,14 +39,14 @@ class PathChecks:
         res = self.path_resolution if resolution is None else float(resolution)
         if res <= 0:
             raise ConfigurationError("path resolution must be positive")
-        pieces, segs = [path[:1]], [np.zeros(1, dtype=int)]
-        for i in range(len(path) - 1):
-            a, b = path[i], path[i + 1]
-            steps = max(1, int(np.ceil(np.linalg.norm(b - a) / res)))
-            t = np.arange(1, steps + 1)[:, None] / steps
-            pieces.append(a + t * (b - a))
-            segs.append(np.full(steps, i))
-        return np.concatenate(pieces), np.concatenate(segs)
+        # one array expression for every segment (a Python loop per segment cost more than the
+        # certificates of its samples); each segment takes the fewest steps that fit
+        delta = np.diff(path, axis=0)
+        steps = np.maximum(1, np.ceil(np.linalg.norm(delta, axis=1) / res).astype(int))
+        seg = np.repeat(np.arange(len(delta)), steps)
+        k = np.arange(1, int(steps.sum()) + 1) - np.repeat(np.cumsum(steps) - steps, steps)  # 1..steps
+        samples = path[seg] + (k / steps[seg])[:, None] * delta[seg]
+        return np.concatenate([path[:1], samples]), np.concatenate([np.zeros(1, dtype=int), seg])
 
     def check_path(self, path, resolution: float | None = None, *, exact: bool = False) -> PathCheck:
         """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``);

@@ -1,0 +1,80 @@
+"""Does the roadmap know which pairs have no path? For each pair of a committed 1,000-pair table,
+the roadmap router's verdict from the attachments alone (start and goal joined to the roadmap by
+free straight segments: same component, different components, or no attachment), crossed with
+what RRT-Connect and the default planner achieved on that pair. This is the evidence behind
+``PlannerConfig.fast_fail``: a pair whose two ends reach different components is given up at once.
+
+    python benchmarks/roadmap_verdict.py arm4_crafted arm6_crafted ur5_single_cabinet ur5_dual_cabinet
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from pc_drake.benchmark.harness import scored
+from pc_drake.data.roadmap import default_roadmap_path, load_roadmap
+from pc_drake.planning import make_test_pairs
+from pc_drake.planning.roadmap_route import RoadmapRouter
+from pc_drake.scene import Scene
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def table_file(scene: str) -> Path:
+    """The scene's 1,000-pair table (manipulators: ``bench1000_*``; rigid bodies: ``rigid/*_pc1000``)."""
+    for path in (RESULTS / f"bench1000_{scene}.json", RESULTS / "rigid" / f"{scene}_pc1000.json"):
+        if path.is_file() and json.loads(path.read_text()).get("pairs") == 1000:
+            return path
+    raise SystemExit(f"no 1,000-pair table for {scene!r}")
+
+
+def verdicts(scene: Scene, router: RoadmapRouter, q_start: np.ndarray, q_goal: np.ndarray) -> list[str]:
+    """Per pair: ``RoadmapRouter.verdict`` ('same', 'components' or 'attach')."""
+    return [router.verdict(scene.to_normalized(qs), scene.to_normalized(qg))
+            for qs, qg in tqdm(list(zip(q_start, q_goal)), desc=scene.name, unit="pair", leave=False)]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenes", nargs="+")
+    parser.add_argument("--out", default="roadmap_verdict")
+    args = parser.parse_args()
+    rows, data = [], {}
+    for name in args.scenes:
+        table = json.loads(table_file(name).read_text())
+        scene = Scene.load(name)
+        scene.enable_certificates()
+        pairs = make_test_pairs(scene, table["pairs"], seed=table["seed"])
+        router = RoadmapRouter(scene, load_roadmap(default_roadmap_path(scene), scene))
+        verdict = verdicts(scene, router, pairs.q_start, pairs.q_goal)
+        methods = table["methods"]
+        solved_by = {m: {r["pair"] for r in methods[m]["records"] if scored(r)} for m in methods}
+        anyone = set().union(*solved_by.values())
+        count = Counter(verdict)
+        data[name] = {"verdict": verdict, "table": table_file(name).name}
+        for v in ("same", "components", "attach"):
+            idx = [i for i, x in enumerate(verdict) if x == v]
+            rows.append((name, v, len(idx), sum(i in solved_by.get("rrt_connect", set()) for i in idx),
+                         sum(i in solved_by["pc"] for i in idx), sum(i in anyone for i in idx)))
+        print(name, dict(count), flush=True)
+    lines = [f"`python benchmarks/roadmap_verdict.py {' '.join(args.scenes)}`", "",
+             "| scene | roadmap verdict | pairs | solved by RRT-Connect | solved by pc | solved by any method |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {s} | {v} | {n} | {r} | {p} | {a} |" for s, v, n, r, p, a in rows]
+    lines += ["", "The 1,000 held-out pairs of each scene's committed table (seed 12345). Verdict from the "
+              "attachments alone: 'same' (start and goal reach a common roadmap component by free straight "
+              "segments), 'components' (they reach only different ones), 'attach' (one of them reaches no node)."]
+    (RESULTS / f"{args.out}.md").write_text("\n".join(lines) + "\n")
+    (RESULTS / f"{args.out}.json").write_text(json.dumps({"rows": rows, "scenes": data}) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
