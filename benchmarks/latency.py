@@ -16,7 +16,9 @@
 and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
 median / p95 of the whole query and the median of its parts (descent, exact checks, replanning,
 the rest: Python), SR, and false successes (a success that the dense exact check rejects; must be 0).
-The queries are the benchmark's held-out pairs (seed 12345), the same for every planner.
+The queries are the benchmark's held-out pairs (seed 12345), the same for every planner, and the
+planners take them in turn (query by query, the order rotating), so that the machine's drift during
+the run weighs on every planner alike.
 
     python benchmarks/latency.py [scenes ...] [--queries 200] [--batch 1000] [--threads 1]
 
@@ -57,25 +59,38 @@ def _ms(values) -> float:
     return 1e3 * float(np.median(values))
 
 
-def _time_planner(scene, planner, pairs, count: int) -> dict:
-    planner.plan(pairs.q_start[0], pairs.q_goal[0])  # warm-up (kernels, caches)
-    total, parts, ok, false_ok, stages = [], {"descent": [], "check": [], "replan": []}, [], 0, {}
+def _time_planners(scene, planners: dict, pairs, count: int) -> dict:
+    """Every planner on every query, interleaved: query i goes to each planner in turn (the order
+    rotating with i), so that a machine that speeds up or slows down during the run weighs on all
+    of them alike. Returns, per planner label, its medians, SR, false successes and stages."""
+    for planner in planners.values():
+        planner.plan(pairs.q_start[0], pairs.q_goal[0])  # warm-up (kernels, caches)
+    labels = list(planners)
+    runs = {label: {"total": [], "descent": [], "check": [], "replan": [], "ok": [], "false": 0, "stages": {}}
+            for label in labels}
     for i in range(count):
-        t0 = time.perf_counter()
-        r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
-        total.append(time.perf_counter() - t0)
-        parts["descent"].append(r.descent_time_s)
-        parts["check"].append(r.check_time_s)
-        parts["replan"].append(r.replan_time_s)
-        ok.append(r.success)
-        if r.success:
-            stages[r.stage] = stages.get(r.stage, 0) + 1
-            # the dense check, Drake on every sample, after the clock
-            false_ok += int(not scene.check_path(r.path, exact=True).free)
-    rest = np.array(total) - sum(np.array(v) for v in parts.values())
-    return {"median_ms": _ms(total), "p95_ms": 1e3 * float(np.percentile(total, 95)),
-            **{f"{k}_median_ms": _ms(v) for k, v in parts.items()}, "rest_median_ms": _ms(rest),
-            "sr": float(np.mean(ok)), "false_successes": false_ok, "stages": stages}
+        for j in range(len(labels)):
+            label = labels[(i + j) % len(labels)]
+            run = runs[label]
+            t0 = time.perf_counter()
+            r = planners[label].plan(pairs.q_start[i], pairs.q_goal[i])
+            run["total"].append(time.perf_counter() - t0)
+            run["descent"].append(r.descent_time_s)
+            run["check"].append(r.check_time_s)
+            run["replan"].append(r.replan_time_s)
+            run["ok"].append(r.success)
+            if r.success:
+                run["stages"][r.stage] = run["stages"].get(r.stage, 0) + 1
+                # the dense check, Drake on every sample, after the clock
+                run["false"] += int(not scene.check_path(r.path, exact=True).free)
+    out = {}
+    for label, run in runs.items():
+        rest = np.array(run["total"]) - sum(np.array(run[k]) for k in ("descent", "check", "replan"))
+        out[label] = {"median_ms": _ms(run["total"]), "p95_ms": 1e3 * float(np.percentile(run["total"], 95)),
+                      **{f"{k}_median_ms": _ms(run[k]) for k in ("descent", "check", "replan")},
+                      "rest_median_ms": _ms(rest), "sr": float(np.mean(run["ok"])), "false_successes": run["false"],
+                      "stages": run["stages"]}
+    return out
 
 
 def _time_rrt(scene, pairs, count: int) -> dict:
@@ -117,8 +132,8 @@ def main() -> int:
         pairs = make_test_pairs(scene, max(1, args.queries), seed=12345)
         row = {"scene": name, "queries": args.queries}
         if args.queries:
-            for label, config in PLANNERS.items():
-                row[label] = _time_planner(scene, TimeFieldPlanner.load(scene, config=config()), pairs, args.queries)
+            planners = {label: TimeFieldPlanner.load(scene, config=config()) for label, config in PLANNERS.items()}
+            row.update(_time_planners(scene, planners, pairs, args.queries))
             row["rrt_connect"] = _time_rrt(scene, pairs, args.queries)
         if args.batch:
             many = make_test_pairs(scene, args.batch, seed=54321)
