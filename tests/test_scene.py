@@ -18,6 +18,7 @@ import torch
 
 from pc_drake.errors import ConfigurationError
 from pc_drake.scene import Scene, load_scene_config, speed_from_distance
+from pc_drake.scene.path_check import drake_early_stop_free
 from pc_drake.scene import clearance as clearance_module
 
 TOL = 1e-6
@@ -212,6 +213,25 @@ def test_coarse_to_fine_paths_free_equals_the_full_check(scene, monkeypatch):
     assert scene.paths_free([]).shape == (0,)
     with pytest.raises(ConfigurationError):
         scene.paths_free(paths, first_stride=0)
+
+
+def test_early_stop_asks_drake_only_up_to_a_paths_first_collision():
+    # a plain function of samples: "free" where x < 0.5; "certified" where x < 0.2
+    rng = np.random.default_rng(3)
+    samples = [rng.random((int(n), 1)) for n in rng.integers(1, 40, 60)] + [np.zeros((0, 1))]
+    asked = []
+
+    def drake_free(q):
+        asked.append(len(q))
+        return q[:, 0] < 0.5
+
+    ok = drake_early_stop_free(samples, lambda q: q[:, 0] < 0.2, drake_free)
+    np.testing.assert_array_equal(ok, [bool((x[:, 0] < 0.5).all()) for x in samples])
+    uncertified = sum(int((x[:, 0] >= 0.2).sum()) for x in samples)
+    assert sum(asked) < uncertified  # colliding paths stopped early
+    free_paths = [x for x in samples if (x[:, 0] < 0.5).all()]
+    assert all(drake_early_stop_free(free_paths, lambda q: q[:, 0] < 0.2, drake_free))
+    assert drake_early_stop_free([], lambda q: q, drake_free).shape == (0,)
 
 
 @pytest.mark.parametrize("resolution", [None, 0.05, 0.3])

@@ -127,7 +127,7 @@ class TimeFieldPlanner:
         c = self.config
         n = len(xs)
         s, g = np.array(xs, dtype=float), np.array(xg, dtype=float)
-        starts, goals = [s.copy()], [g.copy()]
+        starts, goals = [s[None].copy()], [g[None].copy()]  # blocks of steps, (steps, n, dof) each
         gap = np.linalg.norm(g - s, axis=1)
         converged = gap < c.tol
         active = ~converged
@@ -140,18 +140,20 @@ class TimeFieldPlanner:
             k = min(c.join_every, c.max_iters - it)
             r = backend.descend(s[idx], g[idx], alpha=c.alpha, tol=c.tol, max_iters=k, patience=c.max_iters)
             steps = r.start_branch.shape[0] - 1
+            # this stretch's k steps for every row: the active rows' branches (held at their last
+            # point once the backend stopped), the others where they stand
+            block_s, block_g = np.repeat(s[None], k, 0), np.repeat(g[None], k, 0)
+            if steps:
+                block_s[:steps, idx], block_g[:steps, idx] = r.start_branch[1:], r.goal_branch[1:]
+                block_s[steps:, idx], block_g[steps:, idx] = r.start_branch[steps], r.goal_branch[steps]
+                s[idx], g[idx] = r.start_branch[steps], r.goal_branch[steps]
+            starts.append(block_s)
+            goals.append(block_g)
+            gaps = np.linalg.norm(r.goal_branch[1:] - r.start_branch[1:], axis=2)  # (steps, rows)
             for t in range(1, steps + 1):
-                s[idx], g[idx] = r.start_branch[t], r.goal_branch[t]
-                starts.append(s.copy())
-                goals.append(g.copy())
-                moved = t <= r.iterations
-                gap_t = np.linalg.norm(r.goal_branch[t] - r.start_branch[t], axis=1)
-                better = moved & (gap_t < best_gap[idx] - 0.25 * c.alpha)
-                best_gap[idx[better]] = gap_t[better]
+                better = (t <= r.iterations) & (gaps[t - 1] < best_gap[idx] - 0.25 * c.alpha)
+                best_gap[idx[better]] = gaps[t - 1][better]
                 best_it[idx[better]] = it + t
-            for _ in range(steps, k):  # every row stopped early in this stretch: keep the arrays aligned
-                starts.append(s.copy())
-                goals.append(g.copy())
             iterations[idx] = it + r.iterations
             it += k
             converged[idx[r.converged]] = True
@@ -161,7 +163,7 @@ class TimeFieldPlanner:
                 qa, qb = self.scene.from_normalized(np.stack([s[i], g[i]]))
                 if certifier.proves_free(self.scene.densify(np.stack([qa, qb]))[0]):
                     converged[i], active[i] = True, False
-        return DescentResult(start_branch=np.stack(starts), goal_branch=np.stack(goals), iterations=iterations,
+        return DescentResult(start_branch=np.concatenate(starts), goal_branch=np.concatenate(goals), iterations=iterations,
                              converged=converged)
 
     # --------------------------------------------------------------- API

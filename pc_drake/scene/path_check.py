@@ -10,7 +10,7 @@ import numpy as np
 
 from pc_drake.errors import ConfigurationError
 
-__all__ = ["PathCheck", "PathChecks", "coarse_to_fine_free"]
+__all__ = ["PathCheck", "PathChecks", "coarse_to_fine_free", "drake_early_stop_free"]
 
 
 @dataclass(kw_only=True)
@@ -75,10 +75,12 @@ class PathChecks:
                    for p in paths]
         certifier = getattr(self, "certifier", None)
         if certifier is not None and first_stride > 1 and samples:
-            # every first_stride-th sample first (certificates, then Drake: a colliding path stops
-            # there); on the paths that pass, the certificates walk the whole path in order (one
-            # proof reaches along it) and Drake checks only what they left, coarse to fine
-            ok = coarse_to_fine_free([x[::first_stride] for x in samples], self.is_free, 1)
+            # every first_stride-th sample first (certificates, then Drake a few samples at a time,
+            # middle out: a colliding path stops at its first collision); on the paths that pass,
+            # the certificates walk the whole path in order (one proof reaches along it) and Drake
+            # checks only what they left, coarse to fine
+            ok = drake_early_stop_free([x[::first_stride] for x in samples], certifier.certified,
+                                       lambda q: self.is_free(q, exact=True))
             alive = np.nonzero(ok)[0]
             if len(alive):
                 rest = [samples[i] for i in alive]
@@ -145,3 +147,39 @@ def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 
         if stride == 1:
             return ok
         stride //= 2
+
+
+def drake_early_stop_free(samples: list[np.ndarray], certified, drake_free, first_chunk: int = 1) -> np.ndarray:
+    """Whether every sample of each path is free, ``(len(samples),)`` bool, asking Drake as little as
+    a collision allows.
+
+    ``certified`` proves samples free (one call on all of them); the samples it leaves go to
+    ``drake_free`` path by path, middle out (a path between free end points collides nearest its
+    middle first, as a rule), in chunks that double from ``first_chunk``: a path stops at the chunk
+    holding its first collision, so a colliding path costs a Drake check or two, not one per
+    uncertified sample, and a free one about log2 of them in calls. The verdict is that of
+    checking every sample.
+    """
+    ok = np.ones(len(samples), dtype=bool)
+    if not samples:
+        return ok
+    proved = np.asarray(certified(np.concatenate(samples)), dtype=bool)
+    pending, at = [], 0
+    for x in samples:
+        idx = np.nonzero(~proved[at:at + len(x)])[0]
+        at += len(x)
+        pending.append(idx[np.argsort(np.abs(idx - 0.5 * (len(x) - 1)), kind="stable")])
+    pos = np.zeros(len(samples), dtype=int)
+    chunk = max(1, int(first_chunk))
+    while True:
+        rows = [i for i in range(len(samples)) if ok[i] and pos[i] < len(pending[i])]
+        if not rows:
+            return ok
+        picks = [pending[i][pos[i]:pos[i] + chunk] for i in rows]
+        free = np.asarray(drake_free(np.concatenate([samples[i][k] for i, k in zip(rows, picks)])), dtype=bool)
+        start = 0
+        for i, k in zip(rows, picks):
+            ok[i] = bool(free[start:start + len(k)].all())
+            start += len(k)
+            pos[i] += len(k)
+        chunk *= 2
