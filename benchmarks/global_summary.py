@@ -81,18 +81,18 @@ def main() -> None:
                                else "-"),
         })
     lines = ["| scene | dof | pc SR / CSR % | pc SR / CSR % on solvable | target | plain descent SR % | "
-             "solved by descent / adaptive / roadmap / global | pc SR % before | RRT-Connect SR % | "
+             "solved by straight / descent / adaptive / roadmap / global | pc SR % before | RRT-Connect SR % | "
              "pc median ms (before) | RRT-Connect median ms | pc length / best (median) | paper SR / CSR |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = r["stages"] or {}
         met = "met" if r["pc_sr_solvable"] is not None and r["pc_sr_solvable"] >= r["target"] else "**missed**"
         ratio = (r["pc_time_median_ms"] / r["before_time_median_ms"]) if r["before_time_median_ms"] else None
+        by_stage = " / ".join(str(st.get(k, 0)) for k in ("straight", "descent", "adaptive", "roadmap", "global"))
         lines.append(
             f"| {r['scene']} | {r['dof']} | {_pct(r['pc_sr'])} / {_pct(r['pc_csr'])} | "
             f"{_pct(r['pc_sr_solvable'])} / {_pct(r['pc_csr_solvable'])} ({r['solvable']}) | "
-            f">= {100 * r['target']:.0f}: {met} | {_pct(r['descent_sr'])} | "
-            f"{st.get('descent', 0)} / {st.get('adaptive', 0)} / {st.get('roadmap', 0)} / {st.get('global', 0)} | "
+            f">= {100 * r['target']:.0f}: {met} | {_pct(r['descent_sr'])} | {by_stage} | "
             f"{_pct(r['before_sr'])} | {_pct(r['rrt_connect_sr'])} | {_num(r['pc_time_median_ms'])} "
             f"({_num(r['before_time_median_ms'])}{'' if ratio is None else f', x{ratio:.2f}'}) | "
             f"{_num(r['rrt_connect_time_median_ms'])} | {_num(r['pc_length_over_best_median'])} | {r['paper']} |")
@@ -100,8 +100,12 @@ def main() -> None:
               "exact Drake path check. \"Solvable\" for pc: the pairs that RRT-Connect (10 s rigid, 5 s manipulators) or "
               "another method of the table solved (not pc's own planners: pc_noadapt / pc_paper), count in brackets. "
               f"\"Before\": the same table at commit {args.before} (pc with the paper's rounds and the global round, "
-              "no roadmap). pc's times were taken with two to four jobs sharing the two cores (up to 2.7x an idle "
-              "machine's): the side-by-side latency on an idle machine is `benchmarks/results/tier_latency.md`. "
+              "no roadmap). pc's times on the four manipulators and the bird were measured alone on the machine "
+              "(`pc-drake bench-suite manipulators1000|rigid1000 --methods pc_noadapt pc_paper pc`, one thread); the "
+              "other scenes' and every 'before' time were taken with two to four jobs sharing the two cores (up to "
+              "2.7x an idle machine's), so the rerun scenes' ratios flatter them: the speed-up measured side by "
+              "side on an idle machine is in `benchmarks/results/latency.md` (single queries, against the planner "
+              "before the fast path) and `benchmarks/results/tier_latency.md` (the roadmap tier). "
               "`python benchmarks/global_summary.py`."]
     write_report(RESULTS / "global_summary", lines, rows)
     _headline(rows)

@@ -143,7 +143,7 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
         "device": str(trainer.device),
         "resumed": resumed,
         "training": summary,
-        "settings": config.to_dict(),
+        "settings": trainer.config.to_dict(),  # the weights the loss used
         "sadf": {"speeds": bool(sadf_speeds), "waypoints": bool(sadf_waypoints)},
         "speed_source": speeds,
         "band_sampler": getattr(trainer.data, "sampler", "rejection"),

@@ -286,6 +286,31 @@ def test_a_warm_start_gets_its_own_budget_and_a_share_of_the_pairs(scene_by_name
     assert f"{WARM_START.minutes:g} with --init" in helps["minutes"]
     assert f"{WARM_START.minutes:g}-minute budget and {WARM_START.pairs_share:.0%}" in helps["init"].replace("%%", "%")
 
+
+def test_train_many_tasks_get_the_budget_of_pc_drake_train(scene_by_name, tmp_path, capsys):
+    """train-many --init warm-starts each task with WARM_START's budget and pairs share, like train."""
+    from pc_drake.cli.training import resolve_budget, task_budget
+    from pc_drake.cluster.train_many import plan_tasks
+    from pc_drake.training.config import WARM_START
+
+    options = {"minutes": None, "steps": None, "overrides": {"seed": 3}, "speeds": "exact"}
+    tasks, failed = plan_tasks(["arm4_crafted"], ["pc", "ntfields"], out_dir=str(tmp_path / "m"),
+                               runs_dir=str(tmp_path / "r"), options=options,
+                               options_for=task_budget(resume=False, warm=True))
+    assert not failed and len(tasks) == 2
+    scene = scene_by_name("arm4_crafted")
+    for task in tasks:
+        minutes, overrides, _ = resolve_budget(scene, task.method, {"seed": 3}, minutes=None, steps=None,
+                                               resume=False, warm=True)
+        assert task.options["minutes"] == minutes == WARM_START.minutes
+        assert task.options["overrides"] == overrides and overrides["data"]["num_pairs"] > 0
+        assert task.options["speeds"] == "exact"
+    assert "arm4_crafted pc: warm start" in capsys.readouterr().out
+    assert options["overrides"] == {"seed": 3}  # the shared options are not changed
+    plain, _ = plan_tasks(["arm4_crafted"], ["pc"], out_dir=str(tmp_path / "m"), runs_dir=str(tmp_path / "r"),
+                          options={**options, "minutes": 2.0}, options_for=task_budget(resume=False, warm=False))
+    assert plain[0].options["minutes"] == 2.0 and plain[0].options["overrides"] == {"seed": 3}
+
 def test_parse_vector():
     from pc_drake.cli import parse_vector
     from pc_drake.errors import ConfigurationError

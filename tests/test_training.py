@@ -140,6 +140,16 @@ def _trained_without_and_with(arm4, tiny_data, tmp_path, term: str, **inputs) ->
     return trainers
 
 
+def test_a_roadmap_term_without_its_data_is_recorded_with_weight_0(arm4, tiny_data, tmp_path):
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 2, "anchor_weight": 0.5, "direction_weight": 0.3,
+                                           "bellman_weight": 0.2})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    assert (trainer.config.anchor_weight, trainer.config.direction_weight, trainer.config.bellman_weight) == (0, 0, 0)
+    assert config.anchor_weight == 0.5  # the caller's config is left as it was
+    assert trainer.config.to_dict() == {**config.to_dict(), "anchor_weight": 0.0, "direction_weight": 0.0,
+                                        "bellman_weight": 0.0}
+
+
 def test_roadmap_anchors_pull_the_field_into_their_band(arm4, tiny_data, tmp_path):
     from pc_drake.data.anchors import AnchorConfig, roadmap_anchors
     from pc_drake.data.roadmap import RoadmapConfig, build_roadmap

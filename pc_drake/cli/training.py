@@ -81,6 +81,21 @@ def resolve_budget(scene, method: str, overrides: dict, *, minutes: float | None
     return minutes, overrides, notes
 
 
+def task_budget(*, resume: bool, warm: bool):
+    """``plan_tasks``' ``options_for`` for ``pc-drake train-many``: each task's budget and warm-start
+    pairs filled in as ``pc-drake train`` fills them (``resolve_budget``), its notes printed."""
+
+    def options_for(scene, method: str, options: dict) -> dict:
+        minutes, overrides, notes = resolve_budget(scene, method, options.get("overrides") or {},
+                                                   minutes=options.get("minutes"), steps=options.get("steps"),
+                                                   resume=resume, warm=warm)
+        for note in notes:
+            print(f"{scene.name} {method}: {note}", flush=True)
+        return {**options, "minutes": minutes, "overrides": overrides}
+
+    return options_for
+
+
 @command("train", help="train a time field (pc, ntfields or pntfields)", arguments=_train_arguments)
 def _cmd_train(args) -> int:
     from pc_drake.pipeline import train
@@ -228,7 +243,8 @@ def _cmd_train_many(args) -> int:
 
         load_time_field(args.init)  # a bad file fails here, before any task starts
     options = {"minutes": args.minutes, "steps": args.steps, "overrides": overrides, "speeds": args.speeds}
-    tasks, outcomes = plan_tasks(args.scenes, methods, out_dir=args.out_dir, runs_dir=args.runs_dir, options=options)
+    tasks, outcomes = plan_tasks(args.scenes, methods, out_dir=args.out_dir, runs_dir=args.runs_dir, options=options,
+                                 options_for=task_budget(resume=args.resume, warm=args.init is not None))
     if tasks:
         with connect(args.ray) as ray:
             outcomes += train_many(ray, tasks, threads=args.threads, resume=args.resume, init=args.init)

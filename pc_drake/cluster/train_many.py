@@ -15,6 +15,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from pc_drake.errors import PcDrakeError, first_line
 from pc_drake.files import write_bytes_atomic
@@ -53,11 +54,15 @@ class TaskOutcome:
 
 
 def plan_tasks(specs: list[str], methods: list[str], *, out_dir: str | None = None, runs_dir: str | None = None,
-               options: dict | None = None) -> tuple[list[TrainTask], list[TaskOutcome]]:
+               options: dict | None = None,
+               options_for: Callable[[object, str, dict], dict] | None = None) -> tuple[list[TrainTask], list[TaskOutcome]]:
     """Tasks for every (scene, method); a scene that does not load fails here, with its one line.
 
     ``out_dir`` puts the models under ``OUT_DIR/<scene>/<method>.pt`` and ``runs_dir`` the run
-    folders under ``RUNS_DIR/<scene>/<method>`` (default: where ``pc-drake train`` puts them)."""
+    folders under ``RUNS_DIR/<scene>/<method>`` (default: where ``pc-drake train`` puts them).
+    ``options_for(scene, method, options)``: a task's own options (the CLI fills in the budget and a
+    warm start's pairs where the command and the scene file are silent, as ``pc-drake train`` does);
+    a ``PcDrakeError`` there fails that task with its one line."""
     from pc_drake.model.io import model_output_path
     from pc_drake.paths import scene_runs_dir
     from pc_drake.scene import Scene
@@ -72,8 +77,15 @@ def plan_tasks(specs: list[str], methods: list[str], *, out_dir: str | None = No
         for method in methods:
             out = Path(out_dir) / scene.name / f"{method}.pt" if out_dir else model_output_path(scene, method)
             run_dir = Path(runs_dir) / scene.name / method if runs_dir else scene_runs_dir(scene) / method
+            task_options = dict(options or {})
+            if options_for is not None:
+                try:
+                    task_options = options_for(scene, method, task_options)
+                except PcDrakeError as exc:
+                    failed.append(TaskOutcome(task=None, spec=spec, method=method, ok=False, error=first_line(exc)))
+                    continue
             tasks.append(TrainTask(scene.source, scene.name, method, str(Path(out).resolve()), str(run_dir.resolve()),
-                                   dict(options or {})))
+                                   task_options))
     return tasks, failed
 
 

@@ -8,6 +8,7 @@ Runs resume from checkpoints written every few minutes (``run_dir/checkpoint.pt`
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import time
 import warnings
@@ -126,6 +127,12 @@ class Trainer:
         # the tables stay on the CPU (indexed by the CPU generator's draws); rows go to the device
         self.bellman = ({name: torch.as_tensor(getattr(bellman, name)) for name in
                          ("x", "neighbors", "cost", "near", "component", "states")} if use_bellman else None)
+        # the config records the weights the loss uses: a roadmap term without its data (no roadmap
+        # given, or another method) reads 0, so that a manifest never shows a weight that was unused
+        unused = {name: 0.0 for name, used in (("anchor_weight", use_anchors), ("direction_weight", use_directions),
+                                               ("bellman_weight", use_bellman)) if not used and getattr(config, name)}
+        if unused:
+            self.config = dataclasses.replace(config, **unused)
 
     # ------------------------------------------------------------ schedule
     def lr_at(self, step: int) -> float:
