@@ -55,3 +55,15 @@ def test_plan_start_in_collision_and_missing_model(capsys, arm4, tmp_path):
     code, out, err = _run(capsys, "plan", "arm4_crafted", "--start", _fmt(free), "--goal", _fmt(free),
                           "--model", str(tmp_path / "nope.pt"))
     assert code == 2 and "nope.pt" in err and "Traceback" not in err
+
+
+def test_plan_gives_a_disconnected_query_up_unless_told_not_to(capsys):
+    # ends that reach only different components of arm4's roadmap (from the benchmark's held-out pairs)
+    start, goal = "1.241,-0.902,1.216,-1.455", "2.921,2.564,1.326,-1.093"
+    code, out, _ = _run(capsys, "plan", "arm4_crafted", "--start", start, "--goal", goal)
+    assert code == 1 and "start and goal reach different roadmap components" in out and "--no-fast-fail" in out
+    code, out, _ = _run(capsys, "plan", "arm4_crafted", "--start", start, "--goal", goal, "--no-fast-fail", "--json")
+    result = json.loads(out)
+    assert result["failure"] != "start and goal reach different roadmap components" and result["replanned"]
+    if result["success"]:
+        assert result["stage"] != "straight"

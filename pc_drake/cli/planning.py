@@ -20,6 +20,10 @@ def _plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", choices=["default", "paper"], default="default",
                    help="default: straight segment, descent, adaptive rounds, roadmap route; paper: descent and the "
                         "paper's three adaptive rounds only")
+    p.add_argument("--no-fast-fail", action="store_true",
+                   help="replan even when start and goal reach only different components of the roadmap "
+                        "(by default such a query is given up at once: on the benchmarks' pairs no planner joined "
+                        "nearly all of them)")
     p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
     p.add_argument("--html", help="meshcat HTML page with the end-effector path")
     p.add_argument("--json", action="store_true")
@@ -34,6 +38,7 @@ def _cmd_plan(args) -> int:
     q_goal = scene.validate_q(parse_vector(args.goal, "--goal"), name="--goal")
     config = PlannerConfig.paper() if args.planner == "paper" else PlannerConfig()
     config.adaptive = not args.no_adaptive
+    config.fast_fail = not args.no_fast_fail
     planner = TimeFieldPlanner.load(scene, args.method, path=args.model, config=config)
     result = planner.plan(q_start, q_goal)
     if result.failure in (Failure.START_IN_COLLISION, Failure.GOAL_IN_COLLISION):
@@ -61,6 +66,8 @@ def _cmd_plan(args) -> int:
         print(f"{scene.name}: {state}; {len(result.path)} waypoints, length {result.length:.3f} {scene.joint_units}, "
               f"{result.time_s * 1e3:.1f} ms, {result.iterations} iterations, adaptive replanning "
               f"{'used' if result.replanned else 'not needed'}{source}")
+        if result.failure == Failure.DISCONNECTED:
+            print("the roadmap is sparse, so this is no proof that no path exists: --no-fast-fail replans anyway")
     return 0 if result.success else 1
 
 
