@@ -3,6 +3,7 @@ the roadmap router's verdict from the attachments alone (start and goal joined t
 free straight segments: same component, different components, or no attachment), crossed with
 what RRT-Connect and the default planner achieved on that pair. This is the evidence behind
 ``PlannerConfig.fast_fail``: a pair whose two ends reach different components is given up at once.
+The scenes named are computed again; the file keeps the other scenes' rows.
 
     python benchmarks/roadmap_verdict.py arm4_crafted arm6_crafted ur5_single_cabinet ur5_dual_cabinet
 """
@@ -45,7 +46,11 @@ def main() -> int:
     parser.add_argument("scenes", nargs="+")
     parser.add_argument("--out", default="roadmap_verdict")
     args = parser.parse_args()
-    rows, data = [], {}
+    # the scenes named are (re)computed; the others of the file stay as they were
+    old = RESULTS / f"{args.out}.json"
+    kept = json.loads(old.read_text()) if old.is_file() else {"rows": [], "scenes": {}}
+    rows = [tuple(r) for r in kept["rows"] if r[0] not in args.scenes]
+    data = {k: v for k, v in kept["scenes"].items() if k not in args.scenes}
     for name in args.scenes:
         table = json.loads(table_file(name).read_text())
         scene = Scene.load(name)
@@ -62,8 +67,12 @@ def main() -> int:
             idx = [i for i, x in enumerate(verdict) if x == v]
             rows.append((name, v, len(idx), sum(i in solved_by.get("rrt_connect", set()) for i in idx),
                          sum(i in solved_by["pc"] for i in idx), sum(i in anyone for i in idx)))
+        data[name]["roadmap"] = default_roadmap_path(scene).name
         print(name, dict(count), flush=True)
-    lines = [f"`python benchmarks/roadmap_verdict.py {' '.join(args.scenes)}`", "",
+    order = list(dict.fromkeys([r[0] for r in kept["rows"]] + list(args.scenes)))
+    rows.sort(key=lambda r: (order.index(r[0]), ("same", "components", "attach").index(r[1])))
+    lines = [f"`python benchmarks/roadmap_verdict.py SCENES` (each scene's rows from its last run: "
+             f"{', '.join(order)})", "",
              "| scene | roadmap verdict | pairs | solved by RRT-Connect | solved by pc | solved by any method |",
              "|---|---|---|---|---|---|"]
     lines += [f"| {s} | {v} | {n} | {r} | {p} | {a} |" for s, v, n, r, p, a in rows]
