@@ -78,7 +78,10 @@ def main() -> int:
     lines += [f"| {s} | {v} | {n} | {r} | {p} | {a} |" for s, v, n, r, p, a in rows]
     lines += ["", "The 1,000 held-out pairs of each scene's committed table (seed 12345). Verdict from the "
               "attachments alone: 'same' (start and goal reach a common roadmap component by free straight "
-              "segments), 'components' (they reach only different ones), 'attach' (one of them reaches no node)."]
+              "segments), 'components' (they reach only different ones), 'attach' (one of them reaches no node). "
+              "Where a table's pc rows were planned with the fast fail (the manipulators' since 2026-12-20), pc's "
+              "0 on 'components' pairs holds by construction; 'any method' includes pc_paper, whose rounds run "
+              "without it."]
     (RESULTS / f"{args.out}.md").write_text("\n".join(lines) + "\n")
     (RESULTS / f"{args.out}.json").write_text(json.dumps({"rows": rows, "scenes": data}) + "\n")
     print("\n".join(lines))

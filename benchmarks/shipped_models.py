@@ -1,7 +1,8 @@
 """The shipped models and how they scored, from their manifests (``models/<scene>/<method>.json``).
 
-Per scene and method: the training (steps, wall time, final loss and, where the manifest records it,
-the trivial field's loss on the same data) and the evaluation the training ran on 100 held-out random
+Per scene and method: the training (steps, wall time of the fitting, the data and the roadmap, and
+their total; final loss and, where the manifest records it, the trivial field's loss on the same data)
+and the evaluation the training ran on 100 held-out random
 free pairs (seed 12345, every success verified by the exact Drake check): the plain descent and the
 planner. Nothing is measured here; the figures are those the trainings recorded.
 
@@ -16,6 +17,8 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 from pc_drake.benchmark.report import write_report
 from pc_drake.paths import SHIPPED_MODELS_DIR
 from pc_drake.scene import list_scenes
@@ -23,11 +26,29 @@ from pc_drake.scene import list_scenes
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
+def roadmap_minutes(scene: str, manifest: dict) -> float | None:
+    """The roadmap's share of the training time: what the training spent on it (build, anchors,
+    direction anchors, Bellman tables) where it built one, else the build time recorded in the shipped
+    ``roadmap.npz`` (built by ``pc-drake roadmap`` for a model trained without one); None without one."""
+    info = manifest.get("roadmap") or {}
+    if info.get("build_s") is not None:
+        return sum(info.get(k) or 0.0 for k in ("build_s", "anchor_s", "direction_s", "bellman_s")) / 60.0
+    path = SHIPPED_MODELS_DIR / scene / "roadmap.npz"
+    if not path.is_file():
+        return None
+    with np.load(path, allow_pickle=False) as data:
+        built = json.loads(bytes(data["info"]).decode()).get("build_s")
+    return None if built is None else built / 60.0
+
+
 def row(scene: str, method: str, manifest: dict) -> dict:
     t, e = manifest.get("training") or {}, manifest.get("evaluation") or {}
     plain, planner = e.get("no_adaptive") or {}, e.get("adaptive") or {}
+    fit, data = (t.get("wall_time_s") or 0.0) / 60.0, (t.get("data_seconds") or 0.0) / 60.0
+    road = roadmap_minutes(scene, manifest) if method == "pc" else None
     return {"scene": scene, "method": method, "dof": (manifest.get("model_config") or {}).get("dof"),
-            "steps": t.get("steps"), "wall_min": (t.get("wall_time_s") or 0.0) / 60.0,
+            "steps": t.get("steps"), "wall_min": fit, "data_min": data, "roadmap_min": road,
+            "total_min": fit + data + (road or 0.0),
             "final_loss": t.get("final_speed_loss", t.get("final_loss")), "trivial_loss": t.get("trivial_speed_loss"),
             "eval_pairs": e.get("pairs"), "descent_sr": plain.get("sr"), "descent_csr": plain.get("csr"),
             "planner_sr": planner.get("sr"), "planner_csr": planner.get("csr"),
@@ -48,20 +69,25 @@ def main() -> None:
     def pct(*values):
         return " / ".join("-" if v is None or v != v else f"{100 * v:.0f}" for v in values)
 
-    lines = ["| scene | method | dof | steps | fitting wall (min) | final loss (trivial field) | "
-             "plain descent SR / CSR % | planner SR / CSR % |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| scene | method | dof | steps | fitting wall (min) | data (min) | roadmap (min) | total (min) | "
+             "final loss (trivial field) | plain descent SR / CSR % | planner SR / CSR % |", "|---" * 11 + "|"]
     for r in rows:
         loss = "-" if r["final_loss"] is None else f"{r['final_loss']:.3f}" + (
             f" ({r['trivial_loss']:.3f})" if r["trivial_loss"] is not None else "")
         steps = "-" if r["steps"] is None else f"{r['steps']:,}"
-        lines.append(f"| {r['scene']} | {r['method']} | {r['dof']} | {steps} | {r['wall_min']:.1f} | {loss} | "
+        road = "-" if r["roadmap_min"] is None else f"{r['roadmap_min']:.1f}"
+        lines.append(f"| {r['scene']} | {r['method']} | {r['dof']} | {steps} | {r['wall_min']:.1f} | {r['data_min']:.1f} | "
+                     f"{road} | {r['total_min']:.1f} | {loss} | "
                      f"{pct(r['descent_sr'], r['descent_csr'])} | {pct(r['planner_sr'], r['planner_csr'])} |")
     lines += ["", "From each shipped model's manifest (`models/<scene>/<method>.json`): the evaluation its training "
               "ran on 100 held-out random free pairs (seed 12345), every success verified by the exact Drake check "
               "(CSR: on the pairs whose straight segment collides; none on the manifold); \"planner\" is the planner "
               "of the training's time (adaptive replanning on). The fitting's wall time is the manifest's "
-              "`training.wall_time_s` (data generation not included). The trivial field's loss (speed 1 everywhere, "
-              "on the same data) is recorded by the trainings made since it was added to the manifest. "
+              "`training.wall_time_s`, the data's its `training.data_seconds`; the roadmap's is what the training "
+              "spent on it (build and anchors) or, for a model trained without one, the build time recorded in the "
+              "shipped `roadmap.npz` (`pc-drake roadmap`); the total is the three together, the time from a scene "
+              "to its planner (each on this machine's 2 cores, at the time it was made). The trivial field's loss "
+              "(speed 1 everywhere, on the same data) is recorded by the trainings made since it was added to the manifest. "
               "`python benchmarks/shipped_models.py`."]
     write_report(RESULTS / "shipped_models", lines, rows)
 
