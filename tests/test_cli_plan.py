@@ -62,6 +62,7 @@ def test_plan_gives_a_disconnected_query_up_unless_told_not_to(capsys):
     start, goal = "1.241,-0.902,1.216,-1.455", "2.921,2.564,1.326,-1.093"
     code, out, _ = _run(capsys, "plan", "arm4_crafted", "--start", start, "--goal", goal)
     assert code == 1 and "start and goal reach different roadmap components" in out and "--no-fast-fail" in out
+    assert "adaptive replanning skipped (fast fail)" in out
     code, out, _ = _run(capsys, "plan", "arm4_crafted", "--start", start, "--goal", goal, "--no-fast-fail", "--json")
     result = json.loads(out)
     assert result["failure"] != "start and goal reach different roadmap components" and result["replanned"]

@@ -244,3 +244,13 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
         else:  # the others are planned exactly as before
             assert g.success == w.success and g.stage == w.stage and np.array_equal(g.path, w.path)
     assert rounds.count(slow) > rounds.count(fast)
+    # the verdict reads the roadmap's own components: edges that earlier queries found colliding
+    # (dropped from the live graph, which may split) do not change a later query's verdict
+    same = verdict.index("same")
+    ns, ng = router._attachments(xs[same])[0], router._attachments(xg[same])[0]
+    shared = set(rm.component[ns].tolist()) & set(rm.component[ng].tolist())
+    inside = np.isin(rm.component[rm.edges[:, 0]], list(shared))
+    router._alive[inside] = False  # as if every edge of their component had collided
+    router._graph_from_alive()
+    assert not set(router.component[ns].tolist()) & set(router.component[ng].tolist())
+    assert router.verdict(xs[same], xg[same]) == "same"

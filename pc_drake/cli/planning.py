@@ -61,11 +61,13 @@ def _cmd_plan(args) -> int:
         print(json.dumps(result.to_dict(), indent=2))
     else:
         state = "success" if result.success else f"FAILED ({result.reason})"
+        replanning = ("skipped (fast fail)" if result.failure == Failure.DISCONNECTED
+                      else "used" if result.replanned else "not needed")
         source = {"": "", "straight": "; the straight segment is free"}.get(result.stage,
                                                                             f"; path from the {result.stage}")
         print(f"{scene.name}: {state}; {len(result.path)} waypoints, length {result.length:.3f} {scene.joint_units}, "
               f"{result.time_s * 1e3:.1f} ms, {result.iterations} iterations, adaptive replanning "
-              f"{'used' if result.replanned else 'not needed'}{source}")
+              f"{replanning}{source}")
         if result.failure == Failure.DISCONNECTED:
             print("the roadmap is sparse, so this is no proof that no path exists: --no-fast-fail replans anyway")
     return 0 if result.success else 1

@@ -85,11 +85,12 @@ class PlannerConfig:
     planner and for ``pc_noadapt`` in the benchmark, whose scores are the field's own."""
     fast_fail: bool = True
     """With a roadmap loaded, give a failed descent up at once, before any round, when its start and
-    goal reach only different roadmap components by free straight segments
-    (``RoadmapRouter.verdict``; ``Failure.DISCONNECTED``). Such pairs are the ones no planner
-    joins: on the benchmarks' held-out pairs the verdict marks the pairs that neither RRT-Connect
-    nor any other method solved (``benchmarks/results/roadmap_verdict.md``), and without it each
-    spends every round, up to a second or more. Off: the rounds try anyway."""
+    goal reach only different components of the roadmap (all its edges counted) by free straight
+    segments (``RoadmapRouter.verdict``; ``Failure.DISCONNECTED``). That is no proof that no path
+    exists (the roadmap is sparse): on the benchmarks' 1,000 held-out pairs per scene the default
+    planner solved none of those pairs with its rounds, and RRT-Connect solved 1-3 of them on four
+    scenes of eleven (``benchmarks/results/roadmap_verdict.md``); without it each spends every round,
+    up to a second or more. Off: the rounds try anyway."""
     roadmap_before_rounds: bool = False
     """Also route a descent whose path collides through the roadmap before the paper's rounds (the
     rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that

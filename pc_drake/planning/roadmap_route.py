@@ -126,13 +126,18 @@ class RoadmapRouter:
     def verdict(self, xs: np.ndarray, xg: np.ndarray) -> str:
         """What the attachments alone say of a query: 'same' (start and goal reach a common component
         by free straight segments), 'components' (only different ones) or 'attach' (one reaches no
-        node). 'components' is no proof that no path exists (the roadmap is sparse), but on the
-        benchmark's held-out pairs it marks the pairs no method solves (``benchmarks/roadmap_verdict.py``)."""
+        node). The components are the roadmap's (every edge, checked or not), so the verdict never
+        depends on the queries before. 'components' is no proof that no path exists (the roadmap is
+        sparse): on the benchmarks' held-out pairs RRT-Connect solved a few such pairs on four scenes of
+        eleven, the default planner's rounds none (``benchmarks/roadmap_verdict.py``)."""
         ns, _ = self._attachments(np.asarray(xs, float))
         ng, _ = self._attachments(np.asarray(xg, float)) if len(ns) else (ns, None)
         if len(ns) == 0 or len(ng) == 0:
             return "attach"
-        return "same" if set(self.component[ns].tolist()) & set(self.component[ng].tolist()) else "components"
+        # the roadmap's own components (all its edges, unchecked ones included), not the live graph's:
+        # edges found to collide by earlier queries must not change this query's verdict
+        comp = self.roadmap.component
+        return "same" if set(comp[ns].tolist()) & set(comp[ng].tolist()) else "components"
 
     def _find_attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rm, scene = self.roadmap, self.scene
