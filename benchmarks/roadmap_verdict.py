@@ -52,7 +52,8 @@ def main() -> int:
     rows = [tuple(r) for r in kept["rows"] if r[0] not in args.scenes]
     data = {k: v for k, v in kept["scenes"].items() if k not in args.scenes}
     for name in args.scenes:
-        table = json.loads(table_file(name).read_text())
+        table_path = table_file(name)
+        table = json.loads(table_path.read_text())
         scene = Scene.load(name)
         scene.enable_certificates()
         pairs = make_test_pairs(scene, table["pairs"], seed=table["seed"])
@@ -62,12 +63,11 @@ def main() -> int:
         solved_by = {m: {r["pair"] for r in methods[m]["records"] if scored(r)} for m in methods}
         anyone = set().union(*solved_by.values())
         count = Counter(verdict)
-        data[name] = {"verdict": verdict, "table": table_file(name).name}
+        data[name] = {"verdict": verdict, "table": table_path.name}
         for v in ("same", "components", "attach"):
             idx = [i for i, x in enumerate(verdict) if x == v]
             rows.append((name, v, len(idx), sum(i in solved_by.get("rrt_connect", set()) for i in idx),
                          sum(i in solved_by["pc"] for i in idx), sum(i in anyone for i in idx)))
-        data[name]["roadmap"] = default_roadmap_path(scene).name
         print(name, dict(count), flush=True)
     order = list(dict.fromkeys([r[0] for r in kept["rows"]] + list(args.scenes)))
     rows.sort(key=lambda r: (order.index(r[0]), ("same", "components", "attach").index(r[1])))

@@ -17,9 +17,8 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
-
 from pc_drake.benchmark.report import write_report
+from pc_drake.data.roadmap import read_roadmap_info
 from pc_drake.paths import SHIPPED_MODELS_DIR
 from pc_drake.scene import list_scenes
 
@@ -36,8 +35,7 @@ def roadmap_minutes(scene: str, manifest: dict) -> float | None:
     path = SHIPPED_MODELS_DIR / scene / "roadmap.npz"
     if not path.is_file():
         return None
-    with np.load(path, allow_pickle=False) as data:
-        built = json.loads(bytes(data["info"]).decode()).get("build_s")
+    built = read_roadmap_info(path).get("build_s")
     return None if built is None else built / 60.0
 
 

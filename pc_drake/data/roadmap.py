@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
 __all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
-           "default_roadmap_path"]
+           "default_roadmap_path", "read_roadmap_info"]
 
 FORMAT = "pc_drake.roadmap/1"
 _EDGE_CHUNK = 2000
@@ -280,6 +280,13 @@ def save_roadmap(roadmap: Roadmap, path: str | Path) -> Path:
                             checked=roadmap.checked.astype(np.uint8),
                             info=np.frombuffer(json.dumps(roadmap.info).encode(), dtype=np.uint8))
     return path
+
+
+def read_roadmap_info(path: str | Path) -> dict:
+    """The ``info`` a roadmap file records (how it was built: settings, timings, scene hash),
+    without loading the graph or checking the scene."""
+    with np.load(Path(path), allow_pickle=False) as data:
+        return json.loads(bytes(data["info"]).decode())
 
 
 def load_roadmap(path: str | Path, scene) -> Roadmap:
