@@ -11,6 +11,8 @@
   the default is float32);
 - ``no fast fail``: the default planner that replans pairs whose ends reach different roadmap
   components anyway (``PlannerConfig(fast_fail=False)``);
+- ``proofs``: the default planner with collision proofs (``PlannerConfig(collision_proofs=True)``:
+  configurations that a point of the robot's shapes proves colliding are not asked of Drake);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
@@ -51,7 +53,8 @@ PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certi
             "before": PlannerConfig.before_fast_path,
             "descent": lambda: PlannerConfig(adaptive=False, straight_first=False),
             "float64": lambda: PlannerConfig(compiled_precision="float64"),
-            "no fast fail": lambda: PlannerConfig(fast_fail=False)}
+            "no fast fail": lambda: PlannerConfig(fast_fail=False),
+            "proofs": lambda: PlannerConfig(collision_proofs=True)}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
 
@@ -141,6 +144,7 @@ def main() -> int:
             row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False))
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False))
             row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False))
+            row["plan_many_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=True))
         rows.append(row)
         print(json.dumps(row), flush=True)
     head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
@@ -160,7 +164,8 @@ def main() -> int:
             if label == "default":
                 met = "met" if x["median_ms"] <= target else "missed"
                 verdict = (f"<= {target:g} ms: {met}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before, "
-                           f"x{r['uncertified']['median_ms'] / x['median_ms']:.1f} vs uncertified")
+                           f"x{r['uncertified']['median_ms'] / x['median_ms']:.1f} vs uncertified"
+                           )
             stages = ", ".join(f"{k} {v}" for k, v in sorted(x.get("stages", {}).items()))
             lines.append(f"| {r['scene']} | {label} | {x['median_ms']:.2f} | {x['p95_ms']:.1f} | " + " | ".join(parts)
                          + f" | {100 * x['sr']:.1f} | {x.get('false_successes', '-')} | {stages} | {verdict} |")
@@ -169,7 +174,8 @@ def main() -> int:
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
             for label, name in (("plan_many", "default"), ("plan_many_uncertified", "uncertified"),
-                                ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_descent", "no replanning")):
+                                ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_proofs", "proofs"),
+                                ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:
                     met = "met" if b["per_query_ms"] <= 1.0 else "missed"
@@ -179,7 +185,8 @@ def main() -> int:
                                  f"<= 1 ms: {met} |")
     lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
               "descent; `exact checks`: the straight segment (coarse to fine) and the descent's path, every "
-              "sample at `path_resolution` (certified by the sphere cover, or else asked of Drake); "
+              "sample at `path_resolution` (certified by the sphere cover, or else asked of Drake; with `proofs`, proved "
+              "colliding by a point of the robot's shapes first); "
               "`replanning`: adaptive rounds and the "
               "roadmap route with their checks; `rest`: validation, normalization, Python."]
     write_report(args.out, lines, rows)

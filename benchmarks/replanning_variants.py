@@ -16,7 +16,8 @@ harness's exact Drake check (``verify``). Variants:
   (``models/<scene>/roadmap.npz``) instead of the global round;
 - ``roadmap``: the shipped default: ``roadmap_after``, but a descent that stalled goes to the
   roadmap before the rounds;
-- ``roadmap_before_rounds``: every failed descent goes to the roadmap first, the rounds after it.
+- ``roadmap_before_rounds``: every failed descent goes to the roadmap first, the rounds after it;
+- ``proofs``: the shipped default with collision proofs (``PlannerConfig.collision_proofs``).
 
 ``--model LABEL=PATH`` plans with another model file (and the ``roadmap.npz`` beside it) instead
 of the shipped one; rows are keyed by scene, model label and variant, so two models of a scene
@@ -60,6 +61,7 @@ VARIANTS = {
     "roadmap_after": {"roadmap_first": False},
     "roadmap": {},
     "roadmap_before_rounds": {"roadmap_before_rounds": True},
+    "proofs": {"collision_proofs": True},
 }
 
 

@@ -7,6 +7,7 @@ models). A test that needs a modified scene builds its own.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from pc_drake.scene import Scene, list_scenes
@@ -67,3 +68,18 @@ def colliding_and_free(scene, seed: int = 0):
         q = scene.sample_uniform(1, rng)[0]
         if not scene.is_free(q):
             return q, scene.sample_free(1, rng)[0]
+
+
+def grazing_configurations(scene: Scene, rng, n: int) -> np.ndarray:
+    """Configurations within 1e-4 rad of the boundary of the free space: bisected along segments
+    between free and colliding configurations (both sides of it, up to ``n`` of each)."""
+    q = scene.sample_uniform(8 * n, rng)
+    free = scene.is_free(q, exact=True)
+    a, b = q[free][:n], q[~free][:n]
+    m = min(len(a), len(b))
+    a, b = a[:m].copy(), b[:m].copy()
+    for _ in range(14):
+        mid = 0.5 * (a + b)
+        ok = scene.is_free(mid, exact=True)
+        a[ok], b[~ok] = mid[ok], mid[~ok]
+    return np.concatenate([a, b])

@@ -13,6 +13,7 @@ from pc_drake.scene import Scene
 from pc_drake.scene.cells import generate_cell
 from pc_drake.scene.certify import Certifier
 from pc_drake.scene.spheres import ENV_POLYTOPE, SphereCover, convex_slab_spheres
+from tests.conftest import grazing_configurations
 
 SCENES = ["arm4_crafted", "arm6_crafted", "ur5_single_cabinet", "ur5_dual_cabinet", "panda_cabinet", "se2_house_piano",
           "se3_apartment_bird"]
@@ -30,21 +31,6 @@ def _certifier(scene) -> Certifier:
     return c
 
 
-def _grazing(scene, rng, n: int) -> np.ndarray:
-    """Configurations within 1e-4 rad of the boundary of the free space: bisected along segments
-    between free and colliding configurations."""
-    q = scene.sample_uniform(8 * n, rng)
-    free = scene.is_free(q, exact=True)
-    a, b = q[free][:n], q[~free][:n]
-    m = min(len(a), len(b))
-    a, b = a[:m].copy(), b[:m].copy()
-    for _ in range(14):
-        mid = 0.5 * (a + b)
-        ok = scene.is_free(mid, exact=True)
-        a[ok], b[~ok] = mid[ok], mid[~ok]
-    return np.concatenate([a, b])
-
-
 def _assert_sound(scene, cert: Certifier, q: np.ndarray) -> np.ndarray:
     proved = cert.certified(q)
     drake = scene.is_free(q, exact=True)
@@ -60,7 +46,7 @@ def test_certified_configurations_are_free_by_drake(scene_by_name, name):
     proved, drake = _assert_sound(scene, cert, scene.sample_uniform(3000, rng))
     # and the certificates are not vacuous (the rigid bodies in their houses are boxes in narrow rooms)
     assert proved[drake].mean() > (0.2 if name.startswith("se") else 0.6)
-    grazing = _grazing(scene, rng, 300)
+    grazing = grazing_configurations(scene, rng, 300)
     _assert_sound(scene, cert, grazing)
 
 
@@ -74,7 +60,7 @@ def test_certified_path_samples_are_free_by_drake_and_is_free_keeps_drakes_verdi
     cert = _certifier(scene)
     rng = np.random.default_rng(1)
     qs, qg = scene.sample_pairs(120, rng)
-    near = _grazing(scene, rng, 60)
+    near = grazing_configurations(scene, rng, 60)
     steps = rng.normal(size=near.shape)
     ends = near + steps * (30 * scene.path_resolution / np.linalg.norm(steps, axis=1, keepdims=True))
     paths = [scene.densify(np.stack([a, b]))[0] for a, b in zip(np.r_[qs, near], np.r_[qg, ends])]
@@ -99,7 +85,7 @@ def test_a_cell_with_cylinders_is_certified_soundly(cell_scene):
     rng = np.random.default_rng(2)
     proved, drake = _assert_sound(cell_scene, cert, cell_scene.sample_uniform(3000, rng))
     assert proved[drake].mean() > 0.5
-    _assert_sound(cell_scene, cert, _grazing(cell_scene, rng, 300))
+    _assert_sound(cell_scene, cert, grazing_configurations(cell_scene, rng, 300))
 
 
 @pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "panda_cabinet"])

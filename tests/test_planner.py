@@ -210,6 +210,44 @@ def test_straight_segment_first_and_the_field_alone(arm4):
     assert [(r.success, r.stage) for r in results] == [(s.success, s.stage) for s in one_by_one]
 
 
+def test_verdict_checks_one_free_segment_per_component_and_agrees_with_every_attachment(arm4):
+    """The fast fail's verdict reads the components that the attachments reach without checking every
+    free attachment; it must say what the full attachments say, with fewer segments checked, and the
+    route's attachments found after it must be the full ones."""
+    from pc_drake.planning.roadmap_route import RoadmapRouter
+
+    scene = arm4
+    roadmap = TimeFieldPlanner.load(scene).router.roadmap
+    pairs = make_test_pairs(scene, 40, seed=7)
+    xs, xg = scene.to_normalized(pairs.q_start), scene.to_normalized(pairs.q_goal)
+    lazy, full = RoadmapRouter(scene, roadmap), RoadmapRouter(scene, roadmap)
+    counted = {"lazy": 0, "full": 0}
+    original = scene.paths_free
+
+    def counting(label):
+        def paths_free(paths, *a, **k):
+            counted[label] += len(paths)
+            return original(paths, *a, **k)
+        return paths_free
+
+    verdicts = []
+    for a, b in zip(xs, xg):
+        scene.paths_free = counting("full")
+        comps = [set(roadmap.component[full._attachments(x)[0]].tolist()) for x in (a, b)]
+        want = "attach" if not all(comps) else ("same" if comps[0] & comps[1] else "components")
+        scene.paths_free = counting("lazy")
+        verdicts.append(lazy.verdict(a, b))
+        del scene.paths_free
+        assert verdicts[-1] == want
+        for x in (a, b):  # the route's attachments after the verdict: the full set, the same costs
+            got, cost = lazy._attachments(x)
+            ref, ref_cost = full._attachments(x)
+            np.testing.assert_array_equal(got, ref)
+            np.testing.assert_array_equal(cost, ref_cost)
+    assert "same" in verdicts and "components" in verdicts
+    assert counted["lazy"] < 0.6 * counted["full"]
+
+
 def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components(arm4):
     from pc_drake.planning import Failure
 
@@ -254,3 +292,18 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
     router._graph_from_alive()
     assert not set(router.component[ns].tolist()) & set(router.component[ng].tolist())
     assert router.verdict(xs[same], xg[same]) == "same"
+
+
+def test_join_probes_skip_walks_but_change_no_path(arm4, monkeypatch):
+    """The straight joins' quarter-point probes only spare walks that would fail: the same paths as
+    walking every join."""
+    import pc_drake.planning.planner as planner_module
+
+    pairs = make_test_pairs(arm4, 30, seed=21)
+    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
+    probed = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
+    monkeypatch.setattr(planner_module, "JOIN_PROBES", ())
+    walked = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
+    assert sum(r.stage == "descent" for r in probed) >= 5
+    for p, w in zip(probed, walked):
+        assert p.success == w.success and p.stage == w.stage and np.array_equal(p.path, w.path)

@@ -78,6 +78,29 @@ def test_resume_continues_exactly(arm4, tiny_data, tmp_path):
         assert torch.allclose(a, b, atol=1e-6)
 
 
+def test_resume_accepts_a_checkpoint_that_recorded_an_unused_anchor_weight(arm4, tiny_data, tmp_path):
+    """Checkpoints written before unused roadmap terms were recorded as 0 say anchor_weight 0.5 for a
+    run that had no roadmap data (its anchor loss logged 0 in every block): the same objective, so
+    they resume; one whose anchors were used does not resume without them."""
+    from pc_drake.training.checkpoint import read_checkpoint
+
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 40})
+    first = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    first.fit(stop_at=23)
+    assert first.config.anchor_weight == 0  # no roadmap data: recorded as unused
+    state = torch.load(first.checkpoint_path, weights_only=False)
+    state["config"]["anchor_weight"] = 0.5  # as such a checkpoint recorded it
+    torch.save(state, first.checkpoint_path)
+    resumed = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    assert resumed.load_checkpoint() and resumed.step == 23
+    for h in state["history"]:
+        if "anchor_loss" in h:
+            h["anchor_loss"] = 0.1  # the anchors were used in that run
+    torch.save(state, first.checkpoint_path)
+    with pytest.raises(CheckpointError, match="anchor settings"):
+        read_checkpoint(first.checkpoint_path, arm4, resumed.config)
+
+
 def test_resume_rejects_other_method_and_corrupt_file(arm4, tiny_data, tmp_path):
     config = train_config_for(arm4, "ntfields", {**TINY, "steps": 5})
     Trainer(arm4, config, tmp_path, data=tiny_data, progress=False).fit()

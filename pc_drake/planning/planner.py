@@ -32,6 +32,9 @@ from pc_drake.scene import Scene
 
 __all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
 
+JOIN_PROBES = (0.5, 0.25, 0.75)
+"""Points (fractions of the way) of a straight join that the certificates must prove before it is walked."""
+
 
 class TimeFieldPlanner:
     """Plans with a trained time field on a scene.
@@ -159,10 +162,19 @@ class TimeFieldPlanner:
             converged[idx[r.converged]] = True
             stuck = (it - best_it[idx]) > c.patience
             active[idx[r.converged | stuck | (r.iterations < k)]] = False
-            for i in np.nonzero(active)[0]:
-                qa, qb = self.scene.from_normalized(np.stack([s[i], g[i]]))
-                if certifier.proves_free(self.scene.densify(np.stack([qa, qb]))[0]):
-                    converged[i], active[i] = True, False
+            rows = np.nonzero(active)[0]
+            if len(rows):
+                qa, qb = self.scene.from_normalized(s[rows]), self.scene.from_normalized(g[rows])
+                # a join the certificates cannot prove at its quarter points is not walked (most tries
+                # fail, and a walk costs a proof per few samples up to where it fails); a proved point
+                # cannot be left unproved by the walk, whose verdict alone decides
+                keep = np.ones(len(rows), dtype=bool)
+                if JOIN_PROBES:
+                    probe = certifier.certified(np.concatenate([qa + f * (qb - qa) for f in JOIN_PROBES]))
+                    keep = probe.reshape(len(JOIN_PROBES), -1).all(0)
+                for i, a, b in zip(rows[keep], qa[keep], qb[keep]):
+                    if certifier.proves_free(self.scene.densify(np.stack([a, b]))[0]):
+                        converged[i], active[i] = True, False
         return DescentResult(start_branch=np.concatenate(starts), goal_branch=np.concatenate(goals), iterations=iterations,
                              converged=converged)
 
@@ -179,6 +191,7 @@ class TimeFieldPlanner:
         """Plan a batch of queries ``(B, dof)`` in one batched descent; times are amortized."""
         t0 = time.perf_counter()
         self.scene.enable_certificates(self.config.certificates)  # this planner's choice on a shared scene
+        self.scene.collision_proofs = self.config.collision_proofs
         qs = np.atleast_2d(self.scene.validate_q(q_starts, name="start"))
         qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
         if qs.shape != qg.shape:

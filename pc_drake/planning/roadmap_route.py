@@ -10,7 +10,7 @@ more before it reports success.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -52,6 +52,17 @@ class RouteConfig:
                             "seed": NON_NEGATIVE_INT, "lazy_rounds": COUNT}, "RouteConfig.")
 
 
+@dataclass
+class _Candidates:
+    """One point's attachment candidates: roadmap nodes in order of distance, and each segment's
+    verdict once checked (-1 not yet, 0 collides, 1 free)."""
+
+    x: np.ndarray
+    idx: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    dist: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    free: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+
+
 class RoadmapRouter:
     """Plans over a ``Roadmap`` for a scene (normalized coordinates in, normalized path out).
 
@@ -70,7 +81,7 @@ class RoadmapRouter:
         self._keys = roadmap.edges[:, 0] * self._n + roadmap.edges[:, 1]
         self._key_order = np.argsort(self._keys)
         self._graph_from_alive()
-        self._attached: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._attached: dict[bytes, _Candidates] = {}
         self.lazy_checks = 0
         """Unchecked edges this router has checked so far (and how many of them collided: ``lazy_blocked``)."""
         self.lazy_blocked = 0
@@ -113,15 +124,72 @@ class RoadmapRouter:
         self._graph_from_alive()
         return False
 
-    def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Roadmap nodes joined to ``x`` by a free straight segment, and the segments' travel times
-        (remembered for the last few points: ``verdict`` and ``route`` of one query share them)."""
+    def _candidates(self, x: np.ndarray) -> _Candidates:
+        """The attachment candidates of ``x`` and what is known of their segments (remembered for the
+        last few points: ``verdict`` and ``route`` of one query share them)."""
         key = np.asarray(x, float).tobytes()
         if key not in self._attached:
             if len(self._attached) >= 8:
                 self._attached.pop(next(iter(self._attached)))
-            self._attached[key] = self._find_attachments(x)
+            self._attached[key] = _Candidates(np.asarray(x, float))
         return self._attached[key]
+
+    def _tier(self, cand: _Candidates, tier: int) -> np.ndarray:
+        """Positions in ``cand`` of the nodes of a tier: 0 the nearest ``attach``, 1 the rest of the
+        nearest ``attach_wide`` (tried only when no node of tier 0 is reachable)."""
+        rm = self.roadmap
+        sizes = [min(int(self.config.attach), len(rm)), min(int(self.config.attach_wide), len(rm))]
+        if len(cand.idx) < sizes[tier]:
+            dist, idx = rm.tree.query(cand.x, k=sizes[tier])
+            idx, dist = np.atleast_1d(idx)[len(cand.idx):], np.atleast_1d(dist)[len(cand.idx):]  # the nearer ones are known
+            cand.idx, cand.dist = np.r_[cand.idx, idx].astype(np.int64), np.r_[cand.dist, dist]
+            cand.free = np.r_[cand.free, np.full(len(idx), -1, dtype=np.int8)]
+        low = 0 if tier == 0 else sizes[0]
+        return np.arange(low, max(low, sizes[tier]))
+
+    def _check_candidates(self, cand: _Candidates, pos: np.ndarray) -> None:
+        """Exact checks of the straight segments from ``cand.x`` to the nodes at ``pos`` whose verdict
+        is not known yet, coarse to fine with the certificates (a colliding segment stops at its first
+        colliding sample)."""
+        pos = pos[cand.free[pos] < 0]
+        if len(pos):
+            rm, q = self.roadmap, self.scene.from_normalized(cand.x)
+            cand.free[pos] = self.scene.paths_free([np.stack([q, rm.q[i]]) for i in cand.idx[pos]])
+
+    def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Roadmap nodes joined to ``x`` by a free straight segment (among the nearest ``attach``, or
+        when none of those is, among the nearest ``attach_wide``), and the segments' travel times at
+        the nodes' speeds (the query's own clearance is not computed)."""
+        cand = self._candidates(x)
+        for tier in (0, 1):
+            pos = self._tier(cand, tier)
+            self._check_candidates(cand, pos)
+            pos = pos[cand.free[pos] == 1]
+            if len(pos):
+                nodes = cand.idx[pos]
+                return nodes, np.maximum(cand.dist[pos], 1e-9) / self.roadmap.speed[nodes]
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+
+    def _reached_components(self, x: np.ndarray) -> set[int]:
+        """The roadmap components (all its edges counted) that the attachments of ``x`` reach, i.e.
+        ``component[_attachments(x)[0]]``, found with fewer checks: per component, its candidates in
+        order of distance until one is free (a free segment costs every sample, a colliding one
+        stops at its first collision), the components side by side in one batch."""
+        cand, comp = self._candidates(x), self.roadmap.component
+        for tier in (0, 1):
+            pos = self._tier(cand, tier)
+            while True:
+                c = comp[cand.idx[pos]]
+                reached = set(c[cand.free[pos] == 1].tolist())
+                unknown = pos[(cand.free[pos] < 0) & ~np.isin(c, list(reached))]
+                if len(unknown) == 0:
+                    break
+                # the nearest unknown candidate of each component not reached yet
+                _, first = np.unique(comp[cand.idx[unknown]], return_index=True)
+                self._check_candidates(cand, unknown[first])
+            if reached:
+                return reached
+        return set()
 
     def verdict(self, xs: np.ndarray, xg: np.ndarray) -> str:
         """What the attachments alone say of a query: 'same' (start and goal reach a common component
@@ -129,35 +197,16 @@ class RoadmapRouter:
         node). The components are the roadmap's (every edge, checked or not), so the verdict never
         depends on the queries before. 'components' is no proof that no path exists (the roadmap is
         sparse): on the benchmarks' held-out pairs RRT-Connect solved a few such pairs on four scenes of
-        eleven, the default planner's rounds none (``benchmarks/roadmap_verdict.py``)."""
-        ns, _ = self._attachments(np.asarray(xs, float))
-        ng, _ = self._attachments(np.asarray(xg, float)) if len(ns) else (ns, None)
-        if len(ns) == 0 or len(ng) == 0:
-            return "attach"
+        eleven, the default planner's rounds none (``benchmarks/roadmap_verdict.py``). The verdict is
+        that of the attachments (``_attachments``), found with a free segment per component reached
+        instead of every free segment."""
         # the roadmap's own components (all its edges, unchecked ones included), not the live graph's:
         # edges found to collide by earlier queries must not change this query's verdict
-        comp = self.roadmap.component
-        return "same" if set(comp[ns].tolist()) & set(comp[ng].tolist()) else "components"
-
-    def _find_attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rm, scene = self.roadmap, self.scene
-        done = 0
-        for k in (self.config.attach, self.config.attach_wide):
-            k = min(int(k), len(rm))
-            if k <= done:
-                break
-            dist, idx = rm.tree.query(x, k=k)
-            idx, dist = np.atleast_1d(idx)[done:], np.atleast_1d(dist)[done:]  # the nearer ones failed already
-            done = k
-            q = scene.from_normalized(x)
-            # coarse to fine with the certificates: a colliding segment stops at its first colliding
-            # sample (the same verdict as every sample, at a fraction of the checks)
-            collides = ~scene.paths_free([np.stack([q, rm.q[i]]) for i in idx])
-            if (~collides).any():
-                nodes = idx[~collides]
-                # travel time at the node's speed (the query's own clearance is not computed)
-                return nodes, np.maximum(dist[~collides], 1e-9) / rm.speed[nodes]
-        return np.zeros(0, dtype=np.int64), np.zeros(0)
+        cs = self._reached_components(np.asarray(xs, float))
+        cg = self._reached_components(np.asarray(xg, float)) if cs else set()
+        if not cs or not cg:
+            return "attach"
+        return "same" if cs & cg else "components"
 
     def route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
         """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None."""

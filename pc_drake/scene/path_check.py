@@ -75,19 +75,20 @@ class PathChecks:
                    for p in paths]
         certifier = getattr(self, "certifier", None)
         if certifier is not None and first_stride > 1 and samples:
-            # every first_stride-th sample first (certificates, then Drake a few samples at a time,
-            # middle out: a colliding path stops at its first collision); on the paths that pass,
-            # the certificates walk the whole path in order (one proof reaches along it) and Drake
-            # checks only what they left, coarse to fine
-            ok = drake_early_stop_free([x[::first_stride] for x in samples], certifier.certified,
-                                       lambda q: self.is_free(q, exact=True))
+            # every first_stride-th sample first (certificates, then collision proofs and Drake a few
+            # samples at a time, middle out: a colliding path stops at its first collision); on the
+            # paths that pass, the certificates walk the whole path in order (one proof reaches along
+            # it) and Drake checks only what they left, coarse to fine
+            ok = drake_early_stop_free([x[::first_stride] for x in samples], certifier.certified, self.uncertified_free)
             alive = np.nonzero(ok)[0]
             if len(alive):
                 rest = [samples[i] for i in alive]
                 known = [certifier.certified(x) for x in rest]
                 for k in known:
                     k[::first_stride] = True  # checked free in the first pass
-                ok[alive] = coarse_to_fine_free(rest, lambda q: self.is_free(q, exact=True), first_stride // 2,
+                # (no collision proofs here: these paths passed their coarse samples, so nearly all are
+                # free, and a proof attempt on a free sample is wasted)
+                ok[alive] = coarse_to_fine_free(rest, lambda q: self._drake_free(q, True), first_stride // 2,
                                                 known_free=known)
             return ok
         return coarse_to_fine_free(samples, self.is_free, first_stride)
@@ -154,11 +155,11 @@ def drake_early_stop_free(samples: list[np.ndarray], certified, drake_free, firs
     a collision allows.
 
     ``certified`` proves samples free (one call on all of them); the samples it leaves go to
-    ``drake_free`` path by path, middle out (a path between free end points collides nearest its
-    middle first, as a rule), in chunks that double from ``first_chunk``: a path stops at the chunk
-    holding its first collision, so a colliding path costs a Drake check or two, not one per
-    uncertified sample, and a free one about log2 of them in calls. The verdict is that of
-    checking every sample.
+    ``drake_free`` (Drake, after the collision proofs in the planner's checks) path by path, middle
+    out (a path between free end points collides nearest its middle first, as a rule), in chunks
+    that double from ``first_chunk``: a path stops at the chunk holding its first collision, so a
+    colliding path costs a Drake check or two (or a proof), not one per uncertified sample, and a
+    free one about log2 of them in calls. The verdict is that of checking every sample.
     """
     ok = np.ones(len(samples), dtype=bool)
     if not samples:

@@ -133,8 +133,12 @@ class Scene(ConfigurationBox, PathChecks):
         )
         self.disabled_pairs = self._apply_srdf() + self._apply_filtered_pairs()
         self._certifier = None
+        self._prover = None
         self.certificates = False
         """Whether ``is_free`` uses clearance certificates (``enable_certificates``)."""
+        self.collision_proofs = False
+        """With certificates enabled, whether the checks also skip Drake for configurations that a
+        collision proof shows not free (``pc_drake.scene.collision_proof``; the verdicts stay Drake's)."""
         self.end_effector = config.robot.end_effector
         self.surface = None
         """The ``ManifoldSurface`` of a ``speed_model: manifold`` scene, else None."""
@@ -262,6 +266,18 @@ class Scene(ConfigurationBox, PathChecks):
         """The scene's ``certify.Certifier`` while certificates are enabled, else None."""
         return self._certifier if self.certificates else None
 
+    @property
+    def prover(self):
+        """The scene's ``collision_proof.CollisionProver`` while certificates and ``collision_proofs``
+        are enabled (built on first use), else None."""
+        if not (self.certificates and self.collision_proofs):
+            return None
+        if self._prover is None:
+            from pc_drake.scene.collision_proof import CollisionProver
+
+            self._prover = CollisionProver(self, self._certifier)
+        return self._prover
+
     def is_free(self, q, *, parallel: bool = True, exact: bool = False) -> np.ndarray | bool:
         """Boolean collision check (self-contact or closer than ``d_min`` to obstacles = not free).
 
@@ -278,9 +294,21 @@ class Scene(ConfigurationBox, PathChecks):
             free = self._certifier.certified(flat)
             rest = np.nonzero(~free)[0]
             if len(rest):
-                free[rest] = self._drake_free(flat[rest], parallel)
+                free[rest] = self.uncertified_free(flat[rest], parallel)
             return bool(free[0]) if arr.ndim == 1 else free
         return self._drake_free(arr, parallel)
+
+    def uncertified_free(self, q: np.ndarray, parallel: bool = True) -> np.ndarray:
+        """Drake's verdict on ``(B, dof)`` validated configurations that the certificates did not
+        prove free: those that a collision proof shows not free (``collision_proof``, with
+        certificates enabled) are not asked of Drake."""
+        q = np.atleast_2d(q)
+        prover = self.prover
+        free = np.zeros(len(q), dtype=bool)
+        ask = np.nonzero(~prover.proves_collision(q))[0] if prover is not None else np.arange(len(q))
+        if len(ask):
+            free[ask] = self._drake_free(q[ask], parallel)
+        return free
 
     def _drake_free(self, arr: np.ndarray, parallel: bool) -> np.ndarray | bool:
         """Drake's boolean check of ``(dof,)`` or ``(B, dof)`` validated configurations."""

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pc_drake.scene.hulls import hull_triangles
+from pc_drake.scene.hulls import hull_planes, hull_triangles
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -200,16 +200,7 @@ class EnvironmentPrimitives:
             elif isinstance(shape, (Mesh, Convex)):
                 k = ENV_POLYTOPE
                 verts, tris = hull_triangles(shape)
-                w = verts @ R.T + t
-                n = np.cross(w[tris[:, 1]] - w[tris[:, 0]], w[tris[:, 2]] - w[tris[:, 0]])
-                norm = np.linalg.norm(n, axis=1)
-                keep = norm > 1e-12
-                n = n[keep] / norm[keep, None]
-                d = np.einsum("fi,fi->f", n, w[tris[keep, 0]])
-                centroid = w.mean(0)
-                flip = n @ centroid > d  # outward normals: the centroid lies inside every face plane
-                n[flip], d[flip] = -n[flip], -d[flip]
-                faces.append(np.column_stack([n, d]))
+                faces.append(hull_planes(verts @ R.T + t, tris))
             else:
                 raise UnsupportedShape(type(shape).__name__)
             kind.append(k)

@@ -31,10 +31,10 @@ def read_checkpoint(path: Path, scene, config) -> dict:
     if state["config"]["method"] != config.method:
         raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
                               f"not {config.method!r}")
-    old_weight = state["config"].get("anchor_weight", 0.0)  # checkpoints from before the anchors: none
+    old_weight = _used_weight(state, "anchor_weight", "anchor_loss")
     same_objective = old_weight == config.anchor_weight and (old_weight == 0 or all(
         state["config"].get(k) == getattr(config, k) for k in ("anchor_slack", "anchor_batch")))
-    old_direction = state["config"].get("direction_weight", 0.0)
+    old_direction = _used_weight(state, "direction_weight", "direction_loss")
     same_objective = same_objective and old_direction == config.direction_weight and (
         old_direction == 0 or state["config"].get("direction_batch") == config.direction_batch)
     if not same_objective:
@@ -43,3 +43,12 @@ def read_checkpoint(path: Path, scene, config) -> dict:
                               f"{config.direction_weight}); resume with the same settings or use another "
                               "--run-dir")
     return state
+
+
+def _used_weight(state: dict, name: str, loss: str) -> float:
+    """A roadmap term's weight in a checkpoint's run: as recorded (0 in checkpoints from before the
+    term), except that a weight recorded for a term whose loss every logged block shows as exactly 0
+    was never used (the trainer once recorded the weight of a term it had no data for)."""
+    weight = float(state["config"].get(name, 0.0))
+    logged = [h[loss] for h in state["history"] if loss in h]
+    return 0.0 if weight and logged and not any(logged) else weight
