@@ -68,6 +68,8 @@ def _time_planners(scene, planners: dict, pairs, count: int) -> dict:
     of them alike. Returns, per planner label, its medians, SR, false successes and stages."""
     for planner in planners.values():
         planner.plan(pairs.q_start[0], pairs.q_goal[0])  # warm-up (kernels, caches)
+        if planner.config.collision_proofs and scene.prover is not None:  # its kernel too, which one query may miss
+            scene.prover.proves_collision(pairs.q_start[:1])
     labels = list(planners)
     runs = {label: {"total": [], "descent": [], "check": [], "replan": [], "ok": [], "false": 0, "stages": {}}
             for label in labels}

@@ -70,15 +70,16 @@ def colliding_and_free(scene, seed: int = 0):
             return q, scene.sample_free(1, rng)[0]
 
 
-def grazing_configurations(scene: Scene, rng, n: int) -> np.ndarray:
-    """Configurations within 1e-4 rad of the boundary of the free space: bisected along segments
-    between free and colliding configurations (both sides of it, up to ``n`` of each)."""
+def grazing_configurations(scene: Scene, rng, n: int, steps: int = 14) -> np.ndarray:
+    """Configurations near the boundary of the free space (within 2^-steps of a uniform draw's
+    distance: 1e-4 rad for 14 steps): bisected along segments between free and colliding
+    configurations (both sides of it, up to ``n`` of each)."""
     q = scene.sample_uniform(8 * n, rng)
     free = scene.is_free(q, exact=True)
     a, b = q[free][:n], q[~free][:n]
     m = min(len(a), len(b))
     a, b = a[:m].copy(), b[:m].copy()
-    for _ in range(14):
+    for _ in range(steps):
         mid = 0.5 * (a + b)
         ok = scene.is_free(mid, exact=True)
         a[ok], b[~ok] = mid[ok], mid[~ok]

@@ -210,7 +210,7 @@ def test_straight_segment_first_and_the_field_alone(arm4):
     assert [(r.success, r.stage) for r in results] == [(s.success, s.stage) for s in one_by_one]
 
 
-def test_verdict_checks_one_free_segment_per_component_and_agrees_with_every_attachment(arm4):
+def test_verdict_checks_one_free_segment_per_component_and_agrees_with_every_attachment(arm4, monkeypatch):
     """The fast fail's verdict reads the components that the attachments reach without checking every
     free attachment; it must say what the full attachments say, with fewer segments checked, and the
     route's attachments found after it must be the full ones."""
@@ -232,12 +232,13 @@ def test_verdict_checks_one_free_segment_per_component_and_agrees_with_every_att
 
     verdicts = []
     for a, b in zip(xs, xg):
-        scene.paths_free = counting("full")
+        # (the full attachments are checked against a plain loop of exact checks in the next test)
+        monkeypatch.setattr(scene, "paths_free", counting("full"))
         comps = [set(roadmap.component[full._attachments(x)[0]].tolist()) for x in (a, b)]
         want = "attach" if not all(comps) else ("same" if comps[0] & comps[1] else "components")
-        scene.paths_free = counting("lazy")
+        monkeypatch.setattr(scene, "paths_free", counting("lazy"))
         verdicts.append(lazy.verdict(a, b))
-        del scene.paths_free
+        monkeypatch.setattr(scene, "paths_free", original)
         assert verdicts[-1] == want
         for x in (a, b):  # the route's attachments after the verdict: the full set, the same costs
             got, cost = lazy._attachments(x)
@@ -294,16 +295,21 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
     assert router.verdict(xs[same], xg[same]) == "same"
 
 
-def test_join_probes_skip_walks_but_change_no_path(arm4, monkeypatch):
-    """The straight joins' quarter-point probes only spare walks that would fail: the same paths as
-    walking every join."""
+def test_join_probes_spare_walks_and_keep_the_paths(arm4, monkeypatch):
+    """The straight joins' quarter-point probes spare walks that would fail: fewer walks, and on these
+    queries the same paths as walking every join (the walk alone accepts a join)."""
     import pc_drake.planning.planner as planner_module
 
     pairs = make_test_pairs(arm4, 30, seed=21)
     planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
+    certifier = arm4.certifier if arm4.enable_certificates() else None
+    walks = []
+    monkeypatch.setattr(certifier, "proves_free", lambda q, _f=certifier.proves_free: (walks.append(1), _f(q))[1])
     probed = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
+    with_probes, walks[:] = len(walks), []
     monkeypatch.setattr(planner_module, "JOIN_PROBES", ())
     walked = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
     assert sum(r.stage == "descent" for r in probed) >= 5
+    assert with_probes < len(walks)
     for p, w in zip(probed, walked):
         assert p.success == w.success and p.stage == w.stage and np.array_equal(p.path, w.path)

@@ -7,7 +7,10 @@ first until one is free. This probe runs both on the same held-out pairs (seed 5
 ``plan_many`` set of ``benchmarks/latency.py``), each with a fresh router, asserts that they give
 the same verdicts, and reports the time per query and the segments checked.
 
-    python benchmarks/probes/verdict_cost.py ur5_dual_cabinet arm4_crafted --pairs 200
+With ``--plan-many N`` it also plans the first N of those pairs with ``plan_many`` (the default
+planner), once with each verdict, twice in alternation, and reports the cost per query.
+
+    python benchmarks/probes/verdict_cost.py ur5_dual_cabinet arm4_crafted --pairs 200 [--plan-many 300]
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="+")
     parser.add_argument("--pairs", type=int, default=200)
+    parser.add_argument("--plan-many", type=int, default=0, help="also plan_many this many pairs with each verdict")
     args = parser.parse_args()
     for name in args.scenes:
         scene = Scene.load(name)
@@ -56,7 +60,32 @@ def main() -> int:
             print(f"{name}: {label}: {1e3 * wall / len(xs):.2f} ms per query, {checked[0] / len(xs):.1f} segments "
                   f"checked per query, verdicts {counts}", flush=True)
         assert out["every attachment"] == out["per component"], "the verdicts differ"
+        if args.plan_many:
+            _plan_many(scene, args.plan_many)
     return 0
+
+
+def _plan_many(scene, n: int) -> None:
+    """``plan_many`` of n held-out pairs with each verdict, in alternation (twice each)."""
+    import torch
+
+    torch.set_num_threads(1)
+    pairs = make_test_pairs(scene, n, seed=54321)
+    lazy = RoadmapRouter.verdict
+    try:
+        for _ in range(2):
+            for label, verdict in (("per component", lazy), ("every attachment", _full_verdict)):
+                RoadmapRouter.verdict = verdict
+                planner = TimeFieldPlanner.load(scene)
+                planner.plan_many(pairs.q_start[:8], pairs.q_goal[:8])  # warm-up
+                t = time.perf_counter()
+                results = planner.plan_many(pairs.q_start, pairs.q_goal)
+                wall = time.perf_counter() - t
+                sr = sum(r.success for r in results) / n
+                print(f"{scene.name}: plan_many of {n} with the verdict {label}: {1e3 * wall / n:.2f} ms per query, "
+                      f"SR {100 * sr:.1f} %", flush=True)
+    finally:
+        RoadmapRouter.verdict = lazy
 
 
 if __name__ == "__main__":

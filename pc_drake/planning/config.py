@@ -73,11 +73,12 @@ class PlannerConfig:
     collision_proofs: bool = False
     """With ``certificates``: also skip Drake for configurations that a collision proof shows not free
     (``pc_drake.scene.collision_proof``: a point of the robot's shapes closer to an environment shape
-    than the padding); the verdicts are Drake's either way. Off: the proofs decide 92-99 % of the
-    colliding configurations at a fifth to a tenth of Drake's cost, but the early-stopping checks
-    already ask Drake about a colliding path once or twice, and a proof tried on a free sample is
-    wasted; measured side by side, they made the planner no faster (``benchmarks/latency.py``, row
-    ``proofs``; ``benchmarks/probes/collision_proofs.py``)."""
+    than the padding, or inside a shape of another robot body the checker tests it against); the
+    verdicts are Drake's either way. The planner sets ``Scene.collision_proofs`` from this on every
+    call. Off: the proofs decide 92-99 % of the colliding configurations at a fifth to a tenth of
+    Drake's cost, but the early-stopping checks already ask Drake about a colliding path once or
+    twice, and a proof tried on a free sample is wasted; measured side by side, they made the planner
+    no faster (``benchmarks/latency.py``, row ``proofs``; ``benchmarks/probes/collision_proofs.py``)."""
     roadmap: bool = True
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
     when the descent and the paper's rounds found no valid path: the start and goal are joined to

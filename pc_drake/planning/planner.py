@@ -166,8 +166,10 @@ class TimeFieldPlanner:
             if len(rows):
                 qa, qb = self.scene.from_normalized(s[rows]), self.scene.from_normalized(g[rows])
                 # a join the certificates cannot prove at its quarter points is not walked (most tries
-                # fail, and a walk costs a proof per few samples up to where it fails); a proved point
-                # cannot be left unproved by the walk, whose verdict alone decides
+                # fail, and a walk costs a proof per few samples up to where it fails); the walk alone
+                # accepts a join, and a join skipped here is tried again join_every steps later (the
+                # probe points need not be walk samples: rarely, a join the walk would have accepted
+                # waits for a later try)
                 keep = np.ones(len(rows), dtype=bool)
                 if JOIN_PROBES:
                     probe = certifier.certified(np.concatenate([qa + f * (qb - qa) for f in JOIN_PROBES]))

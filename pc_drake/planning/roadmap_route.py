@@ -131,7 +131,7 @@ class RoadmapRouter:
         if key not in self._attached:
             if len(self._attached) >= 8:
                 self._attached.pop(next(iter(self._attached)))
-            self._attached[key] = _Candidates(np.asarray(x, float))
+            self._attached[key] = _Candidates(np.array(x, float))  # a copy: the caller's array may change
         return self._attached[key]
 
     def _tier(self, cand: _Candidates, tier: int) -> np.ndarray:

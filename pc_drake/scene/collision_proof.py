@@ -16,9 +16,10 @@ cylinder, capsule, half space): a polytope's face-plane distance is a lower boun
 two robot bodies that the checker tests, a point of one inside a shape of the other (a mesh: inside
 Drake's convex hull, which its distance queries use; a box, sphere, cylinder or capsule: its exact
 signed distance) proves contact. Pairs the checker filters are skipped. A proof needs the distance
-below the padding by ``PROOF_TOLERANCE`` (Drake's own tolerance and floating point).
-``tests/test_collision_proof.py`` checks every proof against Drake on thousands of configurations per
-scene, grazing ones included.
+below the padding by ``PROOF_TOLERANCE`` (floating point). Drake's own distances are not exact (its
+box distances in particular), so on the boundary itself a proof can be the stricter verdict: seen once,
+an arm4 configuration that Drake put 7e-11 m beyond the padding. ``tests/test_collision_proof.py``
+checks every proof against Drake on thousands of configurations per scene, grazing ones included.
 """
 
 from __future__ import annotations
@@ -31,8 +32,9 @@ from pc_drake.scene.spheres import ENV_BOX, ENV_CAPSULE, ENV_CYLINDER, ENV_POLYT
 
 __all__ = ["witness_points", "CollisionProver", "PROOF_TOLERANCE"]
 
-PROOF_TOLERANCE = 1e-6
-"""A proof needs a witness point this much (m) closer than the padding."""
+PROOF_TOLERANCE = 1e-5
+"""A proof needs a witness point this much (m) closer than the padding (well above the tolerance of
+Drake's distance queries)."""
 MAX_POINTS_PER_SHAPE = 96
 """A shape with more witness points keeps this many of them, spread out (farthest-point order)."""
 GRID_SPACING = 0.03
