@@ -99,6 +99,14 @@ def test_resume_accepts_a_checkpoint_that_recorded_an_unused_anchor_weight(arm4,
     torch.save(state, first.checkpoint_path)
     with pytest.raises(CheckpointError, match="anchor settings"):
         read_checkpoint(first.checkpoint_path, arm4, resumed.config)
+    state["config"]["anchor_weight"] = 0.0
+    state["config"]["bellman_weight"] = 1.0  # a run with the Bellman term does not resume without it
+    for h in state["history"]:
+        if "bellman_loss" in h:
+            h["bellman_loss"] = 0.2
+    torch.save(state, first.checkpoint_path)
+    with pytest.raises(CheckpointError, match="bellman_weight 1.0"):
+        read_checkpoint(first.checkpoint_path, arm4, resumed.config)
 
 
 def test_resume_rejects_other_method_and_corrupt_file(arm4, tiny_data, tmp_path):

@@ -37,11 +37,14 @@ def read_checkpoint(path: Path, scene, config) -> dict:
     old_direction = _used_weight(state, "direction_weight", "direction_loss")
     same_objective = same_objective and old_direction == config.direction_weight and (
         old_direction == 0 or state["config"].get("direction_batch") == config.direction_batch)
+    old_bellman = _used_weight(state, "bellman_weight", "bellman_loss")
+    same_objective = same_objective and old_bellman == config.bellman_weight and (
+        old_bellman == 0 or state["config"].get("bellman_batch") == config.bellman_batch)
     if not same_objective:
         raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
-                              f"{old_weight}, direction_weight {old_direction}, not {config.anchor_weight}, "
-                              f"{config.direction_weight}); resume with the same settings or use another "
-                              "--run-dir")
+                              f"{old_weight}, direction_weight {old_direction}, bellman_weight {old_bellman}, not "
+                              f"{config.anchor_weight}, {config.direction_weight}, {config.bellman_weight}); resume "
+                              "with the same settings or use another --run-dir")
     return state
 
 
