@@ -28,7 +28,7 @@ import numpy as np
 
 from pc_drake.scene.certify import _fk, _njit, _shape_distance
 from pc_drake.scene.hulls import hull_planes, hull_triangles
-from pc_drake.scene.spheres import ENV_BOX, ENV_CAPSULE, ENV_CYLINDER, ENV_POLYTOPE, ENV_SPHERE, shape_spheres
+from pc_drake.scene.spheres import ENV_HALFSPACE, ENV_POLYTOPE, UnsupportedShape, shape_primitive, shape_spheres
 
 __all__ = ["witness_points", "CollisionProver", "PROOF_TOLERANCE"]
 
@@ -99,22 +99,13 @@ def witness_points(shape) -> np.ndarray:
 def _shape_in_body(shape, X: np.ndarray):
     """A robot shape at pose ``X`` (4x4) in its body's frame as a primitive: (kind, rotation,
     translation, parameters, face planes in the body frame); None for a shape without an exact
-    inside test (an ellipsoid)."""
-    from pydrake.geometry import Box, Capsule, Convex, Cylinder, Mesh, Sphere
-
-    R, t, p = X[:3, :3], X[:3, 3], np.zeros(3)
-    if isinstance(shape, (Mesh, Convex)):
-        verts, tris = hull_triangles(shape)
-        return ENV_POLYTOPE, R, t, p, hull_planes(verts @ R.T + t, tris)
-    if isinstance(shape, Box):
-        return ENV_BOX, R, t, 0.5 * np.array([shape.width(), shape.depth(), shape.height()]), None
-    if isinstance(shape, Sphere):
-        return ENV_SPHERE, R, t, np.array([shape.radius(), 0.0, 0.0]), None
-    if isinstance(shape, Cylinder):
-        return ENV_CYLINDER, R, t, np.array([shape.radius(), shape.length() / 2, 0.0]), None
-    if isinstance(shape, Capsule):
-        return ENV_CAPSULE, R, t, np.array([shape.radius(), shape.length() / 2, 0.0]), None
-    return None
+    inside test (an ellipsoid; a half space, which no certified robot carries)."""
+    R, t = X[:3, :3], X[:3, 3]
+    try:
+        kind, params, planes = shape_primitive(shape, R, t)
+    except UnsupportedShape:
+        return None
+    return None if kind == ENV_HALFSPACE else (kind, R, t, params, planes)
 
 
 @_njit

@@ -29,8 +29,8 @@ from pc_drake.scene.hulls import hull_planes, hull_triangles
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["SphereCover", "shape_spheres", "convex_slab_spheres", "EnvironmentPrimitives", "ENV_BOX", "ENV_SPHERE",
-           "ENV_CYLINDER", "ENV_CAPSULE", "ENV_HALFSPACE", "ENV_POLYTOPE", "UnsupportedShape"]
+__all__ = ["SphereCover", "shape_spheres", "shape_primitive", "convex_slab_spheres", "EnvironmentPrimitives",
+           "ENV_BOX", "ENV_SPHERE", "ENV_CYLINDER", "ENV_CAPSULE", "ENV_HALFSPACE", "ENV_POLYTOPE", "UnsupportedShape"]
 
 ENV_BOX, ENV_SPHERE, ENV_CYLINDER, ENV_CAPSULE, ENV_HALFSPACE, ENV_POLYTOPE = range(6)
 
@@ -106,6 +106,29 @@ def shape_spheres(shape) -> tuple[np.ndarray, np.ndarray]:
     raise UnsupportedShape(type(shape).__name__)
 
 
+def shape_primitive(shape, R: np.ndarray, t: np.ndarray) -> tuple[int, np.ndarray, np.ndarray | None]:
+    """A shape at pose (R, t) as a primitive: its kind (``ENV_*``), its parameters (box: half extents;
+    sphere: radius; cylinder and capsule: radius, half length; half space: none) and, for a mesh or
+    convex shape, its hull's face planes at that pose (else None). ``UnsupportedShape`` otherwise."""
+    from pydrake.geometry import Box, Capsule, Convex, Cylinder, HalfSpace, Mesh, Sphere
+
+    p = np.zeros(3)
+    if isinstance(shape, Box):
+        return ENV_BOX, 0.5 * np.array([shape.width(), shape.depth(), shape.height()]), None
+    if isinstance(shape, Sphere):
+        p[0] = shape.radius()
+        return ENV_SPHERE, p, None
+    if isinstance(shape, (Cylinder, Capsule)):
+        p[:2] = shape.radius(), shape.length() / 2
+        return (ENV_CYLINDER if isinstance(shape, Cylinder) else ENV_CAPSULE), p, None
+    if isinstance(shape, HalfSpace):
+        return ENV_HALFSPACE, p, None
+    if isinstance(shape, (Mesh, Convex)):
+        verts, tris = hull_triangles(shape)
+        return ENV_POLYTOPE, p, hull_planes(verts @ R.T + t, tris)
+    raise UnsupportedShape(type(shape).__name__)
+
+
 @dataclass(kw_only=True)
 class SphereCover:
     """The robot's spheres: body (position in the kinematics' ``body_names``) of each, centre in that
@@ -174,8 +197,6 @@ class EnvironmentPrimitives:
 
     @classmethod
     def from_scene(cls, scene: Scene) -> "EnvironmentPrimitives":
-        from pydrake.geometry import Box, Capsule, Convex, Cylinder, HalfSpace, Mesh, Sphere
-
         from pc_drake.scene.geometry import default_query_object, environment_geometry_ids
 
         query = default_query_object(scene)
@@ -186,23 +207,9 @@ class EnvironmentPrimitives:
             shape = inspector.GetShape(g)
             pose = query.GetPoseInWorld(g)
             R, t = pose.rotation().matrix(), pose.translation()
-            p = np.zeros(3)
-            if isinstance(shape, Box):
-                k, p = ENV_BOX, 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
-            elif isinstance(shape, Sphere):
-                k, p[0] = ENV_SPHERE, shape.radius()
-            elif isinstance(shape, Cylinder):
-                k, p[:2] = ENV_CYLINDER, (shape.radius(), shape.length() / 2)
-            elif isinstance(shape, Capsule):
-                k, p[:2] = ENV_CAPSULE, (shape.radius(), shape.length() / 2)
-            elif isinstance(shape, HalfSpace):
-                k = ENV_HALFSPACE
-            elif isinstance(shape, (Mesh, Convex)):
-                k = ENV_POLYTOPE
-                verts, tris = hull_triangles(shape)
-                faces.append(hull_planes(verts @ R.T + t, tris))
-            else:
-                raise UnsupportedShape(type(shape).__name__)
+            k, p, planes = shape_primitive(shape, R, t)
+            if planes is not None:
+                faces.append(planes)
             kind.append(k)
             rot.append(R)
             trans.append(t)

@@ -31,18 +31,16 @@ def read_checkpoint(path: Path, scene, config) -> dict:
     if state["config"]["method"] != config.method:
         raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
                               f"not {config.method!r}")
-    old_weight = _used_weight(state, "anchor_weight", "anchor_loss")
-    same_objective = old_weight == config.anchor_weight and (old_weight == 0 or all(
-        state["config"].get(k) == getattr(config, k) for k in ("anchor_slack", "anchor_batch")))
-    old_direction = _used_weight(state, "direction_weight", "direction_loss")
-    same_objective = same_objective and old_direction == config.direction_weight and (
-        old_direction == 0 or state["config"].get("direction_batch") == config.direction_batch)
-    old_bellman = _used_weight(state, "bellman_weight", "bellman_loss")
-    same_objective = same_objective and old_bellman == config.bellman_weight and (
-        old_bellman == 0 or state["config"].get("bellman_batch") == config.bellman_batch)
+    # each roadmap term: (its weight, its logged loss, the settings that must match when it is on)
+    terms = (("anchor_weight", "anchor_loss", ("anchor_slack", "anchor_batch")),
+             ("direction_weight", "direction_loss", ("direction_batch",)),
+             ("bellman_weight", "bellman_loss", ("bellman_batch",)))
+    old = [_used_weight(state, weight, loss) for weight, loss, _ in terms]
+    same_objective = all(w == getattr(config, weight) and (w == 0 or all(
+        state["config"].get(k) == getattr(config, k) for k in keys)) for w, (weight, _, keys) in zip(old, terms))
     if not same_objective:
         raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
-                              f"{old_weight}, direction_weight {old_direction}, bellman_weight {old_bellman}, not "
+                              f"{old[0]}, direction_weight {old[1]}, bellman_weight {old[2]}, not "
                               f"{config.anchor_weight}, {config.direction_weight}, {config.bellman_weight}); resume "
                               "with the same settings or use another --run-dir")
     return state
