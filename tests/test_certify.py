@@ -215,6 +215,48 @@ def test_kinematics_and_motion_bounds(scene_by_name, name):
     assert worst_env > 0.2  # not vacuous
 
 
+@pytest.mark.parametrize("name", ["arm6_crafted", "ur5_dual_cabinet", "panda_cabinet", "se3_apartment_bird"])
+def test_a_certificates_lever_arms_bound_the_motion_to_any_configuration(scene_by_name, name):
+    """At a certified configuration, each sphere centre moves at most sum_j |dq_j| arm[s, j] to any
+    other configuration (near and far), and a tested pair's spheres approach each other by at most
+    sum_j |dq_j| pair_arm[j] (torch kinematics, independent of the kernel's)."""
+    import torch
+
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    kin = scene.torch_kinematics(dtype=torch.float64)
+
+    def centres(x):
+        poses = kin(torch.as_tensor(np.atleast_2d(x))).numpy()[0]
+        return np.einsum("sij,sj->si", poses[cert.sph_body, :3, :3], cert.sph_center) + poses[cert.sph_body, :3, 3]
+
+    rng = np.random.default_rng(8)
+    worst, tested = 0.0, 0
+    for a in scene.sample_uniform(150, rng):
+        cover = cert.anchor(a)
+        if cover is None:
+            continue
+        tested += 1
+        wa = centres(a)
+        for size in (0.02, 0.2, 1.5):
+            dq = rng.normal(size=scene.dof)
+            dq *= size / np.linalg.norm(dq)
+            wb = centres(a + dq)
+            bound = cover["arm"] @ np.abs(dq)
+            moved = np.linalg.norm(wb - wa, axis=1)
+            assert np.all(moved <= bound + 1e-9)
+            worst = max(worst, float((moved / np.maximum(bound, 1e-12)).max()))
+            for j, (x, y) in enumerate(zip(cert.pair_a, cert.pair_b)):
+                sx, sy = np.nonzero(cert.sph_body == x)[0], np.nonzero(cert.sph_body == y)[0]
+                da = np.linalg.norm(wa[sx][:, None] - wa[sy][None], axis=2)
+                db = np.linalg.norm(wb[sx][:, None] - wb[sy][None], axis=2)
+                assert (da - db).max() <= cover["pair_arm"][j] @ np.abs(dq) + 1e-9
+            # the body aggregates bound their spheres'
+            assert np.all(cover["body_arm"][cert.sph_body] >= cover["arm"] - 1e-15)
+            assert np.all(cover["body_margin"][cert.sph_body] <= cover["margin"])
+    assert tested >= 8 and worst > 0.5  # not vacuous: some sphere moves more than half its bound
+
+
 @pytest.mark.integration  # planner runs: the full suite's
 def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     scene = scene_by_name("arm4_crafted")

@@ -86,14 +86,33 @@ def _act(x, kind):
     return y, d
 
 
-@_njit
-def _lin(x, wt, b):
-    return np.ascontiguousarray(x) @ wt + b
+SMALL_ROWS = 16
+"""Products of up to this many rows are plain loops: for the two rows of one query a BLAS call costs
+about three times the arithmetic (``benchmarks/probes/descent_backends.py``)."""
 
 
 @_njit
 def _mm(x, w):
-    return np.ascontiguousarray(x) @ w
+    if x.shape[0] > SMALL_ROWS:
+        return np.ascontiguousarray(x) @ w
+    n, k = x.shape
+    m = w.shape[1]
+    out = np.zeros((n, m), w.dtype)
+    for r in range(n):
+        for i in range(k):
+            a = x[r, i]
+            for o in range(m):  # contiguous: vectorized
+                out[r, o] += a * w[i, o]
+    return out
+
+
+@_njit
+def _lin(x, wt, b):
+    out = _mm(x, wt)
+    for r in range(out.shape[0]):
+        for o in range(out.shape[1]):
+            out[r, o] += b[o]
+    return out
 
 
 @_njit

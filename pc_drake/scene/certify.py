@@ -9,6 +9,11 @@ configuration is free by Drake's own verdict: ``Scene.is_free`` asks Drake only 
 configurations left uncertified, and its answers are the same (``tests/test_certify.py`` checks
 that on thousands of configurations and paths per scene, grazing ones included).
 
+Along a path one certificate also proves the samples after it (conservative advancement): at a
+certified configuration each sphere's clearance beyond the padding and its centre's distance from
+every joint axis that moves it bound how far the joints may move with that sphere still clear
+(``_anchor``, ``_covered``), so most samples cost a weighted distance in joint space, not a check.
+
 The test is one numba kernel over the configurations (the robot's kinematics in NumPy, a
 bounding sphere per body first, the body's spheres only where that one is close); where numba
 is missing the same function runs as Python.
@@ -40,9 +45,10 @@ except ImportError:  # pragma: no cover
 
 _EPS = 1e-9
 """Certificates need this much more than the padding (floating point and Drake's own tolerance)."""
-CAP_SAMPLES = 16
-"""A certificate reaches at most this many path samples (``Scene.path_resolution``) along the path:
-pairs whose bounding spheres clear that far are not measured closer."""
+CAP_SAMPLES = 8
+"""Pairs whose bodies' bounding spheres clear each other (or an environment shape) by more than the
+most they can close over this many path samples (``Scene.path_resolution``, by the lever-arm bounds
+of ``margin.body_lever_arms``) are not measured closer: that bound is their margin."""
 
 
 @_njit
@@ -82,6 +88,14 @@ def _shape_distance(p, k, kind, rot, trans, params):
 def _fk(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out):
     """World poses of every body for one configuration into ``out (N, 4, 4)`` (as
     ``kinematics.forward_kinematics``, whose arrays these are)."""
+    n = kinds.shape[0]
+    _fk_frames(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out, np.empty((n, 3)), np.empty((n, 3)))
+
+
+@_njit
+def _fk_frames(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out, axis_point, axis_dir):
+    """``_fk``, and per body the world position and direction of its inboard joint's axis (the joint
+    frame's origin and its axis in world; fixed joints: the frame's origin and garbage)."""
     M = np.empty((4, 4))
     T = np.empty((4, 4))
     for i in range(kinds.shape[0]):
@@ -90,6 +104,9 @@ def _fk(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out):
             for c in range(4):
                 T[r, c] = P[r, 0] * X_PF[i, 0, c] + P[r, 1] * X_PF[i, 1, c] + P[r, 2] * X_PF[i, 2, c] + P[r, 3] * X_PF[i, 3, c]
         T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
+        for r in range(3):
+            axis_point[i, r] = T[r, 3]
+            axis_dir[i, r] = T[r, 0] * axes[i, 0] + T[r, 1] * axes[i, 1] + T[r, 2] * axes[i, 2]
         for r in range(4):
             for c in range(4):
                 M[r, c] = 1.0 if r == c else 0.0
@@ -114,25 +131,37 @@ def _fk(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out):
 
 
 @_njit
-def _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
-           env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
-           pair_a, pair_b, pair_pad, pair_speed, cap, world, bworld, p):
-    """How far the joints may move from this configuration with every tested pair still clear of
-    its padding: the smallest clearance beyond the padding over the pairs, each divided by how fast
-    that pair can close (metres per unit of joint motion), at most ``cap``; a lower bound. A pair
-    whose bound (its bodies' bounding spheres) already reaches the smallest so far is not measured
-    closer. A pair that fails returns its clearance beyond the padding (<= 0) at once."""
+def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius, body_center,
+            body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad,
+            env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, world, bworld, p,
+            margin, arm, pair_margin, pair_arm, body_margin, body_arm):
+    """A certificate at one configuration (``poses``, its joints' axes ``axis_point``/``axis_dir``),
+    or False as soon as a pair is not clear of its padding. Fills, per sphere, ``margin``: its
+    clearance beyond the padding from every tested environment shape (a lower bound), and ``arm``
+    ``(spheres, dof)``: the distance of its centre from each joint axis that moves it (1 for a
+    prismatic joint); per tested body pair, ``pair_margin`` and ``pair_arm``: the same for the pair's
+    spheres, over the joints that move one body of the pair and not the other.
+
+    Moving the joints from here to any ``q`` one at a time, in the tree's order, moves a sphere's
+    centre by at most sum_j |dq_j| arm[s, j]: joint j turns the centre about its axis while the
+    joints beyond j still stand as here, so at this configuration's distance from that axis. A
+    sphere whose margin exceeds that bound is still clear at ``q`` (``_covered``). A pair whose
+    bodies' bounding spheres clear it by more than ``env_reach`` (``pair_reach``) is not measured
+    closer: that bound is its margin."""
     nb = poses.shape[0]
+    dof = arm.shape[1]
     for s in range(sph_center.shape[0]):
         b = sph_body[s]
         for r in range(3):
             world[s, r] = (poses[b, r, 0] * sph_center[s, 0] + poses[b, r, 1] * sph_center[s, 1]
                            + poses[b, r, 2] * sph_center[s, 2] + poses[b, r, 3])
+        margin[s] = 1e300
     for b in range(nb):
+        if body_radius[b] < 0.0:
+            continue
         for r in range(3):
             bworld[b, r] = (poses[b, r, 0] * body_center[b, 0] + poses[b, r, 1] * body_center[b, 1]
                             + poses[b, r, 2] * body_center[b, 2] + poses[b, r, 3])
-    best = cap
     for b in range(nb):  # robot against the environment
         if body_radius[b] < 0.0:
             continue
@@ -145,7 +174,9 @@ def _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, bo
             else:
                 whole = _shape_distance(p, k, env_kind, env_rot, env_trans, env_params)
             whole -= body_radius[b] + env_pad[b, k]
-            if whole / env_speed[b] >= best:  # the whole body clears this shape farther than needed
+            if whole >= env_reach[b]:  # the whole body clears this shape by enough: a lower bound for each sphere
+                for s in range(body_first[b], body_first[b] + body_count[b]):
+                    margin[s] = min(margin[s], whole)
                 continue
             for s in range(body_first[b], body_first[b] + body_count[b]):
                 p[0], p[1], p[2] = world[s, 0], world[s, 1], world[s, 2]
@@ -155,60 +186,123 @@ def _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, bo
                     v = _shape_distance(p, k, env_kind, env_rot, env_trans, env_params)
                 v -= sph_radius[s] + env_pad[b, k]
                 if v <= _EPS:
-                    return v
-                if v / env_speed[b] < best:
-                    best = v / env_speed[b]
+                    return False
+                margin[s] = min(margin[s], v)
     for j in range(pair_a.shape[0]):  # robot against itself
         a, c = pair_a[j], pair_b[j]
         dx, dy, dz = bworld[a, 0] - bworld[c, 0], bworld[a, 1] - bworld[c, 1], bworld[a, 2] - bworld[c, 2]
         whole = np.sqrt(dx * dx + dy * dy + dz * dz) - body_radius[a] - body_radius[c] - pair_pad[j]
-        if whole / pair_speed[j] >= best:
-            continue
-        for s in range(body_first[a], body_first[a] + body_count[a]):
-            for t in range(body_first[c], body_first[c] + body_count[c]):
-                dx, dy, dz = world[s, 0] - world[t, 0], world[s, 1] - world[t, 1], world[s, 2] - world[t, 2]
-                v = np.sqrt(dx * dx + dy * dy + dz * dz) - sph_radius[s] - sph_radius[t] - pair_pad[j]
-                if v <= _EPS:
-                    return v
-                if v / pair_speed[j] < best:
-                    best = v / pair_speed[j]
-    return best
+        best = whole
+        if whole < pair_reach[j]:
+            best = 1e300
+            for s in range(body_first[a], body_first[a] + body_count[a]):
+                for t in range(body_first[c], body_first[c] + body_count[c]):
+                    dx, dy, dz = world[s, 0] - world[t, 0], world[s, 1] - world[t, 1], world[s, 2] - world[t, 2]
+                    v = np.sqrt(dx * dx + dy * dy + dz * dz) - sph_radius[s] - sph_radius[t] - pair_pad[j]
+                    if v <= _EPS:
+                        return False
+                    best = min(best, v)
+        pair_margin[j] = best
+    # clear: the lever arms (only now: most configurations that fail, fail above)
+    for s in range(sph_center.shape[0]):
+        for k in range(dof):
+            arm[s, k] = 0.0
+        i = sph_body[s]
+        while i >= 0:
+            if kinds[i] == 0:
+                dx, dy, dz = (world[s, 0] - axis_point[i, 0], world[s, 1] - axis_point[i, 1],
+                              world[s, 2] - axis_point[i, 2])
+                ax, ay, az = axis_dir[i, 0], axis_dir[i, 1], axis_dir[i, 2]
+                cx, cy, cz = dy * az - dz * ay, dz * ax - dx * az, dx * ay - dy * ax
+                arm[s, q_index[i]] = np.sqrt(cx * cx + cy * cy + cz * cz)
+            elif kinds[i] == 1:
+                arm[s, q_index[i]] = 1.0
+            i = parents[i]
+    for b in range(nb):
+        body_margin[b] = 1e300
+        for k in range(dof):
+            body_arm[b, k] = 0.0
+        for s in range(body_first[b], body_first[b] + body_count[b]):
+            body_margin[b] = min(body_margin[b], margin[s])
+            for k in range(dof):
+                body_arm[b, k] = max(body_arm[b, k], arm[s, k])
+    for j in range(pair_a.shape[0]):  # pair_only: 1 the joint moves body a alone, 2 body c alone, 0 both or neither
+        for k in range(dof):
+            o = pair_only[j, k]
+            pair_arm[j, k] = body_arm[pair_a[j], k] if o == 1 else (body_arm[pair_b[j], k] if o == 2 else 0.0)
+    return True
 
 
 @_njit
-def _certify(q, cap, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
-             sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
-             env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
-             pair_a, pair_b, pair_pad, pair_speed):
-    """Per configuration, in order: certified free? A certified configuration also certifies the
-    later ones within its reach (``_slack``) in joint space, so consecutive path samples mostly cost
-    a distance in joint space. ``stop``: return at the first configuration left unproved (the rest
-    stay False)."""
+def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_arm, body_first, body_count, dq):
+    """Whether the certificate at ``q_anchor`` (``_anchor``) also certifies ``q``: a body whose
+    spheres' smallest margin exceeds its largest lever arms' bound passes whole, the others sphere
+    by sphere."""
+    dof = q.shape[0]
+    for k in range(dof):
+        dq[k] = abs(q[k] - q_anchor[k])
+    for b in range(body_margin.shape[0]):
+        moved = 0.0
+        for k in range(dof):
+            moved += dq[k] * body_arm[b, k]
+        if moved < body_margin[b] - _EPS:
+            continue
+        for s in range(body_first[b], body_first[b] + body_count[b]):
+            moved = 0.0
+            for k in range(dof):
+                moved += dq[k] * arm[s, k]
+            if moved >= margin[s] - _EPS:
+                return False
+    for j in range(pair_margin.shape[0]):
+        moved = 0.0
+        for k in range(dof):
+            moved += dq[k] * pair_arm[j, k]
+        if moved >= pair_margin[j] - _EPS:
+            return False
+    return True
+
+
+@_njit
+def _certify(q, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
+                      sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
+                      env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_reach,
+                      pair_a, pair_b, pair_pad, pair_reach, pair_only):
+    """Per configuration, in order: certified free? A certified configuration (``_anchor``) also
+    certifies the later ones its margins cover (``_covered``), so consecutive path samples mostly
+    cost a weighted distance in joint space. ``stop``: return at the first configuration left
+    unproved (the rest stay False)."""
     n, dof = q.shape
     nb = kinds.shape[0]
+    ns = sph_center.shape[0]
+    npair = pair_a.shape[0]
     ok = np.zeros(n, dtype=np.bool_)
     poses = np.empty((nb, 4, 4))
-    world = np.empty((sph_center.shape[0], 3))
+    axis_point = np.empty((nb, 3))
+    axis_dir = np.empty((nb, 3))
+    world = np.empty((ns, 3))
     bworld = np.empty((nb, 3))
     p = np.empty(3)
-    anchor, reach = -1, 0.0
+    dq = np.empty(dof)
+    margin, arm = np.empty(ns), np.empty((ns, dof))
+    pair_margin, pair_arm = np.empty(npair), np.empty((npair, dof))
+    body_margin, body_arm = np.empty(nb), np.empty((nb, dof))
+    anchor = -1
     for i in range(n):
-        if anchor >= 0:
-            d2 = 0.0
-            for k in range(dof):
-                d2 += (q[i, k] - q[anchor, k]) ** 2
-            if d2 < reach * reach:
-                ok[i] = True
-                continue
-        _fk(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses)
-        s = _slack(poses, sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
-                   env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_speed,
-                   pair_a, pair_b, pair_pad, pair_speed, cap, world, bworld, p)
-        if s > 0.0:
+        if anchor >= 0 and _covered(q[i], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                                    body_first, body_count, dq):
             ok[i] = True
-            anchor, reach = i, s
-        elif stop:
-            return ok
+            continue
+        _fk_frames(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
+        if _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius, body_center,
+                   body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params, face_start, faces,
+                   env_pad, env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, world, bworld, p,
+                   margin, arm, pair_margin, pair_arm, body_margin, body_arm):
+            ok[i] = True
+            anchor = i
+        else:
+            anchor = -1  # the margins were overwritten part way
+            if stop:
+                return ok
     return ok
 
 
@@ -269,11 +363,19 @@ class Certifier:
         table = body_lever_arms(scene, extra_radii=reach)
         arms = np.stack([table[name] for name in kin.body_names])  # (bodies, dof)
         self.cap = CAP_SAMPLES * float(scene.path_resolution)
+        self.pair_only = np.zeros((len(pairs), scene.dof), dtype=np.int64)
+        downstream = _downstream_dofs(self.kinematics[0], self.kinematics[1], self.kinematics[2], scene.dof)
+        for j, (a, c) in enumerate(pairs):
+            self.pair_only[j, downstream[a] & ~downstream[c]] = 1
+            self.pair_only[j, downstream[c] & ~downstream[a]] = 2
         self.env_speed = np.maximum(np.linalg.norm(arms, axis=1), 1e-9)
         moves = arms > 0
         self.pair_speed = np.array([max(float(np.sqrt(np.sum((arms[c] * (moves[c] & ~moves[a])) ** 2)
                                                       + np.sum((arms[a] * (moves[a] & ~moves[c])) ** 2))), 1e-9)
                                     for a, c in pairs], dtype=float)
+
+        self.env_reach = self.cap * self.env_speed
+        self.pair_reach = self.cap * self.pair_speed
 
     @classmethod
     def for_scene(cls, scene: Scene) -> "Certifier | None":
@@ -286,26 +388,54 @@ class Certifier:
     def num_spheres(self) -> int:
         return len(self.sph_radius)
 
+    def _run(self, q: np.ndarray, stop: bool) -> np.ndarray:
+        e = self.env
+        return _certify(q, stop, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
+                        self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation, e.params,
+                        e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach, self.pair_a, self.pair_b,
+                        self.pair_pad, self.pair_reach, self.pair_only)
+
     def certified(self, q) -> np.ndarray:
         """``(B, dof)`` joint positions -> ``(B,)`` bool: proved free (False: not proved, ask Drake)."""
         q = np.atleast_2d(np.asarray(q, float))
         if len(q) == 0:
             return np.zeros(0, dtype=bool)
-        e = self.env
-        return _certify(q, self.cap, False, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
-                        self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation,
-                        e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_speed,
-                        self.pair_a, self.pair_b, self.pair_pad, self.pair_speed)
+        return self._run(q, False)
 
     def proves_free(self, q) -> bool:
         """Whether every configuration of ``(B, dof)`` is certified (stops at the first that is not)."""
-        q = np.atleast_2d(np.asarray(q, float))
+        return bool(self._run(np.atleast_2d(np.asarray(q, float)), True).all())
+
+    def anchor(self, q) -> dict | None:
+        """The certificate at one configuration ``(dof,)`` (None where it proves nothing): per sphere its
+        ``margin`` and lever arms ``arm (spheres, dof)``, per tested body pair ``pair_margin`` and
+        ``pair_arm`` (``_anchor``); for tests and for a look inside."""
+        q = np.asarray(q, float)
+        nb, ns, npair, dof = len(self.body_count), self.num_spheres, len(self.pair_a), len(q)
+        poses, axis_point, axis_dir = np.empty((nb, 4, 4)), np.empty((nb, 3)), np.empty((nb, 3))
+        _fk_frames(q, *self.kinematics, poses, axis_point, axis_dir)
+        out = {"margin": np.empty(ns), "arm": np.empty((ns, dof)), "pair_margin": np.empty(npair),
+               "pair_arm": np.empty((npair, dof)), "body_margin": np.empty(nb), "body_arm": np.empty((nb, dof))}
         e = self.env
-        return bool(_certify(q, self.cap, True, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius,
-                             self.body_center, self.body_radius, self.body_first, self.body_count, e.kind,
-                             e.rotation, e.translation, e.params, e.face_start, e.faces, self.env_pad,
-                             self.env_active, self.env_speed, self.pair_a, self.pair_b, self.pair_pad,
-                             self.pair_speed).all())
+        ok = _anchor(poses, axis_point, axis_dir, *self.kinematics[:3], self.sph_body, self.sph_center, self.sph_radius,
+                     self.body_center, self.body_radius, self.body_first, self.body_count, e.kind, e.rotation,
+                     e.translation, e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach,
+                     self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only, np.empty((ns, 3)),
+                     np.empty((nb, 3)), np.empty(3), out["margin"], out["arm"], out["pair_margin"], out["pair_arm"],
+                     out["body_margin"], out["body_arm"])
+        return out if ok else None
+
+
+def _downstream_dofs(kinds, parents, q_index, dof: int) -> np.ndarray:
+    """``(bodies, dof)`` bool: the joint coordinates that move each body (its joints to the root)."""
+    out = np.zeros((len(kinds), dof), dtype=bool)
+    for b in range(len(kinds)):
+        i = b
+        while i >= 0:
+            if kinds[i] in (0, 1):
+                out[b, q_index[i]] = True
+            i = parents[i]
+    return out
 
 
 def _has_proximity(scene: Scene, body) -> bool:
