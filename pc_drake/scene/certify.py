@@ -5,7 +5,9 @@
 spheres of every pair of robot bodies the checker does not filter keep apart by that pair's
 padding; both are tested only for the pairs the checker tests. The spheres contain the robot's
 collision shapes and the environment's distances are exact or lower bounds, so a certified
-configuration is free by Drake's own verdict: ``Scene.is_free`` asks Drake only about the
+configuration is free by Drake's own verdict. Where a sphere misses, the body's shapes themselves
+are bounded (``hull_distance``: convex cores, GJK directions, lower bounds), which proves most free
+configurations near obstacles that the spheres cannot. ``Scene.is_free`` asks Drake only about the
 configurations left uncertified, and its answers are the same (``tests/test_certify.py`` checks
 that on thousands of configurations and paths per scene, grazing ones included).
 
@@ -25,6 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pc_drake.scene.hull_distance import HULL_TOLERANCE, RobotCores, core_distance_bound, env_core_radius, environment_vertices
+from pc_drake.scene.jit import njit as _njit
 from pc_drake.scene.margin import body_lever_arms
 from pc_drake.scene.spheres import (ENV_BOX, ENV_CAPSULE, ENV_CYLINDER, ENV_POLYTOPE, ENV_SPHERE,
                                     EnvironmentPrimitives, SphereCover, UnsupportedShape)
@@ -33,15 +37,6 @@ if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
 __all__ = ["Certifier"]
-
-try:  # pragma: no cover - numba is a dependency; the fallback keeps the module importable
-    import numba
-
-    def _njit(fn):
-        return numba.njit(cache=True)(fn)
-except ImportError:  # pragma: no cover
-    def _njit(fn):
-        return fn
 
 _EPS = 1e-9
 """Certificates need this much more than the padding (floating point and Drake's own tolerance)."""
@@ -133,8 +128,10 @@ def _fk_frames(q, kinds, parents, q_index, X_PF, X_MC, axes, X_root, out, axis_p
 @_njit
 def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius, body_center,
             body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad,
-            env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, world, bworld, p,
-            margin, arm, pair_margin, pair_arm, body_margin, body_arm):
+            env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count,
+            core_first, core_count, core_radius, core_vertices, env_vert_start, env_vertices, world, bworld, p,
+            va, vb, vu, todo, todo_v, margin, arm, pair_margin, pair_arm, body_margin, body_arm, hull_margin, hull_arm,
+            pair_hull):
     """A certificate at one configuration (``poses``, its joints' axes ``axis_point``/``axis_dir``),
     or False as soon as a pair is not clear of its padding. Fills, per sphere, ``margin``: its
     clearance beyond the padding from every tested environment shape (a lower bound), and ``arm``
@@ -147,7 +144,12 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
     joints beyond j still stand as here, so at this configuration's distance from that axis. A
     sphere whose margin exceeds that bound is still clear at ``q`` (``_covered``). A pair whose
     bodies' bounding spheres clear it by more than ``env_reach`` (``pair_reach``) is not measured
-    closer: that bound is its margin."""
+    closer: that bound is its margin.
+
+    Where a sphere is not clear, the body's shapes themselves are tried (``hull_distance``: their
+    convex cores against the shape): a pair they clear gets that margin (``hull_margin`` per body
+    against the environment; ``pair_hull`` marks a body pair) with ``hull_arm``, the lever arms of
+    the shapes' points (each within a sphere: centre's arm plus radius)."""
     nb = poses.shape[0]
     dof = arm.shape[1]
     for s in range(sph_center.shape[0]):
@@ -157,11 +159,13 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
                            + poses[b, r, 2] * sph_center[s, 2] + poses[b, r, 3])
         margin[s] = 1e300
     for b in range(nb):
+        hull_margin[b] = 1e300
         if body_radius[b] < 0.0:
             continue
         for r in range(3):
             bworld[b, r] = (poses[b, r, 0] * body_center[b, 0] + poses[b, r, 1] * body_center[b, 1]
                             + poses[b, r, 2] * body_center[b, 2] + poses[b, r, 3])
+    n_todo = 0
     for b in range(nb):  # robot against the environment
         if body_radius[b] < 0.0:
             continue
@@ -178,6 +182,7 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
                 for s in range(body_first[b], body_first[b] + body_count[b]):
                     margin[s] = min(margin[s], whole)
                 continue
+            hull = False
             for s in range(body_first[b], body_first[b] + body_count[b]):
                 p[0], p[1], p[2] = world[s, 0], world[s, 1], world[s, 2]
                 if env_kind[k] == ENV_POLYTOPE:
@@ -186,13 +191,22 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
                     v = _shape_distance(p, k, env_kind, env_rot, env_trans, env_params)
                 v -= sph_radius[s] + env_pad[b, k]
                 if v <= _EPS:
-                    return False
+                    if v + sph_radius[s] <= 0.0:  # the centre (as a rule inside the shape) within the padding: no hope
+                        return False
+                    hull = True
+                    break
                 margin[s] = min(margin[s], v)
+            if hull:  # the shapes themselves, after every sphere pair (a hopeless one fails at once)
+                if core_body_count[b] == 0:
+                    return False
+                todo[n_todo, 0], todo[n_todo, 1], todo[n_todo, 2], todo_v[n_todo] = 0, b, k, v
+                n_todo += 1
     for j in range(pair_a.shape[0]):  # robot against itself
         a, c = pair_a[j], pair_b[j]
         dx, dy, dz = bworld[a, 0] - bworld[c, 0], bworld[a, 1] - bworld[c, 1], bworld[a, 2] - bworld[c, 2]
         whole = np.sqrt(dx * dx + dy * dy + dz * dz) - body_radius[a] - body_radius[c] - pair_pad[j]
         best = whole
+        pair_hull[j] = False
         if whole < pair_reach[j]:
             best = 1e300
             for s in range(body_first[a], body_first[a] + body_count[a]):
@@ -200,10 +214,48 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
                     dx, dy, dz = world[s, 0] - world[t, 0], world[s, 1] - world[t, 1], world[s, 2] - world[t, 2]
                     v = np.sqrt(dx * dx + dy * dy + dz * dz) - sph_radius[s] - sph_radius[t] - pair_pad[j]
                     if v <= _EPS:
-                        return False
+                        if v + sph_radius[s] + sph_radius[t] <= 0.0:  # the centres within the padding: no hope
+                            return False
+                        pair_hull[j] = True
+                        todo[n_todo, 0], todo[n_todo, 1], todo[n_todo, 2], todo_v[n_todo] = 1, j, 0, v
+                        n_todo += 1
+                        break
                     best = min(best, v)
+                if pair_hull[j]:
+                    break
+            if pair_hull[j] and (core_body_count[a] == 0 or core_body_count[c] == 0):
+                return False
+        pair_margin[j] = best
+    # the shapes themselves, the pairs whose spheres missed most first (a colliding configuration fails there)
+    for m in np.argsort(todo_v[:n_todo]):
+        if todo[m, 0] == 0:  # against the environment
+            b, k = todo[m, 1], todo[m, 2]
+            for g in range(core_body_first[b], core_body_first[b] + core_body_count[b]):
+                need = env_pad[b, k] + core_radius[g] + env_core_radius(k, env_kind, env_params) + HULL_TOLERANCE
+                v = core_distance_bound(core_vertices, core_first[g], core_count[g], poses[b], 0, 0, poses[b], k,
+                                        env_kind, env_rot, env_trans, env_params, env_vert_start, env_vertices,
+                                        need + _EPS, va, vb, vu) - need
+                if v <= _EPS:
+                    return False
+                hull_margin[b] = min(hull_margin[b], v)
+            continue
+        j = todo[m, 1]  # two robot bodies
+        a, c = pair_a[j], pair_b[j]
+        best = 1e300
+        for g in range(core_body_first[a], core_body_first[a] + core_body_count[a]):
+            for h in range(core_body_first[c], core_body_first[c] + core_body_count[c]):
+                need = pair_pad[j] + core_radius[g] + core_radius[h] + HULL_TOLERANCE
+                v = core_distance_bound(core_vertices, core_first[g], core_count[g], poses[a], core_first[h],
+                                        core_count[h], poses[c], -1, env_kind, env_rot, env_trans, env_params,
+                                        env_vert_start, env_vertices, need + _EPS, va, vb, vu) - need
+                if v <= _EPS:
+                    return False
+                best = min(best, v)
         pair_margin[j] = best
     # clear: the lever arms (only now: most configurations that fail, fail above)
+    for b in range(nb):
+        for k in range(dof):
+            hull_arm[b, k] = 0.0
     for s in range(sph_center.shape[0]):
         for k in range(dof):
             arm[s, k] = 0.0
@@ -215,8 +267,11 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
                 ax, ay, az = axis_dir[i, 0], axis_dir[i, 1], axis_dir[i, 2]
                 cx, cy, cz = dy * az - dz * ay, dz * ax - dx * az, dx * ay - dy * ax
                 arm[s, q_index[i]] = np.sqrt(cx * cx + cy * cy + cz * cz)
+                hull_arm[sph_body[s], q_index[i]] = max(hull_arm[sph_body[s], q_index[i]],
+                                                        arm[s, q_index[i]] + sph_radius[s])
             elif kinds[i] == 1:
                 arm[s, q_index[i]] = 1.0
+                hull_arm[sph_body[s], q_index[i]] = 1.0
             i = parents[i]
     for b in range(nb):
         body_margin[b] = 1e300
@@ -229,12 +284,14 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
     for j in range(pair_a.shape[0]):  # pair_only: 1 the joint moves body a alone, 2 body c alone, 0 both or neither
         for k in range(dof):
             o = pair_only[j, k]
-            pair_arm[j, k] = body_arm[pair_a[j], k] if o == 1 else (body_arm[pair_b[j], k] if o == 2 else 0.0)
+            arms = hull_arm if pair_hull[j] else body_arm
+            pair_arm[j, k] = arms[pair_a[j], k] if o == 1 else (arms[pair_b[j], k] if o == 2 else 0.0)
     return True
 
 
 @_njit
-def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_arm, body_first, body_count, dq):
+def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_arm, body_first, body_count, hull_margin,
+             hull_arm, dq):
     """Whether the certificate at ``q_anchor`` (``_anchor``) also certifies ``q``: a body whose
     spheres' smallest margin exceeds its largest lever arms' bound passes whole, the others sphere
     by sphere."""
@@ -253,6 +310,13 @@ def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_
                 moved += dq[k] * arm[s, k]
             if moved >= margin[s] - _EPS:
                 return False
+    for b in range(hull_margin.shape[0]):
+        if hull_margin[b] < 1e299:
+            moved = 0.0
+            for k in range(dof):
+                moved += dq[k] * hull_arm[b, k]
+            if moved >= hull_margin[b] - _EPS:
+                return False
     for j in range(pair_margin.shape[0]):
         moved = 0.0
         for k in range(dof):
@@ -264,9 +328,10 @@ def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_
 
 @_njit
 def _certify(q, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
-                      sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
-                      env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_reach,
-                      pair_a, pair_b, pair_pad, pair_reach, pair_only):
+             sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
+             env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_reach,
+             pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count, core_first, core_count,
+             core_radius, core_vertices, env_vert_start, env_vertices):
     """Per configuration, in order: certified free? A certified configuration (``_anchor``) also
     certifies the later ones its margins cover (``_covered``), so consecutive path samples mostly
     cost a weighted distance in joint space. ``stop``: return at the first configuration left
@@ -286,17 +351,24 @@ def _certify(q, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
     margin, arm = np.empty(ns), np.empty((ns, dof))
     pair_margin, pair_arm = np.empty(npair), np.empty((npair, dof))
     body_margin, body_arm = np.empty(nb), np.empty((nb, dof))
+    hull_margin, hull_arm = np.empty(nb), np.empty((nb, dof))
+    pair_hull = np.zeros(npair, dtype=np.bool_)
+    va, vb, vu = np.empty(3), np.empty(3), np.empty(3)
+    todo = np.empty((nb * env_kind.shape[0] + npair, 3), dtype=np.int64)
+    todo_v = np.empty(nb * env_kind.shape[0] + npair)
     anchor = -1
     for i in range(n):
         if anchor >= 0 and _covered(q[i], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
-                                    body_first, body_count, dq):
+                                    body_first, body_count, hull_margin, hull_arm, dq):
             ok[i] = True
             continue
         _fk_frames(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
         if _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius, body_center,
                    body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params, face_start, faces,
-                   env_pad, env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, world, bworld, p,
-                   margin, arm, pair_margin, pair_arm, body_margin, body_arm):
+                   env_pad, env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first,
+                   core_body_count, core_first, core_count, core_radius, core_vertices, env_vert_start, env_vertices,
+                   world, bworld, p, va, vb, vu, todo, todo_v, margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                   hull_margin, hull_arm, pair_hull):
             ok[i] = True
             anchor = i
         else:
@@ -336,6 +408,8 @@ class Certifier:
         self.body_center, self.body_radius = cover.bounds()
         env = EnvironmentPrimitives.from_scene(scene)
         self.env = env
+        self.cores = RobotCores.from_scene(scene, kin.body_names)
+        self.env_vert_start, self.env_vertices = environment_vertices(scene, env)
         plant, checker = scene.plant, scene.checker
         filtered = np.asarray(checker.GetFilteredCollisionMatrix())
         padding = np.asarray(checker.GetPaddingMatrix())
@@ -393,7 +467,12 @@ class Certifier:
         return _certify(q, stop, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
                         self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation, e.params,
                         e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach, self.pair_a, self.pair_b,
-                        self.pair_pad, self.pair_reach, self.pair_only)
+                        self.pair_pad, self.pair_reach, self.pair_only, *self._hulls())
+
+    def _hulls(self) -> tuple:
+        c = self.cores
+        return (c.body_first, c.body_count, c.first, c.count, c.radius, c.vertices, self.env_vert_start,
+                self.env_vertices)
 
     def certified(self, q) -> np.ndarray:
         """``(B, dof)`` joint positions -> ``(B,)`` bool: proved free (False: not proved, ask Drake)."""
@@ -415,14 +494,18 @@ class Certifier:
         poses, axis_point, axis_dir = np.empty((nb, 4, 4)), np.empty((nb, 3)), np.empty((nb, 3))
         _fk_frames(q, *self.kinematics, poses, axis_point, axis_dir)
         out = {"margin": np.empty(ns), "arm": np.empty((ns, dof)), "pair_margin": np.empty(npair),
-               "pair_arm": np.empty((npair, dof)), "body_margin": np.empty(nb), "body_arm": np.empty((nb, dof))}
+               "pair_arm": np.empty((npair, dof)), "body_margin": np.empty(nb), "body_arm": np.empty((nb, dof)),
+               "hull_margin": np.empty(nb), "hull_arm": np.empty((nb, dof)), "pair_hull": np.zeros(npair, dtype=bool)}
         e = self.env
         ok = _anchor(poses, axis_point, axis_dir, *self.kinematics[:3], self.sph_body, self.sph_center, self.sph_radius,
                      self.body_center, self.body_radius, self.body_first, self.body_count, e.kind, e.rotation,
                      e.translation, e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach,
-                     self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only, np.empty((ns, 3)),
-                     np.empty((nb, 3)), np.empty(3), out["margin"], out["arm"], out["pair_margin"], out["pair_arm"],
-                     out["body_margin"], out["body_arm"])
+                     self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only, *self._hulls(),
+                     np.empty((ns, 3)), np.empty((nb, 3)), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+                     np.empty((nb * len(e.kind) + npair, 3), dtype=np.int64), np.empty(nb * len(e.kind) + npair),
+                     out["margin"], out["arm"], out["pair_margin"],
+                     out["pair_arm"], out["body_margin"], out["body_arm"], out["hull_margin"], out["hull_arm"],
+                     out["pair_hull"])
         return out if ok else None
 
 
