@@ -294,6 +294,23 @@ def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name
     assert 0 < steps[True] < steps[False]
 
 
+def test_a_proved_join_is_not_checked_again_and_the_verdict_stands(scene_by_name):
+    """The descent's certified joins: each is free by Drake at every sample, and the final check that
+    skips them gives the verdict of the check that does not."""
+    scene = scene_by_name("ur5_single_cabinet")
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))
+    pairs = make_test_pairs(scene, 40, seed=779)
+    xs, xg = scene.to_normalized(pairs.q_start), scene.to_normalized(pairs.q_goal)
+    paths, _, _, proven = planner._descend(xs[pairs.challenging], xg[pairs.challenging])
+    paths_q = [scene.from_normalized(p) for p in paths]
+    assert sum(k >= 0 for k in proven) >= 5
+    for p, k in zip(paths_q, proven):
+        if k >= 0:
+            assert scene.check_path(p[k:k + 2], exact=True).free
+    np.testing.assert_array_equal(scene.paths_free(paths_q, proven_segments=proven), scene.paths_free(paths_q))
+    np.testing.assert_array_equal(scene.paths_free(paths_q), [scene.check_path(p, exact=True).free for p in paths_q])
+
+
 @pytest.mark.integration  # planner runs: the full suite's
 @pytest.mark.parametrize("stride", [1, 3, 16])
 def test_paths_free_with_certificates_is_the_full_exact_check(scene_by_name, stride):

@@ -103,17 +103,19 @@ class TimeFieldPlanner:
         """T(s, g) for normalized ``(B, dof)`` arrays."""
         return self.backends.pick(len(xs)).travel_time(xs, xg)
 
-    def _paths_free(self, paths_q: list[np.ndarray]) -> np.ndarray:
-        """The exact verdict on each path (radians), coarse to fine: a colliding one stops early."""
-        return np.asarray(self.scene.paths_free(paths_q), dtype=bool)
+    def _paths_free(self, paths_q: list[np.ndarray], proven_segments: list[int] | None = None) -> np.ndarray:
+        """The exact verdict on each path (radians), coarse to fine: a colliding one stops early;
+        ``proven_segments``: per path a segment already proved free, or -1 (``Scene.paths_free``)."""
+        return np.asarray(self.scene.paths_free(paths_q, proven_segments=proven_segments), dtype=bool)
 
     def _descend(self, xs: np.ndarray, xg: np.ndarray):
         """Batched descent on the backend for this many rows: (paths with the exact end points,
-        iterations, converged)."""
+        iterations, converged, the index of each path's segment already proved free or -1)."""
         c = self.config
         backend = self.backends.pick(len(xs))
+        joined = np.zeros(len(xs), dtype=bool)
         if c.straight_first and c.straight_joins and self.scene.certifier is not None:
-            res = self._descend_joining(backend, xs, xg)
+            res, joined = self._descend_joining(backend, xs, xg)
         else:
             res = backend.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
         paths = []
@@ -121,12 +123,15 @@ class TimeFieldPlanner:
             p = res.path(b)
             p[0], p[-1] = xs[b], xg[b]  # the query's own end points, bit for bit
             paths.append(p)
-        return paths, res.iterations, res.converged
+        # a certified join is the segment between the two branches' tips (waypoints k and k + 1)
+        proven = [int(k) if j else -1 for j, k in zip(joined, res.iterations)]
+        return paths, res.iterations, res.converged, proven
 
-    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray) -> DescentResult:
+    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray) -> tuple[DescentResult, np.ndarray]:
         """The descent in stretches of ``join_every`` steps; after each, a branch pair whose straight
         join the certificates prove free stops there (its path ends start branch, join, goal branch).
-        The stopping rules are the descent's own (``tol``; ``patience`` counted across stretches)."""
+        The stopping rules are the descent's own (``tol``; ``patience`` counted across stretches).
+        Returns the descent and which rows stopped at a proved join."""
         c = self.config
         n = len(xs)
         s, g = np.array(xs, dtype=float), np.array(xg, dtype=float)
@@ -137,6 +142,7 @@ class TimeFieldPlanner:
         iterations = np.zeros(n, dtype=int)
         best_gap, best_it = gap.copy(), np.zeros(n, dtype=int)
         it = 0
+        joined = np.zeros(n, dtype=bool)
         certifier = self.scene.certifier
         while active.any() and it < c.max_iters:
             idx = np.nonzero(active)[0]
@@ -176,9 +182,9 @@ class TimeFieldPlanner:
                     keep = probe.reshape(len(JOIN_PROBES), -1).all(0)
                 for i, a, b in zip(rows[keep], qa[keep], qb[keep]):
                     if certifier.proves_free(self.scene.densify(np.stack([a, b]))[0]):
-                        converged[i], active[i] = True, False
+                        converged[i], active[i], joined[i] = True, False, True
         return DescentResult(start_branch=np.concatenate(starts), goal_branch=np.concatenate(goals), iterations=iterations,
-                             converged=converged)
+                             converged=converged), joined
 
     # --------------------------------------------------------------- API
     def plan(self, q_start, q_goal) -> PlanResult:
@@ -224,13 +230,14 @@ class TimeFieldPlanner:
             todo = np.nonzero(~straight_free)[0]
         if len(todo):
             t_descent = time.perf_counter()
-            paths, iters, conv = self._descend(xs[todo], xg[todo])
+            paths, iters, conv, proven = self._descend(xs[todo], xg[todo])
             descent_s = time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
             t_check = time.perf_counter()
-            # the verdict alone, coarse to fine (a colliding path stops early); where the collisions
-            # lie is found only for the paths that the paper's rounds replan (``AdaptiveReplanner``)
-            ok = self._paths_free(paths_q)
+            # the verdict alone, coarse to fine (a colliding path stops early; a certified join is not
+            # checked twice); where the collisions lie is found only for the paths that the paper's
+            # rounds replan (``AdaptiveReplanner``)
+            ok = self._paths_free(paths_q, proven)
             check_s += time.perf_counter() - t_check
             for m, k in enumerate(todo):
                 i = valid[k]

@@ -29,7 +29,7 @@ __all__ = ["AdaptiveReplanner", "DISCONNECTED"]
 DISCONNECTED = "disconnected"
 """``replan``'s tier when ``PlannerConfig.fast_fail`` gave the query up (no detour)."""
 
-Descend = Callable[[np.ndarray, np.ndarray], tuple[list, np.ndarray, np.ndarray]]
+Descend = Callable[[np.ndarray, np.ndarray], tuple[list, np.ndarray, np.ndarray, list]]
 TravelTime = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
@@ -41,7 +41,7 @@ class AdaptiveReplanner:
         config: the planner's ``PlannerConfig``.
         oracle: the collision oracle for candidates and detours.
         router: the roadmap tier (None: no roadmap; the global round takes its place).
-        descend: batched descent ``(xs, xg) -> (paths, iterations, converged)``.
+        descend: batched descent ``(xs, xg) -> (paths, iterations, converged, proved segment per path)``.
         travel_time: the field's T for ``(B, dof)`` rows.
     """
 
@@ -149,7 +149,7 @@ class AdaptiveReplanner:
             return None
         starts = np.concatenate([np.repeat(xs[None], m, 0), cand])
         goals = np.concatenate([cand, np.repeat(xg[None], m, 0)])
-        legs, _, conv = self.descend(starts, goals)
+        legs, _, conv, _ = self.descend(starts, goals)
         usable = (conv[:m] & conv[m:]) | self.config.accept_stalled
         if cost is None:
             cost = self._detour_cost(xs, xg, cand)

@@ -63,16 +63,22 @@ class PathChecks:
         first = int(np.argmin(free))
         return PathCheck(free=False, first_collision=first, segment=int(segs[first]), num_checked=len(samples))
 
-    def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16) -> np.ndarray:
+    def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16,
+                   proven_segments: list[int] | None = None) -> np.ndarray:
         """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.
 
         Every ``first_stride``-th densified sample of every path is checked first, then the samples
         in between (the stride halving each pass), each pass skipping the paths already found in
         collision. The verdict is the full check's (a path is free exactly when all its samples at
         ``resolution`` are); a colliding path usually costs a fraction of its samples.
+        ``proven_segments``: per path, the index of a segment whose samples at this resolution the
+        caller has already proved free (the planner's certified straight joins), or -1; its samples
+        (those ``densify`` gives it, bit for bit) are not checked again.
         """
-        samples = [self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)[0]
-                   for p in paths]
+        samples = []
+        for i, p in enumerate(paths):
+            x, seg = self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)
+            samples.append(x[seg != proven_segments[i]] if proven_segments is not None and proven_segments[i] >= 0 else x)
         certifier = getattr(self, "certifier", None)
         if certifier is not None and first_stride > 1 and samples:
             # every first_stride-th sample first (certificates, then collision proofs and Drake a few
