@@ -313,3 +313,19 @@ def test_join_probes_spare_walks_and_keep_the_paths(arm4, monkeypatch):
     assert with_probes < len(walks)
     for p, w in zip(probed, walked):
         assert p.success == w.success and p.stage == w.stage and np.array_equal(p.path, w.path)
+
+
+def test_the_joining_descent_of_a_batch_is_that_of_each_query_alone(arm4):
+    """The joining descent of a batch (its patience counted per row) is each query's alone: the same
+    steps, paths and joins for a batch of 12 and one at a time (in float64: a batch's products and
+    one query's differ in float32's rounding)."""
+    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False, compiled_precision="float64"))
+    pairs = make_test_pairs(arm4, 60, seed=31)
+    idx = np.nonzero(pairs.challenging)[0][:12]
+    xs, xg = arm4.to_normalized(pairs.q_start[idx]), arm4.to_normalized(pairs.q_goal[idx])
+    paths, iters, conv, proven = planner._descend(xs, xg)
+    assert len(idx) == 12 and any(k >= 0 for k in proven) and not all(conv)
+    for m in range(len(idx)):
+        p1, i1, c1, k1 = planner._descend(xs[m:m + 1], xg[m:m + 1])
+        assert (i1[0], c1[0], k1[0]) == (iters[m], conv[m], proven[m])
+        np.testing.assert_allclose(p1[0], paths[m], rtol=0, atol=1e-9)
