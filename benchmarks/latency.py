@@ -187,8 +187,8 @@ def main() -> int:
                                  f"<= 1 ms: {met} |")
     lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
               "descent; `exact checks`: the straight segment (coarse to fine) and the descent's path, every "
-              "sample at `path_resolution` (certified by the sphere cover, or else asked of Drake; with `proofs`, proved "
-              "colliding by a point of the robot's shapes first); "
+              "sample at `path_resolution` (certified by the sphere cover or the shapes' bounds, or else asked of "
+              "Drake; with `proofs`, proved colliding by a point of the robot's shapes first); "
               "`replanning`: adaptive rounds and the "
               "roadmap route with their checks; `rest`: validation, normalization, Python."]
     write_report(args.out, lines, rows)

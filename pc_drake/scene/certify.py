@@ -383,7 +383,9 @@ class Certifier:
     shape without a conservative cover (a half space on the robot) or a joint the kinematics does
     not know: that scene's checks all go to Drake."""
 
-    def __init__(self, scene: Scene):
+    def __init__(self, scene: Scene, *, shapes: bool = True):
+        """``shapes``: where a sphere misses, bound the shapes themselves (``hull_distance``); False:
+        the spheres alone decide (for comparisons)."""
         from pydrake.multibody.tree import BodyIndex
 
         from pc_drake.scene.kinematics import TorchKinematics
@@ -408,7 +410,7 @@ class Certifier:
         self.body_center, self.body_radius = cover.bounds()
         env = EnvironmentPrimitives.from_scene(scene)
         self.env = env
-        self.cores = RobotCores.from_scene(scene, kin.body_names)
+        self.cores = RobotCores.from_scene(scene, kin.body_names) if shapes else RobotCores.none(len(kin.body_names))
         self.env_vert_start, self.env_vertices = environment_vertices(scene, env)
         plant, checker = scene.plant, scene.checker
         filtered = np.asarray(checker.GetFilteredCollisionMatrix())

@@ -108,6 +108,14 @@ class RobotCores:
                    geometries=[ids[i] for i in order])
 
 
+    @classmethod
+    def none(cls, bodies: int) -> "RobotCores":
+        """No cores for any of ``bodies`` bodies (certificates by the spheres alone)."""
+        return cls(body=np.zeros(0, np.int64), first=np.zeros(0, np.int64), count=np.zeros(0, np.int64), radius=np.zeros(0),
+                   vertices=np.zeros((0, 3)), body_first=np.zeros(bodies, np.int64), body_count=np.zeros(bodies, np.int64),
+                   geometries=[])
+
+
 def _prism(radius: float, length: float, sides: int = PRISM_SIDES) -> np.ndarray:
     """Corners of the regular prism around a cylinder along z (its faces touch the cylinder)."""
     angle = 2 * np.pi * np.arange(sides) / sides
