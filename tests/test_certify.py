@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pc_drake.errors import ConfigurationError
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene
 from pc_drake.scene.cells import generate_cell
@@ -308,6 +309,8 @@ def test_a_proved_join_is_not_checked_again_and_the_verdict_stands(scene_by_name
         if k >= 0:
             assert scene.check_path(p[k:k + 2], exact=True).free
     np.testing.assert_array_equal(scene.paths_free(paths_q, proven_segments=proven), scene.paths_free(paths_q))
+    with pytest.raises(ConfigurationError, match="proven_segments"):
+        scene.paths_free(paths_q, proven_segments=proven[:-1])
     np.testing.assert_array_equal(scene.paths_free(paths_q), [scene.check_path(p, exact=True).free for p in paths_q])
 
 
@@ -327,3 +330,38 @@ def test_paths_free_with_certificates_is_the_full_exact_check(scene_by_name, str
     finally:
         scene.enable_certificates(was)
     assert expect.any() and (~expect).any()
+
+
+@pytest.mark.parametrize("name", ["ur5_dual_cabinet", "panda_cabinet", "se3_apartment_bird"])
+def test_configurations_at_the_edge_of_a_certificates_reach_are_free_by_drake(scene_by_name, name):
+    """From certified configurations (those whose shapes' bounds were needed among them), bisect along
+    random directions (all joints, or one or two) to the farthest configuration the certificate still
+    covers (``_covered``); Drake finds each free."""
+    from pc_drake.scene.certify import _covered
+
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    rng = np.random.default_rng(12)
+    edges, with_shapes = [], 0
+    for a in grazing_configurations(scene, rng, 40, steps=6):
+        cover = cert.anchor(a)
+        if cover is None:
+            continue
+        with_shapes += bool((cover["hull_margin"] < 1e299).any() or cover["pair_hull"].any())
+        args = (cover["margin"], cover["arm"], cover["pair_margin"], cover["pair_arm"], cover["body_margin"],
+                cover["body_arm"], cert.body_first, cert.body_count, cover["hull_margin"], cover["hull_arm"],
+                np.empty(scene.dof))
+        for joints in (scene.dof, 1, 2):
+            d = np.zeros(scene.dof)
+            pick = rng.choice(scene.dof, joints, replace=False)
+            d[pick] = rng.normal(size=joints)
+            d /= np.linalg.norm(d)
+            lo, hi = 0.0, 2.0
+            if _covered(a + hi * d, a, *args):
+                continue
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if _covered(a + mid * d, a, *args) else (lo, mid)
+            edges.append(a + lo * d)
+    assert len(edges) >= 30 and with_shapes >= 3
+    assert scene.is_free(np.array(edges), exact=True).all()

@@ -178,7 +178,7 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
             else:
                 whole = _shape_distance(p, k, env_kind, env_rot, env_trans, env_params)
             whole -= body_radius[b] + env_pad[b, k]
-            if whole >= env_reach[b]:  # the whole body clears this shape by enough: a lower bound for each sphere
+            if whole >= max(env_reach[b], _EPS):  # the whole body clears this shape by enough: each sphere's bound
                 for s in range(body_first[b], body_first[b] + body_count[b]):
                     margin[s] = min(margin[s], whole)
                 continue
@@ -207,7 +207,7 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
         whole = np.sqrt(dx * dx + dy * dy + dz * dz) - body_radius[a] - body_radius[c] - pair_pad[j]
         best = whole
         pair_hull[j] = False
-        if whole < pair_reach[j]:
+        if whole < max(pair_reach[j], _EPS):
             best = 1e300
             for s in range(body_first[a], body_first[a] + body_count[a]):
                 for t in range(body_first[c], body_first[c] + body_count[c]):

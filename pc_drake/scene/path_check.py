@@ -75,6 +75,8 @@ class PathChecks:
         caller has already proved free (the planner's certified straight joins), or -1; its samples
         (those ``densify`` gives it, bit for bit) are not checked again.
         """
+        if proven_segments is not None and len(proven_segments) != len(paths):
+            raise ConfigurationError(f"proven_segments has {len(proven_segments)} entries for {len(paths)} paths")
         samples = []
         for i, p in enumerate(paths):
             x, seg = self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)
