@@ -70,7 +70,12 @@ def test_killed_data_generation_resumes_its_chunks(arm4, env, tmp_path, monkeypa
     np.testing.assert_array_equal(resumed.xs, fresh.xs)  # the same data as an uninterrupted run
     np.testing.assert_array_equal(resumed.speed_s, fresh.speed_s)
     np.testing.assert_array_equal(resumed.speed_g, fresh.speed_g)
-    assert counts["resumed"] <= counts["fresh"] - 20_000 * len(saved)  # every saved chunk was reused
+    # every saved chunk was reused: a chunk of uniform samples or of speeds saves its 20,000 speed queries;
+    # the band walk's chunk saves its walk's, none where the walk took no step (which chunks the kill left
+    # depends on timing)
+    whole = [name for name in saved if not name.startswith("walk_")]
+    assert counts["resumed"] <= counts["fresh"] - 20_000 * len(whole)
+    assert counts["resumed"] < counts["fresh"]
     assert not list(pairs_dir.glob("*.partial"))  # the finished cache replaces the chunks
 
 
