@@ -290,38 +290,33 @@ def _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_
 
 
 @_njit
+def _moved(dq, arms, i):
+    """How far joint motion ``dq`` (absolute, per joint) can move a point with lever arms ``arms[i]``."""
+    out = 0.0
+    for k in range(dq.shape[0]):
+        out += dq[k] * arms[i, k]
+    return out
+
+
+@_njit
 def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_arm, body_first, body_count, hull_margin,
              hull_arm, dq):
     """Whether the certificate at ``q_anchor`` (``_anchor``) also certifies ``q``: a body whose
     spheres' smallest margin exceeds its largest lever arms' bound passes whole, the others sphere
     by sphere."""
-    dof = q.shape[0]
-    for k in range(dof):
+    for k in range(q.shape[0]):
         dq[k] = abs(q[k] - q_anchor[k])
     for b in range(body_margin.shape[0]):
-        moved = 0.0
-        for k in range(dof):
-            moved += dq[k] * body_arm[b, k]
-        if moved < body_margin[b] - _EPS:
+        if _moved(dq, body_arm, b) < body_margin[b] - _EPS:
             continue
         for s in range(body_first[b], body_first[b] + body_count[b]):
-            moved = 0.0
-            for k in range(dof):
-                moved += dq[k] * arm[s, k]
-            if moved >= margin[s] - _EPS:
+            if _moved(dq, arm, s) >= margin[s] - _EPS:
                 return False
     for b in range(hull_margin.shape[0]):
-        if hull_margin[b] < 1e299:
-            moved = 0.0
-            for k in range(dof):
-                moved += dq[k] * hull_arm[b, k]
-            if moved >= hull_margin[b] - _EPS:
-                return False
+        if hull_margin[b] < 1e299 and _moved(dq, hull_arm, b) >= hull_margin[b] - _EPS:
+            return False
     for j in range(pair_margin.shape[0]):
-        moved = 0.0
-        for k in range(dof):
-            moved += dq[k] * pair_arm[j, k]
-        if moved >= pair_margin[j] - _EPS:
+        if _moved(dq, pair_arm, j) >= pair_margin[j] - _EPS:
             return False
     return True
 
