@@ -11,8 +11,8 @@
   the default is float32);
 - ``no fast fail``: the default planner that replans pairs whose ends reach different roadmap
   components anyway (``PlannerConfig(fast_fail=False)``);
-- ``proofs``: the default planner with collision proofs (``PlannerConfig(collision_proofs=True)``:
-  configurations that a point of the robot's shapes proves colliding are not asked of Drake);
+- ``no proofs``: the default planner without collision proofs (``PlannerConfig(collision_proofs=False)``:
+  configurations that a point of the robot's shapes proves colliding are asked of Drake too);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
@@ -54,7 +54,7 @@ PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certi
             "descent": lambda: PlannerConfig(adaptive=False, straight_first=False),
             "float64": lambda: PlannerConfig(compiled_precision="float64"),
             "no fast fail": lambda: PlannerConfig(fast_fail=False),
-            "proofs": lambda: PlannerConfig(collision_proofs=True)}
+            "no proofs": lambda: PlannerConfig(collision_proofs=False)}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
 
@@ -146,7 +146,7 @@ def main() -> int:
             row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False))
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False))
             row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False))
-            row["plan_many_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=True))
+            row["plan_many_no_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=False))
         rows.append(row)
         print(json.dumps(row), flush=True)
     head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
@@ -176,7 +176,7 @@ def main() -> int:
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
             for label, name in (("plan_many", "default"), ("plan_many_uncertified", "uncertified"),
-                                ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_proofs", "proofs"),
+                                ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_no_proofs", "no proofs"),
                                 ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:
@@ -186,9 +186,10 @@ def main() -> int:
                                  f"{b.get('replan_ms', float('nan')):.2f} | {100 * b['sr']:.1f} | {b['false_successes']} | "
                                  f"<= 1 ms: {met} |")
     lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
-              "descent; `exact checks`: the straight segment (coarse to fine) and the descent's path, every "
-              "sample at `path_resolution` (certified by the sphere cover or the shapes' bounds, or else asked of "
-              "Drake; with `proofs`, proved colliding by a point of the robot's shapes first); "
+              "descent; `exact checks`: the straight segment and the descent's path, every sample at "
+              "`path_resolution` (the certificates walk each path in order: the sphere cover or the shapes' "
+              "bounds; a path's first sample they leave is proved colliding by a point of the robot's shapes or "
+              "asked of Drake, `no proofs`: Drake alone; what is still open goes coarse to fine); "
               "`replanning`: adaptive rounds and the "
               "roadmap route with their checks; `rest`: validation, normalization, Python."]
     write_report(args.out, lines, rows)

@@ -332,6 +332,21 @@ def test_paths_free_with_certificates_is_the_full_exact_check(scene_by_name, str
     assert expect.any() and (~expect).any()
 
 
+def test_the_walk_of_many_paths_stops_each_at_its_own_first_unproved_sample(scene_by_name):
+    scene = scene_by_name("ur5_dual_cabinet")
+    cert = Certifier(scene)
+    rng = np.random.default_rng(11)
+    q = scene.sample_uniform(12, rng)
+    paths = [scene.densify(np.stack([q[i], q[i + 1]]))[0] for i in range(11)] + [scene.sample_free(1, rng), q[:1]]
+    reach = cert.walk(paths)
+    for x, r in zip(paths, reach):  # against each path alone, every sample certified in turn
+        alone = cert.certified(x)
+        first = int(np.argmin(alone)) if not alone.all() else len(x)
+        assert r == first
+    assert (reach < [len(x) for x in paths]).any() and (reach == [len(x) for x in paths]).any()
+    assert cert.walk([]).shape == (0,)
+
+
 @pytest.mark.parametrize("name", ["ur5_dual_cabinet", "panda_cabinet", "se3_apartment_bird"])
 def test_configurations_at_the_edge_of_a_certificates_reach_are_free_by_drake(scene_by_name, name):
     """From certified configurations (those whose shapes' bounds were needed among them), bisect along

@@ -83,7 +83,7 @@ def test_path_checks_with_proofs_give_the_dense_verdict(scene_by_name, name):
     was = scene.certificates, scene.collision_proofs
     try:
         assert scene.enable_certificates()
-        scene.collision_proofs = True  # opt-in
+        scene.collision_proofs = True  # as the planner sets it by default
         prover, hits = scene.prover, []
         original = prover.proves_collision
         prover.proves_collision = lambda q: (lambda out: (hits.append(int(out.sum())), out)[1])(original(q))

@@ -70,15 +70,15 @@ class PlannerConfig:
     """Let the exact checks skip Drake for configurations that clearance certificates prove free
     (``pc_drake.scene.certify``: the robot's sphere cover against the environment's exact shapes);
     the verdicts are Drake's either way, only faster. A scene without certificates checks as before."""
-    collision_proofs: bool = False
+    collision_proofs: bool = True
     """With ``certificates``: also skip Drake for configurations that a collision proof shows not free
     (``pc_drake.scene.collision_proof``: a point of the robot's shapes closer to an environment shape
     than the padding, or inside a shape of another robot body the checker tests it against); the
-    verdicts are Drake's either way. The planner sets ``Scene.collision_proofs`` from this on every
-    call. Off: the proofs decide 92-99 % of the colliding configurations at a fifth to a tenth of
-    Drake's cost, but the early-stopping checks already ask Drake about a colliding path once or
-    twice, and a proof tried on a free sample is wasted; measured side by side, they made the planner
-    no faster (``benchmarks/latency.py``, row ``proofs``; ``benchmarks/probes/collision_proofs.py``)."""
+    verdicts are Drake's (on the boundary itself, within Drake's own 1e-10 m, the stricter one). The
+    planner sets ``Scene.collision_proofs`` from this on every call. The path checks ask first about
+    each path's first sample that the certificates leave, as a rule a colliding one, where Drake's
+    check of a colliding configuration costs 5-10x a proof (``benchmarks/latency.py``, row
+    ``no proofs``; ``benchmarks/probes/collision_proofs.py``)."""
     roadmap: bool = True
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
     when the descent and the paper's rounds found no valid path: the start and goal are joined to

@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pc_drake.model.velocity import TorchVelocities, descent_velocities
+from pc_drake.scene.jit import njit
 
-__all__ = ["descent_velocities", "bidirectional_descent", "DescentResult"]
+__all__ = ["descent_velocities", "bidirectional_descent", "DescentResult", "track_best_gap"]
 
 
 @dataclass(kw_only=True)
@@ -86,3 +87,22 @@ def _rows(x) -> np.ndarray:
     if hasattr(x, "detach"):
         x = x.detach().cpu().numpy()
     return np.array(x, dtype=float)
+
+
+@njit
+def track_best_gap(start_branch, goal_branch, iterations, rows, offset, delta, best_gap, best_it):
+    """The patience rule's bookkeeping over a stretch of descent steps, in place: for row ``m`` of the
+    stretch (query ``rows[m]``) and each of its steps ``t = 1 .. iterations[m]``, a gap |g - s| below
+    ``best_gap - delta`` becomes the best, reached at iteration ``offset + t`` (``best_it``)."""
+    steps, dof = start_branch.shape[0] - 1, start_branch.shape[2]
+    for m in range(rows.shape[0]):
+        i = rows[m]
+        for t in range(1, min(iterations[m], steps) + 1):
+            acc = 0.0
+            for d in range(dof):
+                v = goal_branch[t, m, d] - start_branch[t, m, d]
+                acc += v * v
+            gap = np.sqrt(acc)
+            if gap < best_gap[i] - delta:
+                best_gap[i] = gap
+                best_it[i] = offset + t

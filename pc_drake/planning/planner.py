@@ -22,7 +22,7 @@ from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
-from pc_drake.planning.descent import DescentResult
+from pc_drake.planning.descent import DescentResult, track_best_gap
 from pc_drake.planning.oracle import CollisionOracle, ExactOracle
 from pc_drake.planning.replanning import DISCONNECTED, AdaptiveReplanner
 from pc_drake.planning.result import Failure, PlanResult, STAGES
@@ -158,11 +158,8 @@ class TimeFieldPlanner:
                 s[idx], g[idx] = r.start_branch[steps], r.goal_branch[steps]
             starts.append(block_s)
             goals.append(block_g)
-            gaps = np.linalg.norm(r.goal_branch[1:] - r.start_branch[1:], axis=2)  # (steps, rows)
-            for t in range(1, steps + 1):
-                better = (t <= r.iterations) & (gaps[t - 1] < best_gap[idx] - 0.25 * c.alpha)
-                best_gap[idx[better]] = gaps[t - 1][better]
-                best_it[idx[better]] = it + t
+            track_best_gap(r.start_branch, r.goal_branch, np.asarray(r.iterations, dtype=np.int64), idx, it,
+                           0.25 * c.alpha, best_gap, best_it)
             iterations[idx] = it + r.iterations
             it += k
             converged[idx[r.converged]] = True
@@ -206,8 +203,8 @@ class TimeFieldPlanner:
             raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
         n = len(qs)
         results: list[PlanResult | None] = [None] * n
-        start_free = np.asarray(self.scene.is_free(qs), dtype=bool)
-        goal_free = np.asarray(self.scene.is_free(qg), dtype=bool)
+        ends_free = np.asarray(self.scene.is_free(np.concatenate([qs, qg])), dtype=bool)  # one call for both
+        start_free, goal_free = ends_free[:n], ends_free[n:]
         valid = np.nonzero(start_free & goal_free)[0]
         for i in np.nonzero(~(start_free & goal_free))[0]:
             why = Failure.START_IN_COLLISION if not start_free[i] else Failure.GOAL_IN_COLLISION

@@ -322,15 +322,16 @@ def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_
 
 
 @_njit
-def _certify(q, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
+def _certify(q, bounds, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
              sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
              env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_reach,
              pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count, core_first, core_count,
              core_radius, core_vertices, env_vert_start, env_vertices):
     """Per configuration, in order: certified free? A certified configuration (``_anchor``) also
     certifies the later ones its margins cover (``_covered``), so consecutive path samples mostly
-    cost a weighted distance in joint space. ``stop``: return at the first configuration left
-    unproved (the rest stay False)."""
+    cost a weighted distance in joint space. ``bounds``: the rows of path k are
+    ``bounds[k]:bounds[k + 1]``; ``stop``: a path ends at its first configuration left unproved (its
+    rest stay False)."""
     n, dof = q.shape
     nb = kinds.shape[0]
     ns = sph_center.shape[0]
@@ -352,24 +353,59 @@ def _certify(q, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
     todo = np.empty((nb * env_kind.shape[0] + npair, 3), dtype=np.int64)
     todo_v = np.empty(nb * env_kind.shape[0] + npair)
     anchor = -1
-    for i in range(n):
-        if anchor >= 0 and _covered(q[i], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
-                                    body_first, body_count, hull_margin, hull_arm, dq):
-            ok[i] = True
-            continue
-        _fk_frames(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
-        if _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius, body_center,
-                   body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params, face_start, faces,
-                   env_pad, env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first,
-                   core_body_count, core_first, core_count, core_radius, core_vertices, env_vert_start, env_vertices,
-                   world, bworld, p, va, vb, vu, todo, todo_v, margin, arm, pair_margin, pair_arm, body_margin, body_arm,
-                   hull_margin, hull_arm, pair_hull):
-            ok[i] = True
-            anchor = i
-        else:
-            anchor = -1  # the margins were overwritten part way
-            if stop:
-                return ok
+    look = 0  # how far ahead of an uncovered sample the next certificate is tried (see below)
+    for k in range(bounds.shape[0] - 1):
+        i, end = bounds[k], bounds[k + 1]
+        while i < end:
+            if anchor >= 0 and _covered(q[i], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                                        body_first, body_count, hull_margin, hull_arm, dq):
+                ok[i] = True
+                i += 1
+                continue
+            if anchor >= 0:  # two thirds of the samples the last certificate covered after its own
+                look = 2 * (i - 1 - anchor) // 3
+            anchor = -1
+            # A certificate reaches behind its configuration about as far as ahead: one tried ``look``
+            # samples ahead that also covers the samples back to here covers more than one here
+            # (a third fewer certificates on free straight segments of arm6). Where it does not reach
+            # back (the margins shrink), it is tried here, and the next try looks half as far.
+            j = min(i + look, end - 1)
+            if j > i:
+                _fk_frames(q[j], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
+                back = _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center,
+                               sph_radius, body_center, body_radius, body_first, body_count, env_kind, env_rot,
+                               env_trans, env_params, face_start, faces, env_pad, env_active, env_reach, pair_a,
+                               pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count, core_first,
+                               core_count, core_radius, core_vertices, env_vert_start, env_vertices, world, bworld,
+                               p, va, vb, vu, todo, todo_v, margin, arm, pair_margin, pair_arm, body_margin,
+                               body_arm, hull_margin, hull_arm, pair_hull)
+                m = i
+                while back and m < j:
+                    back = _covered(q[m], q[j], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                                    body_first, body_count, hull_margin, hull_arm, dq)
+                    m += 1
+                if back:
+                    for m in range(i, j + 1):
+                        ok[m] = True
+                    anchor = j
+                    i = j + 1
+                    continue
+                look //= 2
+            _fk_frames(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
+            if _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius,
+                       body_center, body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params,
+                       face_start, faces, env_pad, env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach,
+                       pair_only, core_body_first, core_body_count, core_first, core_count, core_radius, core_vertices,
+                       env_vert_start, env_vertices, world, bworld, p, va, vb, vu, todo, todo_v, margin, arm,
+                       pair_margin, pair_arm, body_margin, body_arm, hull_margin, hull_arm, pair_hull):
+                ok[i] = True
+                anchor = i
+            else:  # (the margins were overwritten part way: no certificate stands)
+                look = 0
+                if stop:
+                    i = end
+                    continue
+            i += 1
     return ok
 
 
@@ -447,6 +483,7 @@ class Certifier:
 
         self.env_reach = self.cap * self.env_speed
         self.pair_reach = self.cap * self.pair_speed
+        self._kernel_args = None
 
     @classmethod
     def for_scene(cls, scene: Scene) -> "Certifier | None":
@@ -459,12 +496,17 @@ class Certifier:
     def num_spheres(self) -> int:
         return len(self.sph_radius)
 
-    def _run(self, q: np.ndarray, stop: bool) -> np.ndarray:
-        e = self.env
-        return _certify(q, stop, *self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
-                        self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation, e.params,
-                        e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach, self.pair_a, self.pair_b,
-                        self.pair_pad, self.pair_reach, self.pair_only, *self._hulls())
+    def _run(self, q: np.ndarray, stop: bool, bounds: np.ndarray | None = None) -> np.ndarray:
+        if bounds is None:
+            bounds = np.array([0, len(q)], dtype=np.int64)
+        if self._kernel_args is None:  # the scene's arrays, once (a call cost ~10 us of Python before)
+            e = self.env
+            self._kernel_args = (*self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
+                                 self.body_radius, self.body_first, self.body_count, e.kind, e.rotation, e.translation,
+                                 e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach,
+                                 self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only,
+                                 *self._hulls())
+        return _certify(q, bounds, stop, *self._kernel_args)
 
     def _hulls(self) -> tuple:
         c = self.cores
@@ -481,6 +523,21 @@ class Certifier:
     def proves_free(self, q) -> bool:
         """Whether every configuration of ``(B, dof)`` is certified (stops at the first that is not)."""
         return bool(self._run(np.atleast_2d(np.asarray(q, float)), True).all())
+
+    def walk(self, samples: list[np.ndarray]) -> np.ndarray:
+        """Each path's samples ``(M_i, dof)`` certified in order up to the first that is not:
+        ``(len(samples),)`` int, the index of that sample (``M_i`` where the whole path is proved)."""
+        if not samples:
+            return np.zeros(0, dtype=np.int64)
+        lengths = np.array([len(x) for x in samples], dtype=np.int64)
+        bounds = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+        ok = self._run(np.ascontiguousarray(np.concatenate(samples), dtype=float), True, bounds)
+        out = lengths.copy()
+        bad = np.nonzero(~ok)[0]  # (a path's samples after its first unproved one stay False too)
+        if len(bad):
+            owner = np.searchsorted(bounds, bad, side="right") - 1
+            np.minimum.at(out, owner, bad - bounds[owner])
+        return out
 
     def anchor(self, q) -> dict | None:
         """The certificate at one configuration ``(dof,)`` (None where it proves nothing): per sphere its

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pc_drake.errors import ConfigurationError
+from pc_drake.scene.jit import njit
 
 __all__ = ["PathCheck", "PathChecks", "coarse_to_fine_free", "drake_early_stop_free"]
 
@@ -35,18 +36,11 @@ class PathChecks:
         Returns:
             (samples ``(M, dof)``, segment index of each sample ``(M,)``).
         """
-        path = np.atleast_2d(np.asarray(path, dtype=float))
+        path = np.ascontiguousarray(np.atleast_2d(np.asarray(path, dtype=float)))
         res = self.path_resolution if resolution is None else float(resolution)
         if res <= 0:
             raise ConfigurationError("path resolution must be positive")
-        # one array expression for every segment (a Python loop per segment cost more than the
-        # certificates of its samples); each segment takes the fewest steps that fit
-        delta = np.diff(path, axis=0)
-        steps = np.maximum(1, np.ceil(np.linalg.norm(delta, axis=1) / res).astype(int))
-        seg = np.repeat(np.arange(len(delta)), steps)
-        k = np.arange(1, int(steps.sum()) + 1) - np.repeat(np.cumsum(steps) - steps, steps)  # 1..steps
-        samples = path[seg] + (k / steps[seg])[:, None] * delta[seg]
-        return np.concatenate([path[:1], samples]), np.concatenate([np.zeros(1, dtype=int), seg])
+        return _densify(path, res)
 
     def check_path(self, path, resolution: float | None = None, *, exact: bool = False) -> PathCheck:
         """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``);
@@ -83,21 +77,34 @@ class PathChecks:
             samples.append(x[seg != proven_segments[i]] if proven_segments is not None and proven_segments[i] >= 0 else x)
         certifier = getattr(self, "certifier", None)
         if certifier is not None and first_stride > 1 and samples:
-            # every first_stride-th sample first (certificates, then collision proofs and Drake a few
-            # samples at a time, middle out: a colliding path stops at its first collision); on the
-            # paths that pass, the certificates walk the whole path in order (one proof reaches along
-            # it) and Drake checks only what they left, coarse to fine
-            ok = drake_early_stop_free([x[::first_stride] for x in samples], certifier.certified, self.uncertified_free)
-            alive = np.nonzero(ok)[0]
+            # the certificates walk each path in order first (one proof reaches along it, so a free
+            # path costs a few proofs and no Drake call) and stop at its first sample they leave;
+            # that sample is where a colliding path most likely collides, so it is asked first (a
+            # collision proof, then Drake). The paths it does not settle go coarse to fine from
+            # there: every first_stride-th sample, middle out (a colliding path stops at its first
+            # collision), then the certificates' walk and Drake on what they left
+            ok = np.ones(len(samples), dtype=bool)
+            reach = certifier.walk(samples)
+            open_ = np.nonzero(reach < np.array([len(x) for x in samples]))[0]
+            if not len(open_):
+                return ok
+            ok[open_] = self.uncertified_free(np.stack([samples[i][reach[i]] for i in open_]))
+            rest_idx = open_[ok[open_]]
+            if not len(rest_idx):
+                return ok
+            rest = [samples[i][reach[i] + 1:] for i in rest_idx]
+            sub = drake_early_stop_free([x[::first_stride] for x in rest], certifier.certified, self.uncertified_free)
+            alive = np.nonzero(sub)[0]
             if len(alive):
-                rest = [samples[i] for i in alive]
-                known = [certifier.certified(x) for x in rest]
+                left = [rest[i] for i in alive]
+                known = [certifier.certified(x) for x in left]
                 for k in known:
                     k[::first_stride] = True  # checked free in the first pass
                 # (no collision proofs here: these paths passed their coarse samples, so nearly all are
                 # free, and a proof attempt on a free sample is wasted)
-                ok[alive] = coarse_to_fine_free(rest, lambda q: self._drake_free(q, True), first_stride // 2,
-                                                known_free=known)
+                sub[alive] = coarse_to_fine_free(left, lambda q: self._drake_free(q, True), first_stride // 2,
+                                                 known_free=known)
+            ok[rest_idx] = sub
             return ok
         return coarse_to_fine_free(samples, self.is_free, first_stride)
 
@@ -126,6 +133,37 @@ class PathChecks:
     def path_length_normalized(self, path) -> float:
         """Path length in the network's normalized units."""
         return self.path_length(self.to_normalized(path))
+
+
+@njit
+def _densify(path, res):
+    """``PathChecks.densify``'s samples and segment indices: each segment in the fewest steps of at
+    most ``res`` (one loop; the array expression cost ~100 us for a two-point path)."""
+    m, dof = path.shape
+    steps = np.ones(max(m - 1, 0), dtype=np.int64)
+    total = 1
+    for s in range(m - 1):
+        acc = 0.0
+        for d in range(dof):
+            v = path[s + 1, d] - path[s, d]
+            acc += v * v
+        n = np.ceil(np.sqrt(acc) / res)
+        if n > 1.0:  # (False for NaN: one step)
+            steps[s] = np.int64(n)
+        total += steps[s]
+    out = np.empty((total, dof))
+    seg = np.zeros(total, dtype=np.int64)
+    out[0] = path[0]
+    i = 1
+    for s in range(m - 1):
+        n = steps[s]
+        for k in range(1, n + 1):
+            f = k / n
+            for d in range(dof):
+                out[i, d] = path[s, d] + f * (path[s + 1, d] - path[s, d])
+            seg[i] = s
+            i += 1
+    return out, seg
 
 
 def coarse_to_fine_free(samples: list[np.ndarray], free_fn, first_stride: int = 16, *,
