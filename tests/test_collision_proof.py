@@ -88,6 +88,7 @@ def test_path_checks_with_proofs_give_the_dense_verdict(scene_by_name, name):
         original = prover.proves_collision
         prover.proves_collision = lambda q: (lambda out: (hits.append(int(out.sum())), out)[1])(original(q))
         fast = scene.paths_free(paths)
+        middle = scene.paths_free(paths, middle_first=True)
         one = np.array([scene.check_path(p).free for p in paths])
         del prover.proves_collision
     finally:
@@ -95,6 +96,7 @@ def test_path_checks_with_proofs_give_the_dense_verdict(scene_by_name, name):
         scene.collision_proofs = was[1]
     dense = np.array([bool(np.all(scene.is_free(scene.densify(p)[0], exact=True))) for p in paths])
     np.testing.assert_array_equal(fast, dense)
+    np.testing.assert_array_equal(middle, dense)
     np.testing.assert_array_equal(one, dense)
     assert 0 < dense.sum() < len(paths) and sum(hits) > 0  # the checks used the proofs
 

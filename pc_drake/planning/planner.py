@@ -103,10 +103,13 @@ class TimeFieldPlanner:
         """T(s, g) for normalized ``(B, dof)`` arrays."""
         return self.backends.pick(len(xs)).travel_time(xs, xg)
 
-    def _paths_free(self, paths_q: list[np.ndarray], proven_segments: list[int] | None = None) -> np.ndarray:
+    def _paths_free(self, paths_q: list[np.ndarray], proven_segments: list[int] | None = None, *,
+                    middle_first: bool = False) -> np.ndarray:
         """The exact verdict on each path (radians), coarse to fine: a colliding one stops early;
-        ``proven_segments``: per path a segment already proved free, or -1 (``Scene.paths_free``)."""
-        return np.asarray(self.scene.paths_free(paths_q, proven_segments=proven_segments), dtype=bool)
+        ``proven_segments``: per path a segment already proved free, or -1; ``middle_first``: a
+        collision proof at each path's middle first (``Scene.paths_free``)."""
+        return np.asarray(self.scene.paths_free(paths_q, proven_segments=proven_segments, middle_first=middle_first),
+                          dtype=bool)
 
     def _descend(self, xs: np.ndarray, xg: np.ndarray):
         """Batched descent on the backend for this many rows: (paths with the exact end points,
@@ -216,7 +219,8 @@ class TimeFieldPlanner:
         todo = np.arange(len(valid))
         if self.config.straight_first and len(valid):
             t_check = time.perf_counter()
-            straight_free = self._paths_free([np.stack([qs[i], qg[i]]) for i in valid])
+            # (a straight segment between free ends that collides, as a rule collides in its middle)
+            straight_free = self._paths_free([np.stack([qs[i], qg[i]]) for i in valid], middle_first=True)
             check_s += time.perf_counter() - t_check
             for k in np.nonzero(straight_free)[0]:
                 i = valid[k]

@@ -58,7 +58,7 @@ class PathChecks:
         return PathCheck(free=False, first_collision=first, segment=int(segs[first]), num_checked=len(samples))
 
     def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16,
-                   proven_segments: list[int] | None = None) -> np.ndarray:
+                   proven_segments: list[int] | None = None, middle_first: bool = False) -> np.ndarray:
         """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.
 
         Every ``first_stride``-th densified sample of every path is checked first, then the samples
@@ -67,7 +67,9 @@ class PathChecks:
         ``resolution`` are); a colliding path usually costs a fraction of its samples.
         ``proven_segments``: per path, the index of a segment whose samples at this resolution the
         caller has already proved free (the planner's certified straight joins), or -1; its samples
-        (those ``densify`` gives it, bit for bit) are not checked again.
+        (those ``densify`` gives it, bit for bit) are not checked again. ``middle_first``: with
+        collision proofs, each path's middle sample is tried first (a straight segment between free
+        ends that collides, as a rule collides there).
         """
         if proven_segments is not None and len(proven_segments) != len(paths):
             raise ConfigurationError(f"proven_segments has {len(proven_segments)} entries for {len(paths)} paths")
@@ -84,8 +86,14 @@ class PathChecks:
             # there: every first_stride-th sample, middle out (a colliding path stops at its first
             # collision), then the certificates' walk and Drake on what they left
             ok = np.ones(len(samples), dtype=bool)
-            reach = certifier.walk(samples)
-            open_ = np.nonzero(reach < np.array([len(x) for x in samples]))[0]
+            prover = getattr(self, "prover", None)
+            todo = np.arange(len(samples))
+            if middle_first and prover is not None:
+                ok[prover.proves_collision(np.stack([x[len(x) // 2] for x in samples]))] = False
+                todo = np.nonzero(ok)[0]
+            reach = np.full(len(samples), -1)
+            reach[todo] = certifier.walk([samples[i] for i in todo])
+            open_ = todo[reach[todo] < np.array([len(samples[i]) for i in todo], dtype=int)]
             if not len(open_):
                 return ok
             ok[open_] = self.uncertified_free(np.stack([samples[i][reach[i]] for i in open_]))
