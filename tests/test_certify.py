@@ -345,6 +345,11 @@ def test_the_walk_of_many_paths_stops_each_at_its_own_first_unproved_sample(scen
         assert r == first
     assert (reach < [len(x) for x in paths]).any() and (reach == [len(x) for x in paths]).any()
     assert cert.walk([]).shape == (0,)
+    plain = Certifier(scene, ahead=False)  # certificates only where the walk stands: free by Drake too
+    flat = np.concatenate(paths)
+    for c in (cert, plain):
+        proved = c.certified(flat)
+        assert proved.any() and scene.is_free(flat[proved], exact=True).all()
 
 
 @pytest.mark.parametrize("name", ["ur5_dual_cabinet", "panda_cabinet", "se3_apartment_bird"])

@@ -322,7 +322,7 @@ def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_
 
 
 @_njit
-def _certify(q, bounds, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
+def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
              sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
              env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_reach,
              pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count, core_first, core_count,
@@ -331,7 +331,7 @@ def _certify(q, bounds, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
     certifies the later ones its margins cover (``_covered``), so consecutive path samples mostly
     cost a weighted distance in joint space. ``bounds``: the rows of path k are
     ``bounds[k]:bounds[k + 1]``; ``stop``: a path ends at its first configuration left unproved (its
-    rest stay False)."""
+    rest stay False); ``ahead``: try certificates ahead of the first uncovered sample (below)."""
     n, dof = q.shape
     nb = kinds.shape[0]
     ns = sph_center.shape[0]
@@ -362,7 +362,7 @@ def _certify(q, bounds, stop, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
                 ok[i] = True
                 i += 1
                 continue
-            if anchor >= 0:  # two thirds of the samples the last certificate covered after its own
+            if anchor >= 0 and ahead:  # two thirds of the samples the last certificate covered after its own
                 look = 2 * (i - 1 - anchor) // 3
             anchor = -1
             # A certificate reaches behind its configuration about as far as ahead: one tried ``look``
@@ -414,9 +414,12 @@ class Certifier:
     shape without a conservative cover (a half space on the robot) or a joint the kinematics does
     not know: that scene's checks all go to Drake."""
 
-    def __init__(self, scene: Scene, *, shapes: bool = True):
+    def __init__(self, scene: Scene, *, shapes: bool = True, ahead: bool = True):
         """``shapes``: where a sphere misses, bound the shapes themselves (``hull_distance``); False:
-        the spheres alone decide (for comparisons)."""
+        the spheres alone decide (for comparisons). ``ahead``: along a path, try each certificate
+        ahead of the first sample the last one left, so that it covers the samples behind it too;
+        False: at that sample (for comparisons)."""
+        self.ahead = bool(ahead)
         from pydrake.multibody.tree import BodyIndex
 
         from pc_drake.scene.kinematics import TorchKinematics
@@ -506,7 +509,7 @@ class Certifier:
                                  e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach,
                                  self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only,
                                  *self._hulls())
-        return _certify(q, bounds, stop, *self._kernel_args)
+        return _certify(q, bounds, stop, self.ahead, *self._kernel_args)
 
     def _hulls(self) -> tuple:
         c = self.cores
