@@ -89,6 +89,8 @@ def test_path_checks_with_proofs_give_the_dense_verdict(scene_by_name, name):
         prover.proves_collision = lambda q: (lambda out: (hits.append(int(out.sum())), out)[1])(original(q))
         fast = scene.paths_free(paths)
         middle = scene.paths_free(paths, middle_first=True)
+        # a path whose one segment is proved already has no middle left to try
+        assert scene.paths_free(paths[:1], proven_segments=[0], middle_first=True).tolist() == [True]
         one = np.array([scene.check_path(p).free for p in paths])
         del prover.proves_collision
     finally:

@@ -263,6 +263,13 @@ def test_densify_respects_the_resolution(scene, resolution):
     one, one_seg = scene.densify(path[:1], resolution)
     np.testing.assert_array_equal(one, path[:1])
     assert one_seg.tolist() == [0]
+    none, none_seg = scene.densify(path[:0], resolution)
+    assert none.shape == (0, scene.dof) and none_seg.shape == (0,)
+    far = path[:2].copy()
+    far[1, 0] = 1e12  # a typo in a waypoint: a clear error, not 1e14 samples
+    for bad in (far, np.where(np.arange(scene.dof) == 0, np.nan, path[:2])):
+        with pytest.raises(ConfigurationError):
+            scene.densify(bad, resolution)
 
 
 # --------------------------------------------------------------------------- 7

@@ -352,10 +352,10 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
     va, vb, vu = np.empty(3), np.empty(3), np.empty(3)
     todo = np.empty((nb * env_kind.shape[0] + npair, 3), dtype=np.int64)
     todo_v = np.empty(nb * env_kind.shape[0] + npair)
-    anchor = -1
-    look = 0  # how far ahead of an uncovered sample the next certificate is tried (see below)
     for k in range(bounds.shape[0] - 1):
         i, end = bounds[k], bounds[k + 1]
+        anchor = -1  # each path on its own: a batch's verdicts and costs are each path's alone
+        look = 0  # how far ahead of an uncovered sample the next certificate is tried (see below)
         while i < end:
             if anchor >= 0 and _covered(q[i], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
                                         body_first, body_count, hull_margin, hull_arm, dq):
@@ -367,8 +367,8 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
             anchor = -1
             # A certificate reaches behind its configuration about as far as ahead: one tried ``look``
             # samples ahead that also covers the samples back to here covers more than one here
-            # (a third fewer certificates on free straight segments of arm6). Where it does not reach
-            # back (the margins shrink), it is tried here, and the next try looks half as far.
+            # (``benchmarks/probes/check_order.py``). Where it does not reach back (the margins
+            # shrink), or proves nothing, the certificate is tried here instead.
             j = min(i + look, end - 1)
             if j > i:
                 _fk_frames(q[j], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
@@ -390,7 +390,6 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
                     anchor = j
                     i = j + 1
                     continue
-                look //= 2
             _fk_frames(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
             if _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius,
                        body_center, body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params,

@@ -40,7 +40,12 @@ class PathChecks:
         res = self.path_resolution if resolution is None else float(resolution)
         if res <= 0:
             raise ConfigurationError("path resolution must be positive")
-        return _densify(path, res)
+        if not np.isfinite(path).all():
+            raise ConfigurationError("path contains NaN or infinity")
+        samples, segs = _densify(path, res, MAX_SAMPLES)
+        if len(segs) and segs[0] < 0:
+            raise ConfigurationError(f"path needs more than {MAX_SAMPLES:.0e} samples at resolution {res:g}")
+        return samples, segs
 
     def check_path(self, path, resolution: float | None = None, *, exact: bool = False) -> PathCheck:
         """Exact check of a path densified at ``resolution`` (default: the scene's ``path_resolution``);
@@ -59,12 +64,15 @@ class PathChecks:
 
     def paths_free(self, paths, resolution: float | None = None, *, first_stride: int = 16,
                    proven_segments: list[int] | None = None, middle_first: bool = False) -> np.ndarray:
-        """Exact check of many paths, coarse to fine: ``(len(paths),)`` bool.
+        """Exact check of many paths: ``(len(paths),)`` bool, the full check's verdict (a path is free
+        exactly when all its samples at ``resolution`` are); a colliding path usually costs a fraction
+        of its samples.
 
-        Every ``first_stride``-th densified sample of every path is checked first, then the samples
-        in between (the stride halving each pass), each pass skipping the paths already found in
-        collision. The verdict is the full check's (a path is free exactly when all its samples at
-        ``resolution`` are); a colliding path usually costs a fraction of its samples.
+        With certificates, each path is walked in order up to the first sample they leave, which is
+        asked next (a collision proof, then Drake); the paths that sample does not settle go on coarse
+        to fine, as without certificates: every ``first_stride``-th densified sample first, then the
+        samples in between (the stride halving each pass), each pass skipping the paths already found
+        in collision.
         ``proven_segments``: per path, the index of a segment whose samples at this resolution the
         caller has already proved free (the planner's certified straight joins), or -1; its samples
         (those ``densify`` gives it, bit for bit) are not checked again. ``middle_first``: with
@@ -89,7 +97,9 @@ class PathChecks:
             prover = getattr(self, "prover", None)
             todo = np.arange(len(samples))
             if middle_first and prover is not None:
-                ok[prover.proves_collision(np.stack([x[len(x) // 2] for x in samples]))] = False
+                some = np.array([i for i, x in enumerate(samples) if len(x)], dtype=int)
+                if len(some):
+                    ok[some[prover.proves_collision(np.stack([samples[i][len(samples[i]) // 2] for i in some]))]] = False
                 todo = np.nonzero(ok)[0]
             reach = np.full(len(samples), -1)
             reach[todo] = certifier.walk([samples[i] for i in todo])
@@ -143,24 +153,34 @@ class PathChecks:
         return self.path_length(self.to_normalized(path))
 
 
+MAX_SAMPLES = 1e8
+"""``densify`` refuses a path that needs more samples (a typo in a waypoint, not a path)."""
+
+
 @njit
-def _densify(path, res):
-    """``PathChecks.densify``'s samples and segment indices: each segment in the fewest steps of at
-    most ``res`` (one loop; the array expression cost ~100 us for a two-point path)."""
+def _densify(path, res, max_samples):
+    """``PathChecks.densify``'s samples and segment indices for finite waypoints: each segment in the
+    fewest steps of at most ``res`` (one loop instead of a dozen small NumPy calls). More than
+    ``max_samples``: no samples, and segment index -1."""
     m, dof = path.shape
+    if m == 0:
+        return np.empty((0, dof)), np.zeros(0, dtype=np.int64)
     steps = np.ones(max(m - 1, 0), dtype=np.int64)
-    total = 1
+    total = 1.0
     for s in range(m - 1):
         acc = 0.0
         for d in range(dof):
             v = path[s + 1, d] - path[s, d]
             acc += v * v
         n = np.ceil(np.sqrt(acc) / res)
-        if n > 1.0:  # (False for NaN: one step)
+        total += max(n, 1.0)
+        if total > max_samples:
+            return np.empty((0, dof)), np.full(1, -1, dtype=np.int64)
+        if n > 1.0:
             steps[s] = np.int64(n)
-        total += steps[s]
-    out = np.empty((total, dof))
-    seg = np.zeros(total, dtype=np.int64)
+    count = int(total)
+    out = np.empty((count, dof))
+    seg = np.zeros(count, dtype=np.int64)
     out[0] = path[0]
     i = 1
     for s in range(m - 1):
