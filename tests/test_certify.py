@@ -295,6 +295,21 @@ def test_straight_joins_stop_descents_early_and_lose_nothing(scene_by_name, name
     assert 0 < steps[True] < steps[False]
 
 
+def test_the_replanning_legs_try_the_straight_join_before_their_first_step(scene_by_name):
+    scene = scene_by_name("arm4_crafted")
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig())
+    pairs = make_test_pairs(scene, 30, seed=779)
+    free = scene.paths_free([np.stack([a, b]) for a, b in zip(pairs.q_start, pairs.q_goal)])
+    assert free.any() and (~free).any()
+    xs, xg = scene.to_normalized(pairs.q_start), scene.to_normalized(pairs.q_goal)
+    paths, iters, conv, proven = planner._descend_legs(xs, xg)
+    for k in np.nonzero(free)[0]:  # free straight legs: joined at once, the segment proved
+        assert iters[k] == 0 and conv[k] and proven[k] == 0 and len(paths[k]) == 2
+    _, iters_main, _, _ = planner._descend(xs, xg)  # the query's own descent: its straight segment was checked
+    assert (iters_main[free] > 0).all()
+    assert np.array_equal(iters[~free] > 0, iters_main[~free] > 0)
+
+
 def test_a_proved_join_is_not_checked_again_and_the_verdict_stands(scene_by_name):
     """The descent's certified joins: each is free by Drake at every sample, and the final check that
     skips them gives the verdict of the check that does not."""

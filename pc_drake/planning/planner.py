@@ -67,7 +67,7 @@ class TimeFieldPlanner:
                                f"!= {scene.hash} of {scene.name!r})")
         router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
                   if roadmap is not None and self.config.roadmap else None)
-        self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend, self.travel_time)
+        self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
 
     @property
     def router(self) -> RoadmapRouter | None:
@@ -111,14 +111,15 @@ class TimeFieldPlanner:
         return np.asarray(self.scene.paths_free(paths_q, proven_segments=proven_segments, middle_first=middle_first),
                           dtype=bool)
 
-    def _descend(self, xs: np.ndarray, xg: np.ndarray):
+    def _descend(self, xs: np.ndarray, xg: np.ndarray, join_at_start: bool = False):
         """Batched descent on the backend for this many rows: (paths with the exact end points,
-        iterations, converged, the index of each path's segment already proved free or -1)."""
+        iterations, converged, the index of each path's segment already proved free or -1).
+        ``join_at_start``: with straight joins, try the straight join before the first step too."""
         c = self.config
         backend = self.backends.pick(len(xs))
         joined = np.zeros(len(xs), dtype=bool)
         if c.straight_first and c.straight_joins and self.scene.certifier is not None:
-            res, joined = self._descend_joining(backend, xs, xg)
+            res, joined = self._descend_joining(backend, xs, xg, join_at_start)
         else:
             res = backend.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
         paths = []
@@ -130,7 +131,14 @@ class TimeFieldPlanner:
         proven = [int(k) if j else -1 for j, k in zip(joined, res.iterations)]
         return paths, res.iterations, res.converged, proven
 
-    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray) -> tuple[DescentResult, np.ndarray]:
+    def _descend_legs(self, xs: np.ndarray, xg: np.ndarray):
+        """The replanning rounds' descents (start to candidate, candidate to goal): ``_descend``,
+        whose straight join is tried before the first step too (the planner's own query has had its
+        straight segment checked already; a candidate's legs have not)."""
+        return self._descend(xs, xg, join_at_start=True)
+
+    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray,
+                         join_at_start: bool = False) -> tuple[DescentResult, np.ndarray]:
         """The descent in stretches of ``join_every`` steps; after each, a branch pair whose straight
         join the certificates prove free stops there (its path ends start branch, join, goal branch).
         The stopping rules are the descent's own (``tol``; ``patience`` counted across stretches).
@@ -146,7 +154,8 @@ class TimeFieldPlanner:
         best_gap, best_it = gap.copy(), np.zeros(n, dtype=int)
         it = 0
         joined = np.zeros(n, dtype=bool)
-        certifier = self.scene.certifier
+        if join_at_start:
+            self._try_joins(s, g, converged, active, joined)
         while active.any() and it < c.max_iters:
             idx = np.nonzero(active)[0]
             k = min(c.join_every, c.max_iters - it)
@@ -168,23 +177,30 @@ class TimeFieldPlanner:
             converged[idx[r.converged]] = True
             stuck = (it - best_it[idx]) > c.patience
             active[idx[r.converged | stuck | (r.iterations < k)]] = False
-            rows = np.nonzero(active)[0]
-            if len(rows):
-                qa, qb = self.scene.from_normalized(s[rows]), self.scene.from_normalized(g[rows])
-                # a join the certificates cannot prove at its quarter points is not walked (most tries
-                # fail, and a walk costs a proof per few samples up to where it fails); the walk alone
-                # accepts a join, and a join skipped here is tried again join_every steps later (the
-                # probe points need not be walk samples: rarely, a join the walk would have accepted
-                # waits for a later try)
-                keep = np.ones(len(rows), dtype=bool)
-                if JOIN_PROBES:
-                    probe = certifier.certified(np.concatenate([qa + f * (qb - qa) for f in JOIN_PROBES]))
-                    keep = probe.reshape(len(JOIN_PROBES), -1).all(0)
-                for i, a, b in zip(rows[keep], qa[keep], qb[keep]):
-                    if certifier.proves_free(self.scene.densify(np.stack([a, b]))[0]):
-                        converged[i], active[i], joined[i] = True, False, True
+            self._try_joins(s, g, converged, active, joined)
         return DescentResult(start_branch=np.concatenate(starts), goal_branch=np.concatenate(goals), iterations=iterations,
                              converged=converged), joined
+
+    def _try_joins(self, s: np.ndarray, g: np.ndarray, converged: np.ndarray, active: np.ndarray,
+                   joined: np.ndarray) -> None:
+        """Stop, in place, each active row whose branch tips ``s``, ``g`` (normalized) the certificates
+        join by a straight segment proved free."""
+        rows = np.nonzero(active)[0]
+        if not len(rows):
+            return
+        certifier = self.scene.certifier
+        qa, qb = self.scene.from_normalized(s[rows]), self.scene.from_normalized(g[rows])
+        # a join the certificates cannot prove at its quarter points is not walked (most tries fail,
+        # and a walk costs a proof per few samples up to where it fails); the walk alone accepts a
+        # join, and a join skipped here is tried again join_every steps later (the probe points need
+        # not be walk samples: rarely, a join the walk would have accepted waits for a later try)
+        keep = np.ones(len(rows), dtype=bool)
+        if JOIN_PROBES:
+            probe = certifier.certified(np.concatenate([qa + f * (qb - qa) for f in JOIN_PROBES]))
+            keep = probe.reshape(len(JOIN_PROBES), -1).all(0)
+        for i, a, b in zip(rows[keep], qa[keep], qb[keep]):
+            if certifier.proves_free(self.scene.densify(np.stack([a, b]))[0]):
+                converged[i], active[i], joined[i] = True, False, True
 
     # --------------------------------------------------------------- API
     def plan(self, q_start, q_goal) -> PlanResult:
