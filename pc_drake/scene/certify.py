@@ -370,9 +370,9 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
             # (``benchmarks/probes/check_order.py``). Where it does not reach back (the margins
             # shrink), or proves nothing, the certificate is tried here instead.
             j = min(i + look, end - 1)
-            if j > i:
+            while True:  # at j (ahead), and where that fails, here
                 _fk_frames(q[j], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
-                back = _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center,
+                good = _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center,
                                sph_radius, body_center, body_radius, body_first, body_count, env_kind, env_rot,
                                env_trans, env_params, face_start, faces, env_pad, env_active, env_reach, pair_a,
                                pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count, core_first,
@@ -380,31 +380,21 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
                                p, va, vb, vu, todo, todo_v, margin, arm, pair_margin, pair_arm, body_margin,
                                body_arm, hull_margin, hull_arm, pair_hull)
                 m = i
-                while back and m < j:
-                    back = _covered(q[m], q[j], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                while good and m < j:
+                    good = _covered(q[m], q[j], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
                                     body_first, body_count, hull_margin, hull_arm, dq)
                     m += 1
-                if back:
-                    for m in range(i, j + 1):
-                        ok[m] = True
-                    anchor = j
-                    i = j + 1
-                    continue
-            _fk_frames(q[i], kinds, parents, q_index, X_PF, X_MC, axes, X_root, poses, axis_point, axis_dir)
-            if _anchor(poses, axis_point, axis_dir, kinds, parents, q_index, sph_body, sph_center, sph_radius,
-                       body_center, body_radius, body_first, body_count, env_kind, env_rot, env_trans, env_params,
-                       face_start, faces, env_pad, env_active, env_reach, pair_a, pair_b, pair_pad, pair_reach,
-                       pair_only, core_body_first, core_body_count, core_first, core_count, core_radius, core_vertices,
-                       env_vert_start, env_vertices, world, bworld, p, va, vb, vu, todo, todo_v, margin, arm,
-                       pair_margin, pair_arm, body_margin, body_arm, hull_margin, hull_arm, pair_hull):
-                ok[i] = True
-                anchor = i
+                if good or j == i:
+                    break
+                j = i
+            if good:
+                for m in range(i, j + 1):
+                    ok[m] = True
+                anchor = j
+                i = j + 1
             else:  # (the margins were overwritten part way: no certificate stands)
                 look = 0
-                if stop:
-                    i = end
-                    continue
-            i += 1
+                i = end if stop else i + 1
     return ok
 
 
