@@ -335,10 +335,29 @@ def test_roadmap_command_builds_a_file_the_planner_loads(capsys, tmp_path, scene
     assert len(load_roadmap(out_file, scene_by_name("se2_line_fixed"))) == 60
 
 
+def test_roadmap_complete_checks_what_a_budgeted_build_left(capsys, tmp_path, scene_by_name):
+    from pc_drake.data.roadmap import load_roadmap
+
+    out_file = tmp_path / "roadmap.npz"
+    code, _, err = run_cli(capsys, "roadmap", "se2_line_cluttered", "--nodes", "150", "--max-nodes", "150",
+                           "--minutes", "1e-6", "--out", str(out_file))
+    assert code == 0, err
+    scene = scene_by_name("se2_line_cluttered")
+    lazy = load_roadmap(out_file, scene)
+    assert lazy.info["unchecked_edges"] > 0
+    code, out, err = run_cli(capsys, "roadmap", "se2_line_cluttered", "--complete", "--out", str(out_file))
+    assert code == 0, err
+    assert out.startswith(f"wrote {out_file}: 150 nodes") and "not checked yet" not in out
+    done = load_roadmap(out_file, scene)
+    assert done.info["unchecked_edges"] == 0 and done.info["edges"] <= lazy.info["edges"]
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["roadmap", "se2_line_fixed", "--nodes", "1"], "--nodes must be at least 2"),
     (["roadmap", "se2_line_fixed", "--out", "roadmap.txt"], "--out must name a .npz file"),
     (["roadmap", "no_such_scene"], "no_such_scene"),
+    (["roadmap", "se2_line_fixed", "--complete", "--nodes", "50"], "do not apply"),
+    (["roadmap", "se2_line_fixed", "--complete", "--out", "no_such_dir/roadmap.npz"], "no roadmap at"),
 ])
 def test_roadmap_bad_inputs_exit_2(capsys, argv, needle):
     assert_clean_error(*run_cli(capsys, *argv), "roadmap", needle)

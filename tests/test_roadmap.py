@@ -13,7 +13,8 @@ import torch
 
 from pc_drake.benchmark.fidelity import _compare, fmm_fidelity, roadmap_fidelity
 from pc_drake.data.anchors import AnchorConfig, DirectionConfig, roadmap_anchors, roadmap_directions
-from pc_drake.data.roadmap import RoadmapConfig, RoadmapError, build_roadmap, load_roadmap, save_roadmap
+from pc_drake.data.roadmap import (RoadmapConfig, RoadmapError, _segments_collide, build_roadmap, complete_roadmap,
+                                  load_roadmap, save_roadmap)
 from pc_drake.model import TimeField, TimeFieldConfig
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.roadmap_route import RoadmapRouter
@@ -267,6 +268,58 @@ def test_lazy_routes_check_their_edges_and_pass_the_exact_check(cluttered, lazy_
         a, b = lazy_roadmap.edges[e]
         assert not cluttered.check_path(np.stack([lazy_roadmap.q[a], lazy_roadmap.q[b]])).free
     assert found["lazy"] >= found["eager"] - 3 and found["lazy"] >= 20
+
+
+@pytest.mark.parametrize("name", [SCENE, "ur5_dual_cabinet"])
+def test_edge_checks_give_the_dense_verdict_and_leave_the_scene_as_it_was(name, scene_by_name):
+    """The roadmap's edge checks (certificates and collision proofs) against Drake on every sample,
+    on random node pairs and on edges that end just past a collision (bisected to the boundary)."""
+    scene = scene_by_name(name)
+    rng = np.random.default_rng(3)
+    q = scene.sample_free(160, rng)
+    pairs = rng.choice(len(q), size=(150, 2))
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    a, b = q[pairs[:, 0]], q[pairs[:, 1]]
+    dense = scene.segment_collides(a, b)  # certificates off: Drake on every sample
+    # grazing edges: from a free node toward a colliding segment's first collision, stopped just past it
+    starts, ends = [], []
+    for i in np.nonzero(dense)[0][:20]:
+        lo, hi = 0.0, 1.0  # the segment's first collision, bisected
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if scene.segment_collides(a[i:i + 1], (a[i] + mid * (b[i] - a[i]))[None])[0] else (mid, hi)
+        for eps in (-1e-6, 0.0, 1e-6, 1e-3):
+            starts.append(a[i])
+            ends.append(np.clip(a[i] + (hi + eps) * (b[i] - a[i]), scene.q_min, scene.q_max))
+    n_g = len(starts)
+    assert n_g >= 40
+    q_all = np.concatenate([q, np.asarray(starts), np.asarray(ends)])
+    e_all = np.concatenate([pairs, np.stack([len(q) + np.arange(n_g), len(q) + n_g + np.arange(n_g)], 1)])
+    was = scene.certificates, scene.collision_proofs
+    fast, done = _segments_collide(scene, q_all, e_all, False, "")
+    assert done == len(e_all) and (scene.certificates, scene.collision_proofs) == was
+    np.testing.assert_array_equal(fast, scene.segment_collides(q_all[e_all[:, 0]], q_all[e_all[:, 1]]))
+    assert fast[:len(pairs)].any() and not fast[:len(pairs)].all()
+
+
+def test_completing_a_budgeted_roadmap_checks_every_edge_and_drops_only_colliding_ones(cluttered, lazy_roadmap, tmp_path):
+    rm = lazy_roadmap
+    done = complete_roadmap(cluttered, rm, progress=False)
+    assert done.fully_checked and len(done) == len(rm) and done.info["unchecked_edges"] == 0
+    np.testing.assert_array_equal(done.q, rm.q)
+    key = lambda e: set(map(tuple, e.tolist()))  # noqa: E731
+    kept, old = key(done.edges), key(rm.edges)
+    assert key(rm.edges[rm.checked]) <= kept <= old  # every checked edge stays; nothing new
+    dropped = np.array(sorted(old - kept))
+    assert len(dropped) and done.info["completion_s"] > 0
+    assert done.info["build_s"] == pytest.approx(rm.info["build_s"] + done.info["completion_s"])
+    new = np.array(sorted(kept - key(rm.edges[rm.checked])))
+    np.testing.assert_array_equal(cluttered.segment_collides(rm.q[dropped[:, 0]], rm.q[dropped[:, 1]]), True)
+    np.testing.assert_array_equal(cluttered.segment_collides(rm.q[new[:40, 0]], rm.q[new[:40, 1]]), False)
+    assert done.num_components >= rm.num_components  # the free graph can only split what unchecked edges joined
+    back = load_roadmap(save_roadmap(done, tmp_path / "done.npz"), cluttered)
+    assert back.fully_checked and len(back.edges) == len(done.edges)
+    assert complete_roadmap(cluttered, done, progress=False) is done  # nothing left to check
 
 
 def test_training_reuses_a_roadmap_only_when_it_serves(monkeypatch):

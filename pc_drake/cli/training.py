@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import copy
 import sys
+from pathlib import Path
 
 from pc_drake.cli.common import (_COUNT, _NON_NEGATIVE_INT, _POSITIVE, _scene, command, merge_settings,
                                  parse_setting)
@@ -147,13 +148,16 @@ def _roadmap_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-nodes", type=_COUNT, help="node cap of the doubling (default 24,000)")
     p.add_argument("--minutes", type=_POSITIVE, help="budget of the edge checks (default none); the edges left "
                    "unchecked are checked by the planner when a route first uses them")
+    p.add_argument("--complete", action="store_true", help="check the edges that the existing roadmap file "
+                   "(--out, default models/<scene>/roadmap.npz) left unchecked and drop those that collide, "
+                   "instead of building a new one")
     p.add_argument("--out", help="roadmap file (default models/<scene>/roadmap.npz)")
 
 
 @command("roadmap", arguments=_roadmap_arguments,
          help="build the scene's roadmap (the planner's roadmap tier; training builds it too)")
 def _cmd_roadmap(args) -> int:
-    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap, save_roadmap
+    from pc_drake.data.roadmap import RoadmapConfig, build_roadmap, complete_roadmap, load_roadmap, save_roadmap
     from pc_drake.paths import scene_models_dir
 
     scene = _scene(args)
@@ -161,15 +165,24 @@ def _cmd_roadmap(args) -> int:
         raise ConfigurationError("--nodes must be at least 2")
     if args.out is not None and not str(args.out).endswith(".npz"):
         raise PcDrakeError(f"--out must name a .npz file, got {args.out!r}")
-    config = RoadmapConfig(**({"nodes": args.nodes} if args.nodes else {}),
-                           **({"max_nodes": args.max_nodes} if args.max_nodes else {}), minutes=args.minutes)
-    roadmap = build_roadmap(scene, config)
-    path = save_roadmap(roadmap, args.out or scene_models_dir(scene) / "roadmap.npz")
+    target = Path(args.out) if args.out else scene_models_dir(scene) / "roadmap.npz"
+    if args.complete:
+        if args.nodes is not None or args.max_nodes is not None or args.minutes is not None:
+            raise ConfigurationError("--complete checks an existing roadmap: --nodes, --max-nodes and --minutes do not apply")
+        if not target.is_file():
+            raise ConfigurationError(f"--complete: no roadmap at {target}; build one with `pc-drake roadmap {scene.name}`")
+        roadmap = complete_roadmap(scene, load_roadmap(target, scene))
+    else:
+        config = RoadmapConfig(**({"nodes": args.nodes} if args.nodes else {}),
+                               **({"max_nodes": args.max_nodes} if args.max_nodes else {}), minutes=args.minutes)
+        roadmap = build_roadmap(scene, config)
+    path = save_roadmap(roadmap, target)
     info = roadmap.info
     unchecked = f" ({info['unchecked_edges']} not checked yet: the planner checks them when used)" if info[
         "unchecked_edges"] else ""
     print(f"wrote {path}: {info['nodes']} nodes, {info['edges']} edges{unchecked}, {info['components']} components "
-          f"(largest {100 * info['largest_component_share']:.1f} % of the nodes), {info['build_s']:.0f} s")
+          f"(largest {100 * info['largest_component_share']:.1f} % of the nodes), {info['build_s']:.0f} s"
+          + (f" (the unchecked edges: {info['completion_s']:.0f} s)" if args.complete and "completion_s" in info else ""))
     return 0
 
 

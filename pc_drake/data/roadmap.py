@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
 __all__ = ["RoadmapConfig", "Roadmap", "build_roadmap", "load_roadmap", "save_roadmap", "RoadmapError",
-           "default_roadmap_path", "read_roadmap_info"]
+           "default_roadmap_path", "read_roadmap_info", "complete_roadmap"]
 
 FORMAT = "pc_drake.roadmap/1"
 _EDGE_CHUNK = 2000
@@ -236,6 +236,30 @@ def build_roadmap(scene: Scene, config: RoadmapConfig | None = None, *, progress
     return roadmap
 
 
+def complete_roadmap(scene: Scene, roadmap: Roadmap, *, progress: bool = True) -> Roadmap:
+    """``roadmap`` with every edge checked: the edges a budget left unchecked are checked exactly and
+    those that collide dropped (the nodes, the other edges and their costs stay as they are). Its
+    components are then those of the free graph, so the planner's fast fail gives up every query
+    whose ends reach only different ones, where unchecked edges joined them. The time it took is
+    added to ``info['build_s']`` and recorded as ``info['completion_s']``."""
+    todo = np.nonzero(~roadmap.checked)[0]
+    if not len(todo):
+        return roadmap
+    t0 = time.perf_counter()
+    collides, _ = _segments_collide(scene, roadmap.q, roadmap.edges[todo], progress,
+                                    f"unchecked roadmap edges {scene.name}")
+    keep = np.ones(len(roadmap.edges), dtype=bool)
+    keep[todo[collides]] = False
+    seconds = time.perf_counter() - t0
+    info = dict(roadmap.info, edges=int(keep.sum()), unchecked_edges=0, completion_s=seconds,
+                build_s=float(roadmap.info.get("build_s") or 0.0) + seconds,
+                completed_at=time.strftime("%Y-%m-%d %H:%M:%S"))
+    done = Roadmap(roadmap.q, roadmap.x, roadmap.edges[keep], roadmap.cost[keep], roadmap.speed, info)
+    done.info["components"] = int(done.num_components)
+    done.info["largest_component_share"] = done.largest_component_share()
+    return done
+
+
 def _segments_collide(scene: Scene, q: np.ndarray, pairs: np.ndarray, progress: bool, desc: str,
                       deadline: float | None = None) -> tuple[np.ndarray, int]:
     """Whether each edge collides, ``(E,)``, and how many (from the first) were checked before the
@@ -247,7 +271,11 @@ def _segments_collide(scene: Scene, q: np.ndarray, pairs: np.ndarray, progress: 
         if deadline is not None and time.perf_counter() > deadline:
             break
         part = pairs[start:start + _EDGE_CHUNK]
-        collides[start:start + len(part)] = scene.segment_collides(q[part[:, 0]], q[part[:, 1]])
+        # the exact verdict of every sample at path_resolution, found with the certificates' walk and
+        # collision proofs (a colliding edge stops at its first collision): tens of times cheaper than
+        # asking Drake about every sample (``benchmarks/probes/roadmap_checks.py``)
+        with scene.fast_checks():
+            collides[start:start + len(part)] = ~np.asarray(scene.paths_free([q[e] for e in part]), dtype=bool)
         done = start + len(part)
         bar.update(len(part))
     bar.close()

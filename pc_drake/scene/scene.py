@@ -14,6 +14,7 @@ Conventions:
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -260,6 +261,19 @@ class Scene(ConfigurationBox, PathChecks):
             self._certifier = Certifier.for_scene(self) or False
         self.certificates = bool(on and self._certifier)
         return self.certificates
+
+    @contextlib.contextmanager
+    def fast_checks(self):
+        """Within the block, the exact checks use certificates and collision proofs (where the scene
+        has them); the verdicts are Drake's either way. The previous settings come back after it."""
+        was = self.certificates, self.collision_proofs
+        try:
+            self.enable_certificates(True)
+            self.collision_proofs = True
+            yield self
+        finally:
+            self.enable_certificates(was[0])
+            self.collision_proofs = was[1]
 
     @property
     def certifier(self):
