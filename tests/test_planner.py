@@ -329,3 +329,27 @@ def test_the_joining_descent_of_a_batch_is_that_of_each_query_alone(arm4):
         p1, i1, c1, k1 = planner._descend(xs[m:m + 1], xg[m:m + 1])
         assert (i1[0], c1[0], k1[0]) == (iters[m], conv[m], proven[m])
         np.testing.assert_allclose(p1[0], paths[m], rtol=0, atol=1e-9)
+
+
+def test_global_backstop_runs_only_when_asked(arm4):
+    # with a roadmap, the global round backs the route up (start or goal without a free attachment)
+    # only with global_backstop; attachments narrowed to the single nearest node make such queries
+    from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
+
+    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
+    narrow = RouteConfig(attach=1, attach_wide=1)
+    pairs = make_test_pairs(arm4, 120, seed=5)
+    xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
+    probe = RoadmapRouter(arm4, roadmap, narrow)
+    idx = [i for i in np.nonzero(pairs.challenging)[0] if probe.verdict(xs[i], xg[i]) == "attach"][:3]
+    assert idx
+    asked = {}
+    for on in (False, True):
+        oracle = RecordingOracle(arm4)
+        config = PlannerConfig(rounds=[[4, 0.02]], global_backstop=on)
+        planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
+        planner.replanner.router = RoadmapRouter(arm4, roadmap, narrow)
+        results = [planner.plan(pairs.q_start[i], pairs.q_goal[i]) for i in idx]
+        asked[on] = sum(len(a) == config.global_candidates for a in oracle.asked)
+        assert all(arm4.check_path(r.path).free for r in results if r.success)
+    assert asked[False] == 0 and asked[True] >= 1

@@ -37,6 +37,11 @@ class PlannerConfig:
     replanning alone."""
     global_descents: int = 32
     """Candidates of the global round that are actually descended (the best by travel time)."""
+    global_backstop: bool = False
+    """With a roadmap, also run the global round when the roadmap route failed because the start or
+    the goal found no free straight attachment to its nearest nodes. Off: on the benchmarks' held-out
+    pairs it rescued none of those queries and cost each of them about a second
+    (``benchmarks/probes/global_backstop.py``). Without a roadmap the global round always runs."""
     adaptive_time_limit: float | None = None
     """Seconds of adaptive replanning per query after which the remaining rounds are skipped
     (None: all rounds). A query that no detour rescues spends every round: up to several
@@ -137,7 +142,7 @@ class PlannerConfig:
     @classmethod
     def before_fast_path(cls, **overrides) -> "PlannerConfig":
         """The default planner without the straight segment first, with the NumPy descent, without
-        certificates and without the fast fail (the planner as it was before them: the latency
-        benchmark measures it beside the default)."""
+        certificates, without the fast fail and with the global backstop (the planner as it was before
+        them: the latency benchmark measures it beside the default)."""
         return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, "fast_fail": False,
-                      **overrides})
+                      "global_backstop": True, **overrides})

@@ -5,8 +5,9 @@ components is given up (``fast_fail``); a descent that stalled goes to the roadm
 (``roadmap_first``); then the paper's rounds of hypersphere candidates around the collision, each
 candidate joined by two descents; then the route through the scene's roadmap
 (``roadmap_route.RoadmapRouter``), or without one the global round (uniform candidates ranked by
-T(s, c) + T(c, g)). A detour is returned only when the replanner's collision oracle passes it; the
-planner then applies the exact check to whatever an approximate oracle accepted.
+T(s, c) + T(c, g); with one only if ``global_backstop``). A detour is returned only when the
+replanner's collision oracle passes it; the planner then applies the exact check to whatever an
+approximate oracle accepted.
 """
 
 from __future__ import annotations
@@ -115,9 +116,9 @@ class AdaptiveReplanner:
             detour = self._route(xs, xg)
             if detour is not None:
                 return detour, "roadmap"
-        # the global round: without a roadmap, or as its backstop when the start or the goal found no
-        # free attachment (not when the roadmap puts them in different components)
-        backstop = self.router is None or self.router.last_failure == "attach"
+        # the global round: without a roadmap, or (``global_backstop``) as its backstop when the start or
+        # the goal found no free attachment (not when the roadmap puts them in different components)
+        backstop = self.router is None or (c.global_backstop and self.router.last_failure == "attach")
         if c.global_candidates > 0 and backstop and not out_of_time():
             cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
             cand = cand[self.oracle.configs_free(cand)]
