@@ -50,6 +50,7 @@ NON_NEGATIVE_INT = Rule(integer=True, low=0)
 OPTIONAL_POSITIVE = Rule(low=0.0, low_inclusive=False, optional=True)
 OPTIONAL_NON_NEGATIVE = Rule(low=0.0, optional=True)
 OPTIONAL_COUNT = Rule(integer=True, low=1, optional=True)
+OPTIONAL_NON_NEGATIVE_INT = Rule(integer=True, low=0, optional=True)
 
 
 def check(name: str, value: Any, rule: Rule) -> Any:

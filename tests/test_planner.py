@@ -353,3 +353,29 @@ def test_global_backstop_runs_only_when_asked(arm4):
         asked[on] = sum(len(a) == config.global_candidates for a in oracle.asked)
         assert all(arm4.check_path(r.path).free for r in results if r.success)
     assert asked[False] == 0 and asked[True] >= 1
+
+
+def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
+    # route_after_rounds=k: a path that collides gets k rounds, then the roadmap route, then the rest
+    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
+    pairs = make_test_pairs(arm4, 60, seed=3)
+    idx = np.nonzero(pairs.challenging)[0][:8]
+    rounds = [[4, 0.02], [4, 0.05]]  # around the failed straight path: next to no rescue
+    batches, stages = {}, {}
+    for after in (None, 0, 1):
+        oracle = RecordingOracle(arm4)
+        config = PlannerConfig(rounds=rounds, route_after_rounds=after, global_candidates=0)
+        planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
+        batches[after], stages[after] = [], []
+        for i in idx:
+            oracle.asked.clear()
+            r = planner.plan(pairs.q_start[i], pairs.q_goal[i])
+            batches[after].append(sum(len(a) <= 4 for a in oracle.asked))  # the rounds' candidate batches
+            stages[after].append(r.stage)
+            assert not r.success or arm4.check_path(r.path).free
+    routed = [j for j, s in enumerate(stages[0]) if s == "roadmap"]
+    assert routed  # the route rescues some of these pairs
+    for j in routed:
+        assert batches[0][j] == 0 and batches[1][j] == 1  # the route came before any round / after one
+        # after all rounds: both ran first (unless one of them rescued the pair)
+        assert batches[None][j] == (2 if stages[None][j] == "roadmap" else batches[None][j]) >= 1

@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from pc_drake.errors import ConfigurationError
-from pc_drake.settings import COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, POSITIVE, check, check_fields
+from pc_drake.settings import (COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, OPTIONAL_NON_NEGATIVE_INT, POSITIVE, check,
+                               check_fields)
 
 __all__ = ["PlannerConfig"]
 
@@ -86,7 +87,8 @@ class PlannerConfig:
     ``no proofs``; ``benchmarks/probes/collision_proofs.py``)."""
     roadmap: bool = True
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
-    when the descent and the paper's rounds found no valid path: the start and goal are joined to
+    when the descent and the first of the paper's rounds found no valid path (``route_after_rounds``;
+    a stalled descent at once, ``roadmap_first``): the start and goal are joined to
     nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
     decides. With a roadmap loaded it comes before the global round, which then runs only when the
     start or the goal found no free segment to the roadmap; without one the global round runs."""
@@ -109,6 +111,14 @@ class PlannerConfig:
     """Also route a descent whose path collides through the roadmap before the paper's rounds (the
     rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
     follow the roadmap instead of the field."""
+    route_after_rounds: int | None = 1
+    """With a roadmap loaded, route a descent whose path collides through the roadmap after this
+    many of the ``rounds`` (the rest stay as the fallback); None: after all of them. After the
+    first: on held-out pairs the same SR as after all five on every scene measured, 1.3-1.8x less
+    time a query in ``plan_many`` on the manipulators and 1.9-3.6x on the cluttered map, the bear and
+    the drone (the piano's descents stall and go to the route at once already: 1.03x), and the pairs
+    that the route solves instead of a later round get paths 0.80-1.02x as long (median per scene;
+    ``benchmarks/probes/route_after_rounds.py``, ``benchmarks/results/route_after_rounds.md``)."""
 
     def __post_init__(self) -> None:
         self.validate()
@@ -118,7 +128,8 @@ class PlannerConfig:
         check_fields(self, {"alpha": POSITIVE, "tol": POSITIVE, "max_iters": COUNT, "patience": COUNT,
                             "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
                             "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
-                            "numpy_max_batch": COUNT, "join_every": COUNT}, "PlannerConfig.")
+                            "numpy_max_batch": COUNT, "join_every": COUNT,
+                            "route_after_rounds": OPTIONAL_NON_NEGATIVE_INT}, "PlannerConfig.")
         try:
             rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]
         except (TypeError, ValueError):
@@ -142,7 +153,7 @@ class PlannerConfig:
     @classmethod
     def before_fast_path(cls, **overrides) -> "PlannerConfig":
         """The default planner without the straight segment first, with the NumPy descent, without
-        certificates, without the fast fail and with the global backstop (the planner as it was before
-        them: the latency benchmark measures it beside the default)."""
+        certificates, without the fast fail, with the global backstop and with the route after every
+        round (the planner as it was before them: the latency benchmark measures it beside the default)."""
         return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, "fast_fail": False,
-                      "global_backstop": True, **overrides})
+                      "global_backstop": True, "route_after_rounds": None, **overrides})

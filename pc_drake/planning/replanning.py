@@ -3,8 +3,9 @@
 Tiers, in order (``PlannerConfig``): a query whose start and goal reach only different roadmap
 components is given up (``fast_fail``); a descent that stalled goes to the roadmap route first
 (``roadmap_first``); then the paper's rounds of hypersphere candidates around the collision, each
-candidate joined by two descents; then the route through the scene's roadmap
-(``roadmap_route.RoadmapRouter``), or without one the global round (uniform candidates ranked by
+candidate joined by two descents, with the route through the scene's roadmap
+(``roadmap_route.RoadmapRouter``) after the first ``route_after_rounds`` of them, or without a roadmap
+the global round after them all (uniform candidates ranked by
 T(s, c) + T(c, g); with one only if ``global_backstop``). A detour is returned only when the
 replanner's collision oracle passes it; the planner then applies the exact check to whatever an
 approximate oracle accepted.
@@ -53,8 +54,9 @@ class AdaptiveReplanner:
 
     def replan(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int | None = None,
                last: int | None = None, stalled: bool = False) -> tuple[np.ndarray | None, str]:
-        """Replanning for one failed path (normalized units): the paper's rounds, then the roadmap
-        route (or, without a roadmap, the global round). Returns (detour or None, its ``STAGES`` name).
+        """Replanning for one failed path (normalized units): the paper's rounds, with the roadmap
+        route after the first ``route_after_rounds`` of them (or, without a roadmap, the global round
+        after them all). Returns (detour or None, its ``STAGES`` name).
 
         ``first``/``last``: its first and last colliding segments from the exact check (-1 if free;
         None: found here by the exact check, only if the rounds run);
@@ -96,9 +98,13 @@ class AdaptiveReplanner:
         prefix = path[: max(1, first + 1)]
         suffix = path[last + 2:] if last + 2 < len(path) else path[-1:]
         dof = len(xs)
-        for count, radius in c.rounds:
+        for i, (count, radius) in enumerate(c.rounds):
             if out_of_time():
                 return None, ""
+            if i == c.route_after_rounds and self.router is not None and not routed:
+                detour, routed = self._route(xs, xg), True
+                if detour is not None:
+                    return detour, "roadmap"
             centres = []
             for _ in range(int(count)):
                 side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
