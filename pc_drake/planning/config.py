@@ -90,8 +90,8 @@ class PlannerConfig:
     when the descent and the first of the paper's rounds found no valid path (``route_after_rounds``;
     a stalled descent at once, ``roadmap_first``): the start and goal are joined to
     nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
-    decides. With a roadmap loaded it comes before the global round, which then runs only when the
-    start or the goal found no free segment to the roadmap; without one the global round runs."""
+    decides. With a roadmap loaded the global round runs only as its backstop (``global_backstop``);
+    without one the global round runs after the rounds."""
     roadmap_first: bool = True
     """With a roadmap loaded, route a descent that stalled before its branches met through the
     roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
