@@ -267,17 +267,17 @@ def _segments_collide(scene: Scene, q: np.ndarray, pairs: np.ndarray, progress: 
     collides = np.zeros(len(pairs), dtype=bool)
     bar = tqdm(total=len(pairs), desc=desc, unit="edge", disable=not progress)
     done = 0
-    for start in range(0, len(pairs), _EDGE_CHUNK):
-        if deadline is not None and time.perf_counter() > deadline:
-            break
-        part = pairs[start:start + _EDGE_CHUNK]
-        # the exact verdict of every sample at path_resolution, found with the certificates' walk and
-        # collision proofs (a colliding edge stops at its first collision): tens of times cheaper than
-        # asking Drake about every sample (``benchmarks/probes/roadmap_checks.py``)
-        with scene.fast_checks():
+    # the exact verdict of every sample at path_resolution, found with the certificates' walk and
+    # collision proofs (a colliding edge stops at its first collision): tens of times cheaper than
+    # asking Drake about every sample (``benchmarks/probes/roadmap_checks.py``)
+    with scene.fast_checks():
+        for start in range(0, len(pairs), _EDGE_CHUNK):
+            if deadline is not None and time.perf_counter() > deadline:
+                break
+            part = pairs[start:start + _EDGE_CHUNK]
             collides[start:start + len(part)] = ~np.asarray(scene.paths_free([q[e] for e in part]), dtype=bool)
-        done = start + len(part)
-        bar.update(len(part))
+            done = start + len(part)
+            bar.update(len(part))
     bar.close()
     return collides, done
 
