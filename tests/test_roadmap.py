@@ -175,6 +175,42 @@ def test_route_is_free_joins_the_query_and_shortcuts_shorten(cluttered, roadmap)
     assert found >= 10  # the map is one connected component
 
 
+def test_route_chain_is_the_cheapest_route_and_remembered_verdicts_change_nothing(cluttered, roadmap):
+    """The route's Dijkstra (the live graph plus the start's row) against a plain Python Dijkstra over
+    the roadmap with the start and the goal joined to their attachments; the node-to-node verdicts
+    that ``shorten`` remembers are the dense exact check's, and a router that remembers many gives
+    the same paths as a fresh one."""
+    pairs = make_test_pairs(cluttered, 40, seed=9)
+    warm = RoadmapRouter(cluttered, roadmap)
+    routes = []
+    for qs, qg in zip(pairs.q_start, pairs.q_goal):
+        xs, xg = cluttered.to_normalized(qs), cluttered.to_normalized(qg)
+        routes.append(warm.route(xs, xg))
+    assert sum(r is not None for r in routes) >= 30 and len(warm._segments) > 50
+    for (a, b), free in list(warm._segments.items())[::7]:
+        assert free == cluttered.check_path(np.stack([roadmap.q[a], roadmap.q[b]]), exact=True).free
+    checked = 0
+    for k in range(0, 40, 5):
+        xs, xg = cluttered.to_normalized(pairs.q_start[k]), cluttered.to_normalized(pairs.q_goal[k])
+        fresh = RoadmapRouter(cluttered, roadmap)
+        path = fresh.route(xs, xg)
+        assert (path is None) == (routes[k] is None)
+        if path is None:
+            continue
+        assert np.array_equal(path, routes[k])  # the same path, with or without remembered verdicts
+        ns, cs = fresh._attachments(xs)
+        ng, cg = fresh._attachments(xg)
+        chain = fresh._route_chain(ns, cs, ng, cg)
+        cost = cs[list(ns).index(chain[0])] + cg[list(ng).index(chain[-1])]
+        cost += sum(roadmap.cost[fresh._edge_ids(np.array([u]), np.array([v]))[0]] for u, v in zip(chain, chain[1:]))
+        # the slow reference: from each attachment of the start, the cheapest way to each of the goal's
+        from_start = [_python_dijkstra(roadmap, int(u)) for u in ns]
+        best = min(c + dist.get(int(v), np.inf) + d for dist, c in zip(from_start, cs) for v, d in zip(ng, cg))
+        assert cost == pytest.approx(best, rel=1e-9)
+        checked += 1
+    assert checked >= 6
+
+
 def test_planner_roadmap_tier_rescues_a_field_that_knows_nothing(cluttered, roadmap):
     torch.manual_seed(0)
     untrained = TimeField(TimeFieldConfig(dof=3, width=16, encoder_blocks=1, generator_blocks=1, fourier_features=4))

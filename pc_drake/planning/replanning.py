@@ -137,7 +137,8 @@ class AdaptiveReplanner:
     def _route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
         """The roadmap route, only when the whole path passes the exact check (else None)."""
         detour = self.router.route(xs, xg)
-        if detour is None or not self.scene.check_path(self.scene.from_normalized(detour)).free:
+        # the fast exact check (certificates walked along the path; the dense check's verdict)
+        if detour is None or not self.scene.paths_free([self.scene.from_normalized(detour)])[0]:
             return None
         return detour
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from pc_drake.data.roadmap import Roadmap
@@ -82,6 +82,9 @@ class RoadmapRouter:
         self._key_order = np.argsort(self._keys)
         self._graph_from_alive()
         self._attached: dict[bytes, _Candidates] = {}
+        self._segments: dict[tuple[int, int], bool] = {}
+        """The exact verdicts of straight node-to-node segments that ``shorten`` asked (deterministic
+        functions of the two nodes: routes through the same nodes share them)."""
         self.lazy_checks = 0
         """Unchecked edges this router has checked so far (and how many of them collided: ``lazy_blocked``)."""
         self.lazy_blocked = 0
@@ -93,12 +96,32 @@ class RoadmapRouter:
     def _graph_from_alive(self) -> None:
         rm, alive = self.roadmap, self._alive
         e, c = rm.edges[alive], rm.cost[alive]
-        self._rows, self._cols, self._vals = np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]], np.r_[c, c]
+        rows, cols, vals = np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]], np.r_[c, c]
+        # both directions of every live edge, built once per change of the live edges (a query's route
+        # appends its start's row to it: ``_route_chain``)
+        self._graph = coo_matrix((vals, (rows, cols)), shape=(self._n, self._n)).tocsr()
+        self._graph.sort_indices()
         if alive.all():
             self.component = rm.component
         else:
-            graph = coo_matrix((self._vals, (self._rows, self._cols)), shape=(self._n, self._n)).tocsr()
-            self.component = connected_components(graph, directed=False)[1]
+            self.component = connected_components(self._graph, directed=False)[1]
+
+    def _route_chain(self, ns: np.ndarray, cs: np.ndarray, ng: np.ndarray, cg: np.ndarray) -> list[int] | None:
+        """The roadmap nodes of the cheapest route from the start (joined to nodes ``ns`` at costs
+        ``cs``) to the goal (joined to ``ng`` at ``cg``) over the live edges, or None. The live graph
+        gets one more row, the start's; the goal's cost is the cheapest ``dist[ng] + cg``."""
+        base, n = self._graph, self._n
+        graph = csr_matrix((np.r_[base.data, cs], np.r_[base.indices, ns], np.r_[base.indptr, base.nnz + len(ns)]),
+                           shape=(n + 1, n + 1))
+        dist, pred = dijkstra(graph, directed=True, indices=n, return_predecessors=True)
+        total = dist[ng] + cg
+        best = int(np.argmin(total))
+        if not np.isfinite(total[best]):
+            return None
+        chain = [int(ng[best])]
+        while pred[chain[-1]] != n:
+            chain.append(int(pred[chain[-1]]))
+        return chain[::-1]
 
     def _edge_ids(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         keys = np.minimum(a, b) * self._n + np.maximum(a, b)
@@ -217,23 +240,14 @@ class RoadmapRouter:
         if len(ns) == 0 or len(ng) == 0:
             return None
         rm = self.roadmap
-        s, g, n = self._n, self._n + 1, self._n + 2
         for _ in range(max(1, int(self.config.lazy_rounds))):
             comp_s, comp_g = set(self.component[ns].tolist()), set(self.component[ng].tolist())
             self.last_failure = "components"
             if not comp_s & comp_g:
                 return None  # start and goal reach different components: no route exists here
-            rows = np.concatenate([self._rows, np.full(len(ns), s), ns, np.full(len(ng), g), ng])
-            cols = np.concatenate([self._cols, ns, np.full(len(ns), s), ng, np.full(len(ng), g)])
-            vals = np.concatenate([self._vals, cs, cs, cg, cg])
-            graph = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
-            dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
-            if not np.isfinite(dist[g]):
+            chain = self._route_chain(ns, cs, ng, cg)
+            if chain is None:
                 return None
-            chain = [g]
-            while chain[-1] != s:
-                chain.append(int(pred[chain[-1]]))
-            chain = chain[::-1][1:-1]  # roadmap nodes only
             if self._check_route_edges(chain):
                 break
         else:
@@ -242,28 +256,46 @@ class RoadmapRouter:
         self.last_failure = ""
         path = np.concatenate([xs[None], rm.x[chain], xg[None]])
         if self.config.shortcut:
-            path = self.shorten(path)
+            path = self.shorten(path, np.r_[-1, chain, -1])
         # seeded by the query itself: its shortcuts do not depend on the queries routed before it
         return self.partial_shortcuts(path, self.config.partial_shortcuts, query_rng(self.config.seed, xs, xg))
 
-    def shorten(self, path: np.ndarray) -> np.ndarray:
+    def shorten(self, path: np.ndarray, nodes: np.ndarray | None = None) -> np.ndarray:
         """Greedy shortcutting of a free path: from each kept waypoint, jump to the farthest later
-        waypoint whose straight segment passes the exact check (checked coarse to fine)."""
+        waypoint whose straight segment passes the exact check (checked coarse to fine, each segment's
+        middle first). ``nodes``: per waypoint its roadmap node or -1; the verdicts of node-to-node
+        segments are remembered for later routes (``_segments``)."""
         scene = self.scene
         q = scene.from_normalized(path)
+        nodes = np.full(len(path), -1) if nodes is None else np.asarray(nodes)
         keep, i, last = [0], 0, len(path) - 1
         while i < last:
             j = i + 1  # free: every route edge was checked
             targets = np.arange(last, i + 1, -1)  # farthest first, a few at a time
             for a in range(0, len(targets), 4):
                 chunk = targets[a:a + 4]
-                free = scene.paths_free([np.stack([q[i], q[t]]) for t in chunk])
+                free = self._segments_free(q, nodes, i, chunk)
                 if free.any():
                     j = int(chunk[np.argmax(free)])
                     break
             keep.append(j)
             i = j
         return path[keep]
+
+    def _segments_free(self, q: np.ndarray, nodes: np.ndarray, i: int, targets: np.ndarray) -> np.ndarray:
+        """The exact verdicts of the straight segments from waypoint ``i`` to each of ``targets``
+        (``shorten``), those between two roadmap nodes from ``_segments`` where asked before."""
+        keys = [(int(nodes[i]), int(nodes[t])) if nodes[i] >= 0 and nodes[t] >= 0 else None for t in targets]
+        free = np.array([self._segments.get(k, False) if k else False for k in keys])
+        ask = np.array([k is None or k not in self._segments for k in keys])
+        if ask.any():
+            free[ask] = self.scene.paths_free([np.stack([q[i], q[t]]) for t in targets[ask]], middle_first=True)
+            if len(self._segments) > 1_000_000:  # a bound on the memory (about 100 MB), seldom reached
+                self._segments.clear()
+            for k, f in zip((k for k, a in zip(keys, ask) if a), free[ask]):
+                if k is not None:
+                    self._segments[k] = bool(f)
+        return free
 
     def partial_shortcuts(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
         """Random partial shortcuts of a free normalized path (``pc_drake.planning.shortcut``)."""

@@ -1,0 +1,110 @@
+"""Probe: ``plan_many`` of the default planner at two commits, on the same held-out pairs, the two
+taking turns (each run in its own process; the checkout of ``--base`` is a temporary git worktree).
+
+    python benchmarks/probes/plan_many_commits.py --base COMMIT [scenes ...] [--queries 1000] [--rounds 2]
+
+Per scene: ms per query amortized in each run (the model and the roadmap loaded and the descent
+compiled before the clock starts), SR, the pairs whose paths are identical bit for bit at both
+commits, and the routed pairs' mean replanning time. The shipped models and roadmaps are this
+checkout's, for both commits. Output: ``benchmarks/results/plan_many_commits.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT = ["arm4_crafted", "ur5_dual_cabinet", "se2_line_cluttered", "se2_house_piano"]
+
+_WORKER = r"""
+import json, os, sys, time
+os.environ.setdefault("DRAKE_NUM_THREADS", "1")
+import numpy as np, torch
+torch.set_num_threads(1)
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
+from pc_drake.scene import Scene
+name, n, models, out = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+scene = Scene.load(name)
+pairs = make_test_pairs(scene, n, seed=54321)
+model = os.path.join(models, name, "pc.pt")
+TimeFieldPlanner.load(scene, path=model).plan_many(pairs.q_start[:8], pairs.q_goal[:8])  # compiled, warm
+planner = TimeFieldPlanner.load(scene, path=model)
+t0 = time.perf_counter()
+res = planner.plan_many(pairs.q_start, pairs.q_goal)
+wall = time.perf_counter() - t0
+routed = [r.replan_time_s for r in res if r.stage == "roadmap"]
+np.savez(out, *[r.path for r in res])
+print(json.dumps({"ms": 1e3 * wall / n, "sr": float(np.mean([r.success for r in res])), "routed": len(routed),
+                  "route_ms": 1e3 * float(np.mean(routed)) if routed else float("nan")}))
+"""
+
+
+def _run(tree: Path, scene: str, n: int, out: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, "-c", _WORKER, scene, str(n), str(ROOT / "models"), str(out)],
+                          env=env, cwd=tree, capture_output=True, text=True)
+    if proc.returncode:
+        raise SystemExit(f"{scene} at {tree}: {proc.stderr.strip().splitlines()[-1]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenes", nargs="*", default=DEFAULT)
+    parser.add_argument("--base", required=True, help="the commit to compare this checkout against")
+    parser.add_argument("--queries", type=int, default=1000)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--out", default="plan_many_commits")
+    args = parser.parse_args()
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "pc_drake"], cwd=ROOT, capture_output=True, text=True).stdout
+    label = head + ("-dirty" if dirty.strip() else "")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        base_tree = Path(tmp) / "base"
+        subprocess.run(["git", "worktree", "add", "--detach", str(base_tree), args.base], cwd=ROOT, check=True,
+                       capture_output=True)
+        try:
+            for scene in args.scenes:
+                runs = {"base": [], "head": []}
+                paths = {}
+                for r in range(args.rounds):
+                    for side in (("base", "head") if r % 2 == 0 else ("head", "base")):
+                        out = Path(tmp) / f"{side}.npz"
+                        runs[side].append(_run(base_tree if side == "base" else ROOT, scene, args.queries, out))
+                        with np.load(out) as f:
+                            paths[side] = [f[f"arr_{i}"] for i in range(args.queries)]
+                        print(scene, side, runs[side][-1], flush=True)
+                same = sum(np.array_equal(a, b) for a, b in zip(paths["base"], paths["head"]))
+                med = {s: float(np.median([x["ms"] for x in v])) for s, v in runs.items()}
+                rows.append((scene, med["base"], med["head"], runs["base"][-1]["sr"], runs["head"][-1]["sr"], same,
+                             runs["base"][-1]["routed"], runs["base"][-1]["route_ms"], runs["head"][-1]["route_ms"]))
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT, capture_output=True)
+    lines = [f"# plan_many: {args.base} against {label}", "",
+             "| scene | queries | ms a query (median of runs) base / this | speed-up | SR % base / this | identical paths | "
+             "routed pairs | route ms base / this |", "|---|---|---|---|---|---|---|---|"]
+    for scene, mb, mh, sb, sh, same, nr, rb, rh in rows:
+        lines.append(f"| {scene} | {args.queries} | {mb:.2f} / {mh:.2f} | x{mb / mh:.2f} | {100 * sb:.1f} / {100 * sh:.1f} | "
+                     f"{same} | {nr} | {rb:.1f} / {rh:.1f} |")
+    lines += ["", f"Held-out pairs (seed 54321), the default planner, one thread, the two commits taking turns "
+              f"{args.rounds} times per scene (each run its own process, the descent compiled before the clock starts). "
+              f"`python benchmarks/probes/plan_many_commits.py --base {args.base} {' '.join(args.scenes)} "
+              f"--queries {args.queries} --rounds {args.rounds}`."]
+    path = ROOT / "benchmarks" / "results" / f"{args.out}.md"
+    path.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
