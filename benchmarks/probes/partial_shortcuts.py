@@ -1,0 +1,80 @@
+"""Probe: how many random partial shortcuts a roadmap route should get (``RouteConfig.partial_shortcuts``,
+24), its time against its paths' length, on the same ``plan_many`` batch, side by side in one process.
+
+    python benchmarks/probes/partial_shortcuts.py [scenes ...] [--queries 1000] [--rounds 2] [--attempts 24 12 6 0]
+
+Per scene and setting: ``plan_many`` of the held-out pairs (seed 54321) with the default planner, the
+settings taking turns ``--rounds`` times (the order reversed every other round); ms per query amortized
+(median of the runs), the routed queries' median replanning time, and their paths' median length relative
+to the first setting's on the same pairs; SR and the successes that the dense exact check rejects (must
+be 0). Output: ``benchmarks/results/partial_shortcuts.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("DRAKE_NUM_THREADS", "1")  # before pydrake is imported: one-thread checks
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs  # noqa: E402
+from pc_drake.provenance import git_commit  # noqa: E402
+from pc_drake.scene import Scene  # noqa: E402
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenes", nargs="*", default=["arm4_crafted", "se2_line_cluttered"])
+    parser.add_argument("--queries", type=int, default=1000)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--attempts", type=int, nargs="+", default=[24, 12, 6, 0])
+    parser.add_argument("--note", default="", help="a line on the run's conditions, added under the table")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    lines = [f"# Partial shortcuts of a roadmap route (commit {git_commit()})", "",
+             "| scene | attempts | ms a query (median of runs) | routed queries | their replanning ms (median) | "
+             "their length / first setting's (median) | SR % | rejected |", "|---|---|---|---|---|---|---|---|"]
+    for name in args.scenes:
+        scene = Scene.load(name)
+        pairs = make_test_pairs(scene, args.queries, seed=54321)
+        TimeFieldPlanner.load(scene).plan_many(pairs.q_start[:8], pairs.q_goal[:8])  # compiled and warm
+        runs = {k: [] for k in args.attempts}
+        last = {}
+        for r in range(args.rounds):
+            order = args.attempts if r % 2 == 0 else args.attempts[::-1]
+            for k in order:
+                planner = TimeFieldPlanner.load(scene, config=PlannerConfig())
+                planner.router.config.partial_shortcuts = k
+                t0 = time.perf_counter()
+                res = planner.plan_many(pairs.q_start, pairs.q_goal)
+                runs[k].append(1e3 * (time.perf_counter() - t0) / args.queries)
+                last[k] = res
+                print(name, k, f"{runs[k][-1]:.2f} ms a query", flush=True)
+        first = last[args.attempts[0]]
+        for k in args.attempts:
+            res = last[k]
+            routed = [i for i, r in enumerate(res) if r.stage == "roadmap" and first[i].stage == "roadmap"]
+            ratio = [res[i].length / first[i].length for i in routed if first[i].length > 0]
+            rejected = sum(int(not scene.check_path(r.path, exact=True).free) for r in res if r.success)
+            lines.append(f"| {name} | {k} | {np.median(runs[k]):.2f} | {len(routed)} | "
+                         f"{1e3 * np.median([res[i].replan_time_s for i in routed]):.1f} | "
+                         f"{np.median(ratio):.3f} | {100 * np.mean([r.success for r in res]):.1f} | {rejected} |")
+    lines += ["", f"Held-out pairs (seed 54321), the default planner with `RouteConfig.partial_shortcuts` set, one thread, "
+              f"the settings taking turns {args.rounds} times. `python benchmarks/probes/partial_shortcuts.py "
+              f"{' '.join(args.scenes)} --queries {args.queries} --rounds {args.rounds} "
+              f"--attempts {' '.join(map(str, args.attempts))}`." + (f" {args.note}" if args.note else "")]
+    out = os.path.join(ROOT, "benchmarks", "results", "partial_shortcuts.md")
+    with open(out, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
