@@ -285,16 +285,23 @@ class RoadmapRouter:
     def _segments_free(self, q: np.ndarray, nodes: np.ndarray, i: int, targets: np.ndarray) -> np.ndarray:
         """The exact verdicts of the straight segments from waypoint ``i`` to each of ``targets``
         (``shorten``), those between two roadmap nodes from ``_segments`` where asked before."""
-        keys = [(int(nodes[i]), int(nodes[t])) if nodes[i] >= 0 and nodes[t] >= 0 else None for t in targets]
-        free = np.array([self._segments.get(k, False) if k else False for k in keys])
-        ask = np.array([k is None or k not in self._segments for k in keys])
-        if ask.any():
-            free[ask] = self.scene.paths_free([np.stack([q[i], q[t]]) for t in targets[ask]], middle_first=True)
-            if len(self._segments) > 1_000_000:  # a bound on the memory (about 100 MB), seldom reached
+        free = np.zeros(len(targets), dtype=bool)
+        ask = []  # (position in targets, key or None)
+        for m, t in enumerate(targets):
+            key = (int(nodes[i]), int(nodes[t])) if nodes[i] >= 0 and nodes[t] >= 0 else None
+            known = self._segments.get(key) if key is not None else None
+            if known is None:
+                ask.append((m, key))
+            else:
+                free[m] = known
+        if ask:
+            verdicts = self.scene.paths_free([np.stack([q[i], q[targets[m]]]) for m, _ in ask], middle_first=True)
+            if len(self._segments) > 1_000_000:  # a bound on the memory (about 150 MB), seldom reached
                 self._segments.clear()
-            for k, f in zip((k for k, a in zip(keys, ask) if a), free[ask]):
-                if k is not None:
-                    self._segments[k] = bool(f)
+            for (m, key), f in zip(ask, verdicts):
+                free[m] = f
+                if key is not None:
+                    self._segments[key] = bool(f)
         return free
 
     def partial_shortcuts(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
