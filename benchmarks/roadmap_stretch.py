@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import skfmm
 
-from pc_drake.benchmark.fidelity import grid_speeds
+from pc_drake.data.grid_times import grid_speeds
 from pc_drake.data.roadmap import default_roadmap_path, load_roadmap
 from pc_drake.scene import Scene
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.bellman import bellman_graph
+from pc_drake.data.grid_times import MAX_GRID_DOF, grid_anchors
 from pc_drake.data.pairs import generate_pairs
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, default_roadmap_path, load_roadmap, save_roadmap
 from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
@@ -30,7 +31,24 @@ from pc_drake.training.trainer import Trainer
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["train", "SPEED_SOURCES"]
+__all__ = ["train", "SPEED_SOURCES", "ANCHOR_SOURCES", "anchor_source_for"]
+
+ANCHOR_SOURCES = {
+    "roadmap": lambda scene, roadmap, config, progress: roadmap_anchors(roadmap, config.anchors, progress=progress),
+    "grid": lambda scene, roadmap, config, progress: grid_anchors(scene, config.grid_anchors, progress=progress),
+}
+"""The anchors' builders by ``TrainConfig.anchor_source`` ('auto' resolves to one: ``anchor_source_for``)."""
+
+
+def anchor_source_for(scene: Scene, source: str) -> str:
+    """The builder that ``source`` means for ``scene``: 'auto' is the grid up to ``MAX_GRID_DOF`` joints,
+    else the roadmap; 'grid' on a scene with more joints is refused (one line)."""
+    if source == "auto":
+        return "grid" if scene.dof <= MAX_GRID_DOF else "roadmap"
+    if source == "grid" and scene.dof > MAX_GRID_DOF:
+        raise ConfigurationError(f"anchor_source 'grid' needs at most {MAX_GRID_DOF} joints ({scene.name!r} has "
+                                 f"{scene.dof}): use 'roadmap' or 'auto'")
+    return source
 
 
 
@@ -72,6 +90,7 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
     config = train_config_for(scene, method, settings)
     run_dir = Path(run_dir or scene_runs_dir(scene) / method)
     out_path = Path(out or model_output_path(scene, method))
+    source_name = anchor_source_for(scene, config.anchor_source)  # a bad choice fails before any work
     roadmap, roadmap_info, anchors, directions, bellman = None, None, None, None, None
     # a roadmap costed with the exact speeds would leak them into the ablation; without a roadmap
     # (build_roadmap false) there is nothing to anchor to
@@ -89,7 +108,8 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
         roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress, also=shipped)
         if config.anchor_weight > 0:
             t_anchor = time.perf_counter()
-            anchors = roadmap_anchors(roadmap, config.anchors, progress=progress)
+            anchors = ANCHOR_SOURCES[source_name](scene, roadmap, config, progress)
+            roadmap_info["anchor_source"] = source_name
             roadmap_info["anchors"] = len(anchors)
             roadmap_info["anchor_s"] = time.perf_counter() - t_anchor
         if config.direction_weight > 0:

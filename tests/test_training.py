@@ -243,6 +243,23 @@ def test_train_builds_the_roadmap_beside_the_model(arm4, tmp_path, monkeypatch_m
     assert paper["roadmap"] is None and not (tmp_path / "p" / "roadmap.npz").exists()
 
 
+def test_train_with_grid_anchors_records_their_source(arm4, tmp_path, monkeypatch):
+    """``anchor_source`` 'grid': the anchors are FMM times between grid cells, with their own band."""
+    from pc_drake.pipeline import train
+
+    monkeypatch.setenv("PC_DRAKE_CACHE", str(tmp_path / "cache"))
+    settings = {**TINY, "eval_pairs": 3, "anchor_weight": 0.5, "anchor_source": "grid",
+                "roadmap": {"nodes": 60, "max_nodes": 60}, "grid_anchors": {"cells": 10 ** 4, "sources": 3, "goals": 200}}
+    _, manifest = train(arm4, "pc", steps=5, out=tmp_path / "m" / "pc.pt", run_dir=tmp_path / "run",
+                        overrides=settings, progress=False)
+    assert manifest["roadmap"]["anchor_source"] == "grid" and manifest["roadmap"]["anchors"] == 600
+    assert manifest["settings"]["anchor_source"] == "grid" and manifest["settings"]["anchor_weight"] == 0.5
+    assert (tmp_path / "cache" / "fidelity").is_dir()
+    with pytest.raises(PcDrakeError, match="anchor_source must be one of"):
+        train(arm4, "pc", steps=5, out=tmp_path / "x" / "pc.pt", overrides={**settings, "anchor_source": "fmm"},
+              progress=False)
+
+
 def test_a_user_scene_trains_into_its_own_folder(tmp_path, monkeypatch_module):
     """A scene file outside systems/ keeps its model, roadmap and run folder beside it, never in the
     package's models/ or runs/; the planner finds the model there by default."""

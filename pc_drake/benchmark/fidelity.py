@@ -19,22 +19,19 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-
 import numpy as np
 import torch
 from scipy.stats import spearmanr
-from tqdm.auto import tqdm
 
+from pc_drake.data.grid_times import MAX_GRID_DOF, grid_speeds, travel_times_from
 from pc_drake.data.roadmap import Roadmap
-from pc_drake.paths import cache_dir
-from pc_drake.files import atomic_path, read_cache
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
 __all__ = ["FidelityResult", "fmm_fidelity", "roadmap_fidelity", "learned_times", "grid_speeds", "MAX_FMM_DOF"]
 
-MAX_FMM_DOF = 4
+MAX_FMM_DOF = MAX_GRID_DOF
 FMM_GRID_CELLS = 250_000
 """Default grid size: 63 cells per joint for 3 joints, 22 for 4."""
 
@@ -64,48 +61,9 @@ class FidelityResult(dict):
     """``{"reference", "starts", "rel_error_median", "spearman_median", "per_start": [...], ...}``."""
 
 
-def grid_speeds(scene: Scene, cells: int, *, progress: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """(free mask, speed) on a grid of ``cells`` per joint over the normalized box (cell centres),
-    each of shape ``(cells,) * dof``; cached under ``~/.cache/pc_drake/fidelity``."""
-    path = cache_dir("fidelity") / f"{scene.name}-{scene.hash}-{int(cells)}.npz"
-    shape = (int(cells),) * scene.dof
-
-    def reader(p):
-        with np.load(p, allow_pickle=False) as data:
-            free, speed = data["free"], data["speed"]
-        if free.shape != shape or speed.shape != shape:
-            raise ValueError(f"grid of shape {free.shape}, not {shape}")
-        return free, speed
-
-    cached = read_cache(path, reader, "fidelity grid cache")
-    if cached is not None:
-        return cached
-    idx = np.stack(np.unravel_index(np.arange(int(np.prod(shape))), shape), axis=1)
-    x = (idx + 0.5) / cells - 0.5
-    q = scene.from_normalized(x)
-    free = np.zeros(len(q), dtype=bool)
-    chunk = 100_000
-    for a in tqdm(range(0, len(q), chunk), desc=f"fidelity grid {scene.name}", unit="chunk", disable=not progress):
-        free[a:a + chunk] = scene.is_free(q[a:a + chunk])
-    speed = np.zeros(len(q))
-    where = np.nonzero(free)[0]
-    bar = tqdm(total=len(where), desc=f"fidelity speeds {scene.name}", unit="cfg", disable=not progress)
-    for a in range(0, len(where), 20_000):
-        part = where[a:a + 20_000]
-        speed[part] = scene.speed(q[part])
-        bar.update(len(part))
-    bar.close()
-    free, speed = free.reshape(shape), speed.reshape(shape)
-    with atomic_path(path) as tmp:
-        np.savez_compressed(tmp, free=free, speed=speed)
-    return free, speed
-
-
 def fmm_fidelity(scene: Scene, model, *, starts: int = 10, cells: int | None = None, seed: int = 777,
                  progress: bool = True) -> FidelityResult:
     """Learned T(s, .) against FMM travel times from ``starts`` random free cells (up to 4 joints)."""
-    import skfmm
-
     if scene.dof > MAX_FMM_DOF:
         raise ValueError(f"fmm fidelity needs a grid: at most {MAX_FMM_DOF} joints, the scene has {scene.dof}")
     cells = int(cells or round(FMM_GRID_CELLS ** (1.0 / scene.dof)))
@@ -115,14 +73,9 @@ def fmm_fidelity(scene: Scene, model, *, starts: int = 10, cells: int | None = N
     centres = (free_idx + 0.5) / cells - 0.5
     rows = []
     for k in rng.choice(len(free_idx), size=min(starts, len(free_idx)), replace=False):
-        phi = np.ones(free.shape)
-        phi[tuple(free_idx[k])] = -1.0
-        try:
-            T_ref = skfmm.travel_time(np.ma.MaskedArray(phi, mask=~free), np.where(free, speed, 1.0), dx=1.0 / cells)
-        except ValueError:  # an isolated cell
+        T_ref = travel_times_from(free, speed, tuple(free_idx[k]))
+        if T_ref is None:  # an isolated cell
             continue
-        # the zero contour lies half a cell from the start's centre: add that half cell's time
-        T_ref = np.ma.filled(T_ref, np.inf) + 0.5 / cells / speed[tuple(free_idx[k])]
         T_ref = T_ref[tuple(free_idx.T)]
         T_ref[k] = np.inf  # the start itself: T = 0 by construction
         T = learned_times(model, np.repeat(centres[k][None], len(centres), 0), centres)

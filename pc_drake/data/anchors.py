@@ -47,11 +47,14 @@ class AnchorConfig:
 
 @dataclass(kw_only=True)
 class AnchorData:
-    """Normalized node pairs ``(N, dof)`` float32 and their roadmap travel times ``(N,)`` float32."""
+    """Normalized pairs ``(N, dof)`` float32 and their reference travel times ``(N,)`` float32: the
+    roadmap's (``roadmap_anchors``) or the grid's (``pc_drake.data.grid_times.grid_anchors``)."""
 
     xs: np.ndarray
     xg: np.ndarray
     time: np.ndarray
+    slack: float | None = None
+    """The band's slack that these times call for (None: ``TrainConfig.anchor_slack``, the roadmap's)."""
 
     def __len__(self) -> int:
         return len(self.xs)

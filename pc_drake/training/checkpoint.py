@@ -32,7 +32,7 @@ def read_checkpoint(path: Path, scene, config) -> dict:
         raise CheckpointError(f"checkpoint {path} is for method {state['config']['method']!r}, "
                               f"not {config.method!r}")
     # each roadmap term: (its weight, its logged loss, the settings that must match when it is on)
-    terms = (("anchor_weight", "anchor_loss", ("anchor_slack", "anchor_batch")),
+    terms = (("anchor_weight", "anchor_loss", ("anchor_slack", "anchor_batch", "anchor_source")),
              ("direction_weight", "direction_loss", ("direction_batch",)),
              ("bellman_weight", "bellman_loss", ("bellman_batch",)))
     old = [_used_weight(state, weight, loss) for weight, loss, _ in terms]

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Literal
 
 from pc_drake.data.anchors import AnchorConfig, DirectionConfig
 from pc_drake.data.bellman import BellmanConfig
+from pc_drake.data.grid_times import GridAnchorConfig
 from pc_drake.data.pairs import PairDataConfig
 from pc_drake.data.roadmap import RoadmapConfig, RoadmapError
 from pc_drake.errors import ConfigurationError, PcDrakeError
@@ -21,6 +22,8 @@ if TYPE_CHECKING:
 __all__ = ["TrainConfig", "METHODS", "train_config_for", "WarmStartRecipe", "WARM_START"]
 
 METHODS = ("pc", "ntfields", "pntfields")
+ANCHOR_SOURCE_NAMES = ("roadmap", "grid", "auto")
+"""``TrainConfig.anchor_source``'s choices (their builders: ``pc_drake.pipeline.ANCHOR_SOURCES``)."""
 
 
 @dataclass
@@ -104,6 +107,16 @@ class TrainConfig:
     2D maps are 1.07-1.36x longer (median per start), so 0.25 would push T above the truth there."""
     anchors: AnchorConfig = field(default_factory=AnchorConfig)
     """How anchor pairs are drawn from the roadmap."""
+    anchor_source: Literal["roadmap", "grid", "auto"] = "roadmap"
+    """Where the anchors' travel times come from (``pc_drake.pipeline.ANCHOR_SOURCES``): 'roadmap'
+    (shortest paths of the scene's roadmap, any number of joints), 'grid' (FMM travel times between
+    free cells of a grid of the configuration space, ``pc_drake.data.grid_times``; up to four joints,
+    their own band ``grid_anchors.slack``) or 'auto' (the grid where it fits, else the roadmap). On the
+    piano the grid's anchors bring the field's values within 3-4 % of the FMM's where the roadmap's
+    leave them 49 % off, and its plain descent rises less (``docs/global_structure.md``); the
+    shipped models were trained with the roadmap's."""
+    grid_anchors: GridAnchorConfig = field(default_factory=GridAnchorConfig)
+    """How grid anchors are drawn (``anchor_source`` 'grid')."""
     direction_weight: float = 0.0
     """pc: weight of the roadmap's direction anchors (``pc_drake.data.anchors.roadmap_directions``):
     1 - cos between the descent direction -grad_s T(s, g) and the direction in which the roadmap's
@@ -218,7 +231,9 @@ _RULES = {
     "constraint_start": FRACTION, "eval_pairs": COUNT, "rollback_ratio": POSITIVE, "checkpoint_minutes": POSITIVE,
     "seed": NON_NEGATIVE_INT, "data.num_pairs": COUNT, "data.seed": NON_NEGATIVE_INT, "model.width": COUNT,
     "anchor_weight": NON_NEGATIVE, "anchor_batch": COUNT, "anchor_slack": NON_NEGATIVE, "anchors.pairs": COUNT,
-    "anchors.sources": COUNT, "anchors.detour_share": FRACTION,
+    "anchors.sources": COUNT, "anchors.detour_share": FRACTION, "grid_anchors.cells": COUNT,
+    "grid_anchors.sources": COUNT, "grid_anchors.cell_visits": COUNT, "grid_anchors.goals": COUNT,
+    "grid_anchors.slack": NON_NEGATIVE,
     "direction_weight": NON_NEGATIVE, "direction_batch": COUNT, "probe_pairs": NON_NEGATIVE_INT,
     "probe_minutes": POSITIVE, "early_stop_patience": NON_NEGATIVE_INT, "directions.pairs": COUNT,
     "directions.sources": COUNT, "directions.lookahead": POSITIVE, "directions.detour_share": FRACTION,
@@ -235,6 +250,9 @@ def _validate(c: TrainConfig) -> None:
         check_fields(c, _RULES)
     except ConfigurationError as exc:
         raise PcDrakeError(f"training settings: {exc}") from None
+    if c.anchor_source not in ANCHOR_SOURCE_NAMES:
+        raise PcDrakeError(f"training settings: anchor_source must be one of {', '.join(ANCHOR_SOURCE_NAMES)}, "
+                           f"got {c.anchor_source!r}")
     if c.early_stop_patience and not c.probe_pairs:
         raise PcDrakeError("training settings: early_stop_patience needs the probe (probe_pairs > 0)")
     try:

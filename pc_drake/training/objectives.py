@@ -126,11 +126,11 @@ class PCObjective(Objective):
 
     @staticmethod
     def anchor_term(trainer) -> torch.Tensor:
-        """The roadmap anchors' band loss on a random batch of anchor pairs."""
+        """The anchors' band loss on a random batch of anchor pairs (the roadmap's or the grid's)."""
         c = trainer.config
         idx = torch.randint(0, len(trainer.anchor_time), (c.anchor_batch,), generator=trainer.generator).to(trainer.device)
         T = trainer.model.travel_time(trainer.anchor_xs[idx], trainer.anchor_xg[idx])
-        return anchor_loss(T, trainer.anchor_time[idx], c.anchor_slack)
+        return anchor_loss(T, trainer.anchor_time[idx], trainer.anchor_slack)
 
     @staticmethod
     def direction_term(trainer) -> torch.Tensor:

@@ -119,6 +119,7 @@ class Trainer:
         self.anchor_xs = torch.as_tensor(anchors.xs, device=dev) if use_anchors else None
         self.anchor_xg = torch.as_tensor(anchors.xg, device=dev) if use_anchors else None
         self.anchor_time = torch.as_tensor(anchors.time, device=dev) if use_anchors else None
+        self.anchor_slack = (anchors.slack if use_anchors and anchors.slack is not None else config.anchor_slack)
         use_directions = (pc and config.direction_weight > 0 and directions is not None
                           and len(directions))
         self.direction_data = (tuple(torch.as_tensor(a, device=dev) for a in
