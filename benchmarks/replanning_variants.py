@@ -51,6 +51,7 @@ from pc_drake.provenance import git_commit
 OUT = Path(__file__).resolve().parent / "results" / "replanning_variants"
 VARIANTS = {
     "descent": {"adaptive": False},
+    "field": {"adaptive": False, "straight_first": False},
     "paper_planner": {k: getattr(PlannerConfig.paper(), k) for k in ("rounds", "global_candidates", "roadmap")},
     "paper": {"global_candidates": 0, "roadmap": False},
     "stalled": {"global_candidates": 0, "accept_stalled": True, "roadmap": False},

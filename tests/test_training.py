@@ -1,5 +1,6 @@
 """Trainer: the three methods run, resume continues exactly, data caching, a tiny trained planner."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -99,6 +100,16 @@ def test_resume_accepts_a_checkpoint_that_recorded_an_unused_anchor_weight(arm4,
     torch.save(state, first.checkpoint_path)
     with pytest.raises(CheckpointError, match="anchor settings"):
         read_checkpoint(first.checkpoint_path, arm4, resumed.config)
+    # a run with anchors resumes with the same anchors: a checkpoint from before ``anchor_source``
+    # trained with the roadmap's, one with the grid's does not resume with the roadmap's
+    anchored = dataclasses.replace(resumed.config, anchor_weight=0.5)
+    del state["config"]["anchor_source"]
+    torch.save(state, first.checkpoint_path)
+    assert read_checkpoint(first.checkpoint_path, arm4, anchored)["step"] == 23
+    state["config"]["anchor_source"] = "grid"
+    torch.save(state, first.checkpoint_path)
+    with pytest.raises(CheckpointError, match="anchor settings"):
+        read_checkpoint(first.checkpoint_path, arm4, anchored)
     state["config"]["anchor_weight"] = 0.0
     state["config"]["bellman_weight"] = 1.0  # a run with the Bellman term does not resume without it
     for h in state["history"]:

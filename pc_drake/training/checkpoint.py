@@ -37,13 +37,18 @@ def read_checkpoint(path: Path, scene, config) -> dict:
              ("bellman_weight", "bellman_loss", ("bellman_batch",)))
     old = [_used_weight(state, weight, loss) for weight, loss, _ in terms]
     same_objective = all(w == getattr(config, weight) and (w == 0 or all(
-        state["config"].get(k) == getattr(config, k) for k in keys)) for w, (weight, _, keys) in zip(old, terms))
+        state["config"].get(k, _BEFORE_SETTING.get(k)) == getattr(config, k) for k in keys))
+        for w, (weight, _, keys) in zip(old, terms))
     if not same_objective:
         raise CheckpointError(f"checkpoint {path} was trained with other anchor settings (anchor_weight "
                               f"{old[0]}, direction_weight {old[1]}, bellman_weight {old[2]}, not "
                               f"{config.anchor_weight}, {config.direction_weight}, {config.bellman_weight}); resume "
                               "with the same settings or use another --run-dir")
     return state
+
+
+_BEFORE_SETTING = {"anchor_source": "roadmap"}
+"""What a checkpoint written before a setting existed trained with."""
 
 
 def _used_weight(state: dict, name: str, loss: str) -> float:
