@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from pc_drake.data.anchors import roadmap_anchors, roadmap_directions
 from pc_drake.data.bellman import bellman_graph
-from pc_drake.data.grid_times import MAX_GRID_DOF, grid_anchors
+from pc_drake.data.grid_times import MAX_GRID_DOF, grid_targets
 from pc_drake.data.pairs import generate_pairs
 from pc_drake.data.roadmap import RoadmapError, build_roadmap, default_roadmap_path, load_roadmap, save_roadmap
 from pc_drake.data.speed_sources import SPEED_SOURCES, make_speed_source
@@ -34,10 +34,14 @@ if TYPE_CHECKING:
 __all__ = ["train", "SPEED_SOURCES", "ANCHOR_SOURCES", "anchor_source_for"]
 
 ANCHOR_SOURCES = {
-    "roadmap": lambda scene, roadmap, config, progress: roadmap_anchors(roadmap, config.anchors, progress=progress),
-    "grid": lambda scene, roadmap, config, progress: grid_anchors(scene, config.grid_anchors, progress=progress),
+    "roadmap": lambda scene, roadmap, config, progress: (roadmap_anchors(roadmap, config.anchors, progress=progress),
+                                                         None),
+    "grid": lambda scene, roadmap, config, progress: grid_targets(scene, config.grid_anchors, progress=progress,
+                                                                  directions=config.direction_weight > 0),
 }
-"""The anchors' builders by ``TrainConfig.anchor_source`` ('auto' resolves to one: ``anchor_source_for``)."""
+"""The anchors' builders by ``TrainConfig.anchor_source`` ('auto' resolves to one: ``anchor_source_for``):
+(anchors, direction anchors or None). The grid's give both from the same FMM runs; the roadmap's
+direction anchors are drawn apart (``roadmap_directions``)."""
 
 
 def anchor_source_for(scene: Scene, source: str) -> str:
@@ -106,13 +110,15 @@ def train(scene: Scene, method: str = "pc", *, minutes: float | None = None, ste
         # time counts in the budget all the same
         shipped = default_roadmap_path(scene)
         roadmap, roadmap_info = _roadmap_for(scene, config, out_path.with_name("roadmap.npz"), progress, also=shipped)
-        if config.anchor_weight > 0:
+        if config.anchor_weight > 0 or (source_name == "grid" and config.direction_weight > 0):
             t_anchor = time.perf_counter()
-            anchors = ANCHOR_SOURCES[source_name](scene, roadmap, config, progress)
+            anchors, directions = ANCHOR_SOURCES[source_name](scene, roadmap, config, progress)
             roadmap_info["anchor_source"] = source_name
             roadmap_info["anchors"] = len(anchors)
+            if directions is not None:
+                roadmap_info["directions"] = len(directions)
             roadmap_info["anchor_s"] = time.perf_counter() - t_anchor
-        if config.direction_weight > 0:
+        if config.direction_weight > 0 and directions is None:
             t_direction = time.perf_counter()
             directions = roadmap_directions(roadmap, config.directions, progress=progress)
             roadmap_info["directions"] = len(directions)

@@ -10,7 +10,8 @@ import itertools
 import numpy as np
 import pytest
 
-from pc_drake.data.grid_times import GridAnchorConfig, grid_anchors, grid_cells_per_joint, grid_speeds, travel_times_from
+from pc_drake.data.grid_times import (GridAnchorConfig, descent_directions, grid_anchors, grid_cells_per_joint, grid_speeds,
+                                      grid_targets, travel_times_from)
 from pc_drake.data.roadmap import RoadmapConfig, build_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.pipeline import anchor_source_for
@@ -68,12 +69,33 @@ def test_a_wall_makes_the_time_the_way_round_and_stays_below_grid_dijkstra():
     assert np.isinf(travel_times_from(free, speed, (30, 5))[30, 35])
 
 
+def test_descent_directions_point_at_the_source_and_round_a_wall():
+    n = 40
+    free = np.ones((n, n), bool)
+    T = travel_times_from(free, np.ones((n, n)), (10, 10))
+    cells = np.array([[30, 10], [10, 35], [35, 35], [0, 0]])
+    d = descent_directions(T, cells)
+    towards = (np.array([10, 10]) - cells) / np.linalg.norm(np.array([10, 10]) - cells, axis=1, keepdims=True)
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert np.all(np.sum(d * towards, axis=1) > 0.98)
+    free[5:, 20] = False  # a wall with a gap at the low end of the first axis
+    T = travel_times_from(free, np.ones((n, n)), (30, 5))
+    d = descent_directions(T, np.array([[30, 30]]))[0]  # behind the wall: towards the gap, not the source
+    assert d[0] < -0.5 and abs(d[1]) < 0.9
+    assert np.all(descent_directions(np.full((3, 3), np.inf), np.array([[1, 1]])) == 0)  # nothing reached
+
+
 def test_grid_anchors_lie_between_the_straight_line_and_the_roadmap(scene_by_name, tmp_path, monkeypatch):
     monkeypatch.setenv("PC_DRAKE_CACHE", str(tmp_path))
     scene = scene_by_name("se2_line_cluttered")
     config = GridAnchorConfig(cells=40 ** 3, sources=4, goals=300, seed=3)
     anchors = grid_anchors(scene, config, progress=False)
     assert len(anchors) == 4 * 300 and anchors.slack == config.slack
+    same, directions = grid_targets(scene, GridAnchorConfig(cells=40 ** 3, sources=4, goals=300, directions=50, seed=3),
+                                    progress=False)
+    assert np.array_equal(same.xs, anchors.xs) and np.array_equal(same.time, anchors.time)  # directions draw apart
+    assert 0 < len(directions) <= 4 * 50
+    assert np.allclose(np.linalg.norm(directions.direction, axis=1), 1.0, atol=1e-5)
     cells = grid_cells_per_joint(scene.dof, config.cells)
     free, speed = grid_speeds(scene, cells, progress=False)
     assert (tmp_path / "fidelity").is_dir()  # the grid went to the cache

@@ -259,11 +259,13 @@ def test_train_with_grid_anchors_records_their_source(arm4, tmp_path, monkeypatc
     from pc_drake.pipeline import train
 
     monkeypatch.setenv("PC_DRAKE_CACHE", str(tmp_path / "cache"))
-    settings = {**TINY, "eval_pairs": 3, "anchor_weight": 0.5, "anchor_source": "grid",
-                "roadmap": {"nodes": 60, "max_nodes": 60}, "grid_anchors": {"cells": 10 ** 4, "sources": 3, "goals": 200}}
+    settings = {**TINY, "eval_pairs": 3, "anchor_weight": 0.5, "anchor_source": "grid", "direction_weight": 0.3,
+                "roadmap": {"nodes": 60, "max_nodes": 60},
+                "grid_anchors": {"cells": 10 ** 4, "sources": 3, "goals": 200, "directions": 20}}
     _, manifest = train(arm4, "pc", steps=5, out=tmp_path / "m" / "pc.pt", run_dir=tmp_path / "run",
                         overrides=settings, progress=False)
     assert manifest["roadmap"]["anchor_source"] == "grid" and manifest["roadmap"]["anchors"] == 600
+    assert 0 < manifest["roadmap"]["directions"] <= 60 and "direction_s" not in manifest["roadmap"]  # the grid's
     assert manifest["settings"]["anchor_source"] == "grid" and manifest["settings"]["anchor_weight"] == 0.5
     assert (tmp_path / "cache" / "fidelity").is_dir()
     with pytest.raises(PcDrakeError, match="anchor_source must be one of"):

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from tqdm.auto import tqdm
 
-from pc_drake.data.anchors import AnchorData
+from pc_drake.data.anchors import AnchorData, DirectionData
 from pc_drake.files import atomic_path, read_cache
 from pc_drake.paths import cache_dir
 from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, check_fields
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
 __all__ = ["MAX_GRID_DOF", "GridAnchorConfig", "grid_speeds", "grid_cells_per_joint", "travel_times_from",
-           "grid_anchors"]
+           "descent_directions", "grid_anchors", "grid_targets"]
 
 MAX_GRID_DOF = 4
 """Scenes of up to this many joints get a grid (the anchors' ``auto`` source, the FMM fidelity)."""
@@ -118,16 +118,50 @@ class GridAnchorConfig:
     """The anchors' band is [T* / (1 + slack), T*] around the grid time T*: the FMM is a first-order
     scheme that overestimates the travel time by a few per cent, and its cells are exact where the
     roadmap's routes are 1.07-1.36x detours (``TrainConfig.anchor_slack``)."""
+    directions: int = 2_000
+    """Direction anchors per source (with ``direction_weight``): the direction -grad T*(source, .) at
+    reached cells (central differences of the FMM times), what the descent from there should follow."""
     seed: int = 0
     """Sampling seed."""
 
     def __post_init__(self) -> None:
         check_fields(self, {"cells": COUNT, "sources": COUNT, "cell_visits": COUNT, "goals": COUNT, "slack": NON_NEGATIVE,
-                            "seed": NON_NEGATIVE_INT}, "grid_anchors.")
+                            "directions": COUNT, "seed": NON_NEGATIVE_INT}, "grid_anchors.")
+
+
+def descent_directions(T: np.ndarray, cells_idx: np.ndarray) -> np.ndarray:
+    """Unit -grad T at the cells ``cells_idx`` ``(K, dof)`` of a grid of times (inf: not reached):
+    central differences where both neighbours along an axis are reached, one-sided where one is, 0
+    along an axis where none is; rows with no finite difference are 0."""
+    n, dof = T.shape[0], cells_idx.shape[1]
+    here = T[tuple(cells_idx.T)]
+    grad = np.zeros((len(cells_idx), dof))
+    for axis in range(dof):
+        diffs = []
+        for step in (1, -1):
+            nb = cells_idx.copy()
+            nb[:, axis] += step
+            inside = (nb[:, axis] >= 0) & (nb[:, axis] < n)
+            nb[:, axis] = np.clip(nb[:, axis], 0, n - 1)
+            t = np.where(inside, T[tuple(nb.T)], np.inf)
+            ok = np.isfinite(t) & np.isfinite(here)
+            diffs.append(np.where(ok, (np.where(ok, t, 0.0) - np.where(ok, here, 0.0)) * step, np.nan))  # slope * dx
+        fwd, bwd = diffs
+        grad[:, axis] = np.where(np.isnan(fwd), np.nan_to_num(bwd), np.where(np.isnan(bwd), fwd, 0.5 * (fwd + bwd)))
+    norm = np.linalg.norm(grad, axis=1, keepdims=True)
+    return np.where(norm > 0, -grad / np.maximum(norm, 1e-300), 0.0)
 
 
 def grid_anchors(scene: Scene, config: GridAnchorConfig | None = None, *, progress: bool = True) -> AnchorData:
     """Pairs of free cells with their FMM travel time (``AnchorData`` with the config's slack)."""
+    return grid_targets(scene, config, directions=False, progress=progress)[0]
+
+
+def grid_targets(scene: Scene, config: GridAnchorConfig | None = None, *, directions: bool = True,
+                 progress: bool = True) -> tuple[AnchorData, DirectionData | None]:
+    """The grid anchors and, with ``directions``, direction anchors from the same FMM runs: pairs
+    (reached cell, source cell) with the unit -grad T*(source, .) at the reached cell, from cells at
+    least two cells from the source (``DirectionData``; None without ``directions``)."""
     config = config or GridAnchorConfig()
     if scene.dof > MAX_GRID_DOF:
         raise ValueError(f"grid anchors need a grid: at most {MAX_GRID_DOF} joints, {scene.name!r} has {scene.dof}")
@@ -135,33 +169,48 @@ def grid_anchors(scene: Scene, config: GridAnchorConfig | None = None, *, progre
     free, speed = grid_speeds(scene, cells, progress=progress)
     free_idx = np.argwhere(free)
     dof = scene.dof
+    empty = np.zeros((0, dof), np.float32)
     if len(free_idx) < 2:
-        return AnchorData(xs=np.zeros((0, dof), np.float32), xg=np.zeros((0, dof), np.float32),
-                          time=np.zeros(0, np.float32), slack=config.slack)
+        return (AnchorData(xs=empty, xg=empty.copy(), time=np.zeros(0, np.float32), slack=config.slack),
+                DirectionData(xs=empty, xg=empty.copy(), direction=empty.copy()) if directions else None)
     centres = (free_idx + 0.5) / cells - 0.5
     rng = np.random.default_rng(config.seed)
+    direction_rng = np.random.default_rng(config.seed + 1)  # the anchors stay the same with or without
     xs, xg, tt = [], [], []
+    ds, dg, dd = [], [], []
     count = min(int(config.sources), max(1, int(config.cell_visits) // len(free_idx)), len(free_idx))
     sources = rng.choice(len(free_idx), size=count, replace=False)
     for k in tqdm(sources, desc="grid anchors", unit="source", disable=not progress):
-        T = travel_times_from(free, speed, tuple(free_idx[k]))
-        if T is None:
+        grid_T = travel_times_from(free, speed, tuple(free_idx[k]))
+        if grid_T is None:
             continue
-        T = T[tuple(free_idx.T)]
+        T = grid_T[tuple(free_idx.T)]
         reach = np.nonzero(np.isfinite(T) & (T > 0))[0]
         if len(reach) == 0:
             continue
+        away = reach[np.abs(free_idx[reach] - free_idx[k]).max(axis=1) >= 2] if directions else reach[:0]
+        if len(away):
+            at = direction_rng.choice(away, size=min(int(config.directions), len(away)), replace=False)
+            d = descent_directions(grid_T, free_idx[at])
+            keep = np.linalg.norm(d, axis=1) > 0
+            ds.append(centres[at[keep]])
+            dg.append(np.repeat(centres[k][None], int(keep.sum()), 0))
+            dd.append(d[keep])
         pick = rng.choice(reach, size=min(int(config.goals), len(reach)), replace=False)
         jitter = (rng.random((len(pick), dof)) - 0.5) * (0.5 / cells)
         xs.append(np.repeat(centres[k][None], len(pick), 0))
         xg.append(centres[pick] + jitter)
         tt.append(T[pick])
+    direction_data = None
+    if directions:
+        direction_data = (DirectionData(xs=empty, xg=empty.copy(), direction=empty.copy()) if not ds else
+                          DirectionData(**{name: np.concatenate(a).astype(np.float32)
+                                           for name, a in (("xs", ds), ("xg", dg), ("direction", dd))}))
     if not xs:
-        return AnchorData(xs=np.zeros((0, dof), np.float32), xg=np.zeros((0, dof), np.float32),
-                          time=np.zeros(0, np.float32), slack=config.slack)
+        return AnchorData(xs=empty, xg=empty.copy(), time=np.zeros(0, np.float32), slack=config.slack), direction_data
     xs, xg, tt = np.concatenate(xs), np.concatenate(xg), np.concatenate(tt)
     flip = rng.random(len(xs)) < 0.5  # neither argument of T sees only sources
     xs[flip], xg[flip] = xg[flip].copy(), xs[flip].copy()
     order = rng.permutation(len(xs))
     return AnchorData(xs=xs[order].astype(np.float32), xg=xg[order].astype(np.float32),
-                      time=tt[order].astype(np.float32), slack=config.slack)
+                      time=tt[order].astype(np.float32), slack=config.slack), direction_data

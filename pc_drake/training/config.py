@@ -111,7 +111,8 @@ class TrainConfig:
     """Where the anchors' travel times come from (``pc_drake.pipeline.ANCHOR_SOURCES``): 'roadmap'
     (shortest paths of the scene's roadmap, any number of joints), 'grid' (FMM travel times between
     free cells of a grid of the configuration space, ``pc_drake.data.grid_times``; up to four joints,
-    their own band ``grid_anchors.slack``) or 'auto' (the grid where it fits, else the roadmap). On the
+    their own band ``grid_anchors.slack``; with ``direction_weight`` the direction anchors too: the FMM's
+    -grad T* at reached cells) or 'auto' (the grid where it fits, else the roadmap). On the
     piano the grid's anchors bring the field's values within 3-4 % of the FMM's where the roadmap's
     leave them 49 % off, and its plain descent rises less (``docs/global_structure.md``); the
     shipped models were trained with the roadmap's."""
