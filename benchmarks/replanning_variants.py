@@ -52,6 +52,7 @@ OUT = Path(__file__).resolve().parent / "results" / "replanning_variants"
 VARIANTS = {
     "descent": {"adaptive": False},
     "field": {"adaptive": False, "straight_first": False},
+    "field_patient": {"adaptive": False, "straight_first": False, "patience": 600, "max_iters": 600},
     "paper_planner": {k: getattr(PlannerConfig.paper(), k) for k in ("rounds", "global_candidates", "roadmap")},
     "paper": {"global_candidates": 0, "roadmap": False},
     "stalled": {"global_candidates": 0, "accept_stalled": True, "roadmap": False},
