@@ -29,7 +29,7 @@ from pc_drake.data.roadmap import Roadmap
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["FidelityResult", "fmm_fidelity", "roadmap_fidelity", "learned_times", "grid_speeds", "MAX_FMM_DOF"]
+__all__ = ["FidelityResult", "fmm_fidelity", "roadmap_fidelity", "learned_times", "MAX_FMM_DOF"]
 
 MAX_FMM_DOF = MAX_GRID_DOF
 FMM_GRID_CELLS = 250_000

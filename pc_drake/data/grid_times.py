@@ -109,7 +109,7 @@ class GridAnchorConfig:
     """Free cells that the FMM runs from, at most (``cell_visits`` bounds them)."""
     cell_visits: int = 40_000_000
     """Free cells swept by all the FMM runs together, at most: the sources are cut to this over the
-    grid's free cells (200 on the piano's 211 k free cells, about 0.3 s each; 56 on the line map's 710 k),
+    grid's free cells (189 on the piano's 211 k free cells, about 0.3 s each; 56 on the line map's 710 k),
     so that the anchors' time stays near a minute or two whatever the free space."""
     goals: int = 20_000
     """Destinations per source, uniform over the cells it reaches, each jittered within a quarter
@@ -144,8 +144,9 @@ def descent_directions(T: np.ndarray, cells_idx: np.ndarray) -> np.ndarray:
             inside = (nb[:, axis] >= 0) & (nb[:, axis] < n)
             nb[:, axis] = np.clip(nb[:, axis], 0, n - 1)
             t = np.where(inside, T[tuple(nb.T)], np.inf)
-            ok = np.isfinite(t) & np.isfinite(here)
-            diffs.append(np.where(ok, (np.where(ok, t, 0.0) - np.where(ok, here, 0.0)) * step, np.nan))  # slope * dx
+            with np.errstate(invalid="ignore"):  # inf - inf where nothing is reached: masked below
+                slope = (t - here) * step  # times dx
+            diffs.append(np.where(np.isfinite(t) & np.isfinite(here), slope, np.nan))
         fwd, bwd = diffs
         grad[:, axis] = np.where(np.isnan(fwd), np.nan_to_num(bwd), np.where(np.isnan(bwd), fwd, 0.5 * (fwd + bwd)))
     norm = np.linalg.norm(grad, axis=1, keepdims=True)
@@ -169,16 +170,12 @@ def grid_targets(scene: Scene, config: GridAnchorConfig | None = None, *, direct
     free, speed = grid_speeds(scene, cells, progress=progress)
     free_idx = np.argwhere(free)
     dof = scene.dof
-    empty = np.zeros((0, dof), np.float32)
-    if len(free_idx) < 2:
-        return (AnchorData(xs=empty, xg=empty.copy(), time=np.zeros(0, np.float32), slack=config.slack),
-                DirectionData(xs=empty, xg=empty.copy(), direction=empty.copy()) if directions else None)
     centres = (free_idx + 0.5) / cells - 0.5
     rng = np.random.default_rng(config.seed)
     direction_rng = np.random.default_rng(config.seed + 1)  # the anchors stay the same with or without
     xs, xg, tt = [], [], []
     ds, dg, dd = [], [], []
-    count = min(int(config.sources), max(1, int(config.cell_visits) // len(free_idx)), len(free_idx))
+    count = min(int(config.sources), max(1, int(config.cell_visits) // max(1, len(free_idx))), len(free_idx))
     sources = rng.choice(len(free_idx), size=count, replace=False)
     for k in tqdm(sources, desc="grid anchors", unit="source", disable=not progress):
         grid_T = travel_times_from(free, speed, tuple(free_idx[k]))
@@ -203,14 +200,16 @@ def grid_targets(scene: Scene, config: GridAnchorConfig | None = None, *, direct
         tt.append(T[pick])
     direction_data = None
     if directions:
-        direction_data = (DirectionData(xs=empty, xg=empty.copy(), direction=empty.copy()) if not ds else
-                          DirectionData(**{name: np.concatenate(a).astype(np.float32)
-                                           for name, a in (("xs", ds), ("xg", dg), ("direction", dd))}))
-    if not xs:
-        return AnchorData(xs=empty, xg=empty.copy(), time=np.zeros(0, np.float32), slack=config.slack), direction_data
-    xs, xg, tt = np.concatenate(xs), np.concatenate(xg), np.concatenate(tt)
+        direction_data = DirectionData(xs=_stack(ds, dof), xg=_stack(dg, dof), direction=_stack(dd, dof))
+    xs, xg, tt = _stack(xs, dof), _stack(xg, dof), _stack(tt, 0)
     flip = rng.random(len(xs)) < 0.5  # neither argument of T sees only sources
     xs[flip], xg[flip] = xg[flip].copy(), xs[flip].copy()
     order = rng.permutation(len(xs))
-    return AnchorData(xs=xs[order].astype(np.float32), xg=xg[order].astype(np.float32),
-                      time=tt[order].astype(np.float32), slack=config.slack), direction_data
+    return AnchorData(xs=xs[order], xg=xg[order], time=tt[order], slack=config.slack), direction_data
+
+
+def _stack(parts: list, dof: int) -> np.ndarray:
+    """The parts concatenated as float32, or an empty ``(0, dof)`` array (``(0,)`` for ``dof`` 0)."""
+    if parts:
+        return np.concatenate(parts).astype(np.float32)
+    return np.zeros((0, dof) if dof else 0, np.float32)
