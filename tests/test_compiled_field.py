@@ -30,7 +30,7 @@ def test_values_and_gradients_match_the_numpy_field(activation, smooth, fourier,
             np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "se2_line_cluttered"])
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "se2_triangle_cluttered"])
 def test_descent_matches_the_numpy_descent(name, scene_by_name):
     scene = scene_by_name(name)
     planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))
