@@ -56,9 +56,9 @@ rigid_pc:
     se2_line_fixed: {minutes: 8, set: {anchor_weight: 0.5}}
     se2_triangle_fixed: {minutes: 8, set: {anchor_weight: 0.5}}
     se2_line_cluttered: {minutes: 10, set: {anchor_source: grid, anchor_weight: 0.5, direction_weight: 0.5, model: {grid_levels: 6}}}
-    se2_triangle_cluttered: {minutes: 10, set: {anchor_weight: 0.5}}
+    se2_triangle_cluttered: {minutes: 10, set: {anchor_source: grid, anchor_weight: 0.5, direction_weight: 0.5, model: {grid_levels: 6}}}
     se2_apartment_mobile_base: {minutes: 10, set: {anchor_weight: 0.5}}
-    se2_apartment_bear: {minutes: 10, set: {anchor_weight: 0.5}}
+    se2_apartment_bear: {minutes: 10, set: {anchor_source: grid, anchor_weight: 0.5, direction_weight: 0.5, model: {grid_levels: 6}}}
     se3_apartment_bird: {minutes: 10, set: {anchor_weight: 0.5, direction_weight: 0.5}}
     se2_house_piano: {minutes: 20, set: {anchor_source: grid, anchor_weight: 0.5, direction_weight: 0.5, model: {grid_levels: 6}}}
     se2_house_toy_car: {minutes: 10, set: {anchor_weight: 0.5}}

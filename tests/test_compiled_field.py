@@ -30,7 +30,34 @@ def test_values_and_gradients_match_the_numpy_field(activation, smooth, fourier,
             np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12)
 
 
-@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "se2_triangle_cluttered"])
+@pytest.mark.parametrize("dof,table_size,fourier,hashed", [(3, 2 ** 17, 8, "none"), (3, 64, 0, "all"),
+                                                           (6, 2 ** 17, 8, "some")])
+def test_feature_grids_match_the_numpy_field(dof, table_size, fourier, hashed):
+    """Feature grids (dense levels, and levels hashed into a table smaller than the grid): values and
+    gradients as the NumPy field's, for rows inside the box and beyond its faces."""
+    import torch
+
+    cfg = TimeFieldConfig(dof=dof, width=16, encoder_blocks=1, generator_blocks=1, fourier_features=fourier,
+                          grid_levels=4, grid_table_size=table_size, seed=3)
+    model = TimeField(cfg).double()
+    assert hashed == {0: "none", len(model.grid.hashed): "all"}.get(sum(model.grid.hashed), "some")
+    with torch.no_grad():  # features of the size a trained field has, not the initial 1e-4
+        for table in model.grid.tables:
+            table.normal_(generator=torch.Generator().manual_seed(4))
+    numpy_field = NumpyTimeField(model)
+    compiled = CompiledTimeField(numpy_field)
+    rng = np.random.default_rng(0)
+    for rows in (1, 7):
+        xs, xg = rng.random((rows, dof)) - 0.5, rng.random((rows, dof)) - 0.5
+        xs[0, 0], xg[-1, -1] = 0.7, -0.5  # beyond a face; on one
+        ours, theirs = compiled.value_and_grad(xs, xg), numpy_field.value_and_grad(xs, xg)
+        assert np.abs(theirs[1]).max() > 0.1  # the grids move the gradient
+        for a, b in zip(ours, theirs):
+            np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet", "se2_triangle_cluttered",
+                                  "se2_line_cluttered"])
 def test_descent_matches_the_numpy_descent(name, scene_by_name):
     scene = scene_by_name(name)
     planner = TimeFieldPlanner.load(scene, config=PlannerConfig(adaptive=False))

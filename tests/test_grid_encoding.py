@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 import torch
 
-from pc_drake.errors import ConfigurationError
 from pc_drake.model import TimeField, TimeFieldConfig
 from pc_drake.model.grid_encoding import MultiResolutionGrid, grid_resolutions
 from pc_drake.planning.fast_field import NumpyTimeField
@@ -108,11 +107,11 @@ def test_numpy_field_with_grids_matches_torch_autograd(dof, table_size):
     np.testing.assert_allclose(gg, ref_g.numpy(), atol=1e-9)
 
 
-def test_backends_with_grids_pick_numpy_and_refuse_the_compiled_kernel():
+def test_backends_with_grids_pick_the_compiled_kernel_where_numba_is():
     from pc_drake.planning.backends import FieldBackends
+    from pc_drake.planning.compiled_field import available
     from pc_drake.planning.planner import PlannerConfig
 
     model = TimeField(TimeFieldConfig(dof=3, grid_levels=2))
-    assert FieldBackends(model, PlannerConfig()).pick(2).name == "numpy"
-    with pytest.raises(ConfigurationError, match="feature grids"):
-        FieldBackends(model, PlannerConfig(backend="compiled")).pick(2)
+    assert FieldBackends(model, PlannerConfig()).pick(2).name == ("compiled" if available() else "numpy")
+    assert FieldBackends(model, PlannerConfig(backend="numpy")).pick(2).name == "numpy"

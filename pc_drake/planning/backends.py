@@ -107,14 +107,10 @@ class FieldBackends:
             if wanted in ("numpy", "compiled"):
                 raise ConfigurationError(f"backend {wanted!r} needs a TimeField model")
             return self._get("torch")
-        grids = self.model.grid is not None  # the compiled kernel has no feature grids
         if wanted == "auto":
             if self.device.type != "cpu" or rows > self.config.numpy_max_batch:
                 return self._get("torch")
-            wanted = "compiled" if _numba_available() and not grids else "numpy"
-        elif wanted == "compiled" and grids:
-            raise ConfigurationError("backend 'compiled' has no feature grids (model.grid_levels > 0): "
-                                     "use 'numpy' or 'torch'")
+            wanted = "compiled" if _numba_available() else "numpy"
         elif wanted == "compiled" and not _numba_available():
             raise ConfigurationError("backend 'compiled' needs numba (pip install numba)")
         return self._get(wanted)

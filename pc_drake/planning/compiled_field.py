@@ -4,7 +4,9 @@ loop in one machine-code function, for the few rows of single-query planning.
 For one query the NumPy path spends most of each descent step dispatching ~100 small array
 operations; here the forward pass, the hand-written backward pass (the same as ``fast_field``'s),
 the velocity and the step are one loop with no Python in it. The weights are packed once per model
-(blocks of equal width stacked into 3-D arrays). Tested against ``NumpyTimeField`` and
+(blocks of equal width stacked into 3-D arrays); a field with feature grids (``model.grid_encoding``) passes its
+levels' tables concatenated into one array with each level's offset, resolution and size. Tested against
+``NumpyTimeField`` and
 ``descent.bidirectional_descent`` (``tests/test_compiled_field.py``). numba is optional: without it
 (or for another network shape) the planner uses the NumPy path.
 """
@@ -13,7 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from pc_drake.errors import ConfigurationError
 from pc_drake.planning.descent import DescentResult
 
 __all__ = ["available", "compiled_before", "mark_compiled", "CompiledTimeField"]
@@ -26,6 +27,8 @@ except ImportError:  # pragma: no cover
     _HAVE_NUMBA = False
 
 _EPS = 1e-12
+_KERNEL = "grids"
+"""The kernel's version in the compile marker: a changed signature compiles again, and says so."""
 
 
 def available() -> bool:
@@ -36,7 +39,7 @@ def available() -> bool:
 def _marker(precision: str) -> str:
     """A file beside numba's cache index that says the descent was compiled for ``precision``
     (numba caches each precision's machine code separately, in one index)."""
-    return f"{_descend._cache._cache_file._index_path}.pc_drake-{np.dtype(precision).name}"
+    return f"{_descend._cache._cache_file._index_path}.pc_drake-{_KERNEL}-{np.dtype(precision).name}"
 
 
 def compiled_before(precision: str = "float64") -> bool:
@@ -128,26 +131,114 @@ def _blocks(h, t1, b1, t2, b2, kind):
         dys[j] = dy
     return h, d1s, dys
 
+@_njit
+def _grid_cell(x, lvl, grid, frac, base):
+    """Level ``lvl``'s cell of row ``x``: fills ``base`` (the cell's lowest vertex) and ``frac`` (the
+    position in it), as ``fast_grid.NumpyGrid.forward``."""
+    _, res, _, _, _, _ = grid
+    r = res[lvl]
+    for d in range(x.shape[0]):
+        pos = min(1.0, max(0.0, x[d] + 0.5)) * r
+        b = min(np.floor(pos), r - 1.0)
+        base[d] = np.int64(b)
+        frac[d] = pos - b
+
+
+@_njit
+def _grid_index(base, corner, lvl, grid):
+    """Table row of the vertex ``base + bits(corner)`` of level ``lvl`` (dense or hashed,
+    ``MultiResolutionGrid._index``: uint64 products xor-ed, wrapping as int64, then a floor modulo)."""
+    _, res, offset, size, hashed, primes = grid
+    dof = base.shape[0]
+    if hashed[lvl]:
+        h = np.uint64(0)
+        for d in range(dof):
+            h ^= np.uint64(base[d] + ((corner >> d) & 1)) * primes[d]
+        return offset[lvl] + np.int64(h) % size[lvl]
+    idx = 0
+    stride = 1
+    for d in range(dof):
+        idx += (base[d] + ((corner >> d) & 1)) * stride
+        stride *= res[lvl] + 1
+    return offset[lvl] + idx
+
+
+@_njit
+def _grid_forward(x2, grid):
+    """Feature-grid features ``(rows, levels * features)`` of rows ``x2``."""
+    table, res, _, _, _, _ = grid
+    rows, dof = x2.shape
+    levels, nf = res.shape[0], table.shape[1]
+    out = np.zeros((rows, levels * nf), x2.dtype)
+    base = np.empty(dof, np.int64)
+    frac = np.empty(dof)
+    for i in range(rows):
+        for lvl in range(levels):
+            _grid_cell(x2[i], lvl, grid, frac, base)
+            for corner in range(2 ** dof):
+                w = 1.0
+                for d in range(dof):
+                    w *= frac[d] if (corner >> d) & 1 else 1.0 - frac[d]
+                row = _grid_index(base, corner, lvl, grid)
+                for f in range(nf):
+                    out[i, lvl * nf + f] += w * table[row, f]
+    return out
+
+
+@_njit
+def _grid_backward(x2, grad, grid):
+    """d(features . grad)/dx ``(rows, dof)`` for ``grad`` ``(rows, levels * features)`` (no gradient
+    through the clamp beyond the box, as ``torch.clamp``)."""
+    table, res, _, _, _, _ = grid
+    rows, dof = x2.shape
+    levels, nf = res.shape[0], table.shape[1]
+    gx = np.zeros((rows, dof), x2.dtype)
+    base = np.empty(dof, np.int64)
+    frac = np.empty(dof)
+    for i in range(rows):
+        for lvl in range(levels):
+            _grid_cell(x2[i], lvl, grid, frac, base)
+            r = res[lvl]
+            for corner in range(2 ** dof):
+                row = _grid_index(base, corner, lvl, grid)
+                along = 0.0
+                for f in range(nf):
+                    along += table[row, f] * grad[i, lvl * nf + f]
+                for d in range(dof):
+                    others = 1.0
+                    for e in range(dof):
+                        if e != d:
+                            others *= frac[e] if (corner >> e) & 1 else 1.0 - frac[e]
+                    sign = 1.0 if (corner >> d) & 1 else -1.0
+                    gx[i, d] += r * along * sign * others
+        for d in range(dof):
+            if x2[i, d] + 0.5 < 0.0 or x2[i, d] + 0.5 > 1.0:
+                gx[i, d] = 0.0
+    return gx
+
 
 @_njit
 def _forward_grad(x2, params, kind, smooth, v_max):
     """tau and dtau/ds, dtau/dg for rows ``x2`` = [s rows; g rows] (``fast_field._forward``).
     ``params``: see ``CompiledTimeField``; ``*t`` are transposed copies (for the forward pass)."""
     (freqs, freqs_t, ei_w, ei_t, ei_b, eb_w1, eb_t1, eb_b1, eb_w2, eb_t2, eb_b2, eo_w, eo_t, eo_b,
-     gi_w, gi_t, gi_b, gb_w1, gb_t1, gb_b1, gb_w2, gb_t2, gb_b2, gm_w, gm_t, gm_b, go_w, go_b) = params
+     gi_w, gi_t, gi_b, gb_w1, gb_t1, gb_b1, gb_w2, gb_t2, gb_b2, gm_w, gm_t, gm_b, go_w, go_b, grid) = params
     rows, dof = x2.shape
     b = rows // 2
     k = freqs.shape[1]
+    n_grid = grid[1].shape[0] * grid[0].shape[1]
     sp = np.empty((rows, k), x2.dtype)
     cp = np.empty((rows, k), x2.dtype)
-    z = np.empty((rows, dof + 2 * k), x2.dtype)
+    z = np.empty((rows, dof + 2 * k + n_grid), x2.dtype)
     z[:, :dof] = x2
     if k > 0:
         p = _mm(x2, freqs)
         sp[:] = np.sin(p)
         cp[:] = np.cos(p)
         z[:, dof:dof + k] = sp
-        z[:, dof + k:] = cp
+        z[:, dof + k:dof + 2 * k] = cp
+    if n_grid > 0:
+        z[:, dof + 2 * k:] = _grid_forward(x2, grid)
     h, d0 = _act(_lin(z, ei_t, ei_b), kind)
     h, e_d1, e_dy = _blocks(h, eb_t1, eb_b1, eb_t2, eb_b2, kind)
     n_eb = eb_w1.shape[0]
@@ -206,7 +297,9 @@ def _forward_grad(x2, params, kind, smooth, v_max):
     gf = _mm(gf * d0, ei_w)
     gx = np.ascontiguousarray(gf[:, :dof])
     if k > 0:
-        gx = gx + _mm(gf[:, dof:dof + k] * cp - gf[:, dof + k:] * sp, freqs_t)
+        gx = gx + _mm(gf[:, dof:dof + k] * cp - gf[:, dof + k:dof + 2 * k] * sp, freqs_t)
+    if n_grid > 0:
+        gx = gx + _grid_backward(x2, np.ascontiguousarray(gf[:, dof + 2 * k:]), grid)
     return tau, gx[:b], gx[b:]
 
 
@@ -295,9 +388,6 @@ class CompiledTimeField:
     def __init__(self, field, dtype=np.float64):
         if not _HAVE_NUMBA:
             raise RuntimeError("numba is not installed")
-        if getattr(field, "grid", None) is not None:
-            raise ConfigurationError("the compiled backend has no feature grids (model.grid_levels > 0): "
-                                     "use backend 'numpy' or 'torch'")
         cfg = field.config
         self.kind = _ACTIVATIONS[cfg.activation]
         self.smooth = bool(cfg.smooth_symmetric)
@@ -322,7 +412,19 @@ class CompiledTimeField:
         self.params = (freqs, c(freqs.T), *linear(field.enc_in), *stacked(field.enc_blocks, 0),
                        *stacked(field.enc_blocks, 1), *linear(field.enc_out), *linear(field.gen_in),
                        *stacked(field.gen_blocks, 0), *stacked(field.gen_blocks, 1), *linear(field.gen_mid),
-                       c(field.gen_out[0]), c(field.gen_out[1]))
+                       c(field.gen_out[0]), c(field.gen_out[1]), self._pack_grid(field.grid, cfg.dof))
+
+    def _pack_grid(self, grid, dof: int):
+        """The feature grids as (tables concatenated, resolutions, offsets, sizes, hashed, primes);
+        zero levels for a field without them."""
+        if grid is None:
+            empty = np.zeros(0, np.int64)
+            return (np.zeros((0, 1), self.dtype), empty, empty, empty, empty, np.zeros(dof, np.uint64))
+        sizes = np.array([len(t) for t in grid.tables], np.int64)
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        return (np.ascontiguousarray(np.concatenate(grid.tables), dtype=self.dtype),
+                np.array(grid.resolutions, np.int64), offsets, sizes, np.array(grid.hashed, np.int64),
+                np.ascontiguousarray(grid.primes, dtype=np.uint64))
 
     def value_and_grad(self, xs, xg):
         """T ``(B,)`` and dT/ds, dT/dg ``(B, dof)`` (``NumpyTimeField.value_and_grad``)."""
