@@ -420,3 +420,27 @@ def test_a_budget_run_extends_its_step_count_when_steps_get_faster(arm4, tiny_da
     trainer.step = before // 2 + 1
     trainer._extend_total_steps(1e-4)  # past the first half: unchanged
     assert trainer.total_steps == before
+
+
+def test_a_budget_run_uses_its_budget_when_its_step_estimate_was_too_low(arm4, tiny_data, tmp_path, monkeypatch):
+    """An early estimate of the step count that is far too low (as when the first constraint step is
+    timed cold) no longer ends the run early: from the constraints' start the schedule runs on the
+    clock to the budget's end, the learning rate falling without a jump."""
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 100_000, "minutes": 0.1, "constraint_start": 0.5,
+                                           "warmup_steps": 2})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+
+    def too_low(seconds_per_step):
+        trainer.total_steps = trainer.step + 20  # the constraints come on 10 steps from here
+
+    monkeypatch.setattr(trainer, "_fix_total_steps", too_low)
+    summary = trainer.fit()
+    assert trainer.clock_from is not None and trainer.clock_from[0] == pytest.approx(0.5, abs=0.1)
+    assert summary["wall_time_s"] >= 6.0  # the whole budget, not the time of ~45 steps
+    assert summary["steps"] > 60
+    lrs = [h["lr"] for h in trainer.history]
+    assert all(b <= a + 1e-12 for a, b in zip(lrs, lrs[1:]))  # continuous: no restart
+    assert trainer.lr_at(trainer.step) == pytest.approx(config.lr_min, rel=0.05)
+    # resumed, a run on the clock stays on it
+    again = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    assert again.load_checkpoint() and again.clock_from == trainer.clock_from and again.constraints_on()

@@ -109,6 +109,9 @@ class Trainer:
         self.step = 0
         self.total_steps = config.steps if config.minutes is None else None
         self.elapsed = 0.0
+        self.clock_from: tuple[float, float] | None = None
+        """A wall-clock run's (progress, elapsed seconds) when its constraints came on: from there its
+        progress runs on the clock, to the budget's end (``progress_fraction``)."""
         self.history: list[dict] = []
         self.rollbacks = 0
         self.prev_block_loss: float | None = None
@@ -141,20 +144,46 @@ class Trainer:
         total = self.total_steps or c.steps
         if step < c.warmup_steps:
             return c.lr * (step + 1) / c.warmup_steps
-        p = min(1.0, (step - c.warmup_steps) / max(1, total - c.warmup_steps))
-        if c.minutes is not None:  # a slower machine still finishes the schedule in time
-            p = max(p, min(1.0, self.elapsed / (60.0 * c.minutes)))
+        if self.clock_from is not None:
+            p = self.progress_fraction()
+        else:
+            p = min(1.0, (step - c.warmup_steps) / max(1, total - c.warmup_steps))
+            if c.minutes is not None:  # a slower machine still finishes the schedule in time
+                p = max(p, min(1.0, self.elapsed / (60.0 * c.minutes)))
         return c.lr_min + 0.5 * (c.lr - c.lr_min) * (1 + math.cos(math.pi * p))
 
     def progress_fraction(self) -> float:
-        """Training progress in [0, 1]: by steps, or by wall time when that runs out first."""
-        by_steps = self.step / max(1, self.total_steps or self.config.steps)
-        if self.config.minutes is None:
+        """Training progress in [0, 1]: by steps, or by wall time when that runs out first. A wall-clock
+        run whose constraints are on goes on the clock from there (``clock_from``): its progress runs
+        linearly from where it was to 1 at the budget's end, whatever the estimate of its step count
+        said, so the budget is used and the schedule stays continuous."""
+        c = self.config
+        if c.minutes is not None and self.clock_from is not None:
+            p0, t0 = self.clock_from
+            budget = 60.0 * c.minutes
+            by_clock = p0 + (1.0 - p0) * (self.elapsed - t0) / max(1e-9, budget - t0)
+            return min(1.0, max(by_clock, self.step / max(1, c.steps)))
+        by_steps = self.step / max(1, self.total_steps or c.steps)
+        if c.minutes is None:
             return by_steps  # deterministic for a given seed
-        return max(by_steps, self.elapsed / (60.0 * self.config.minutes))
+        return max(by_steps, self.elapsed / (60.0 * c.minutes))
 
     def constraints_on(self) -> bool:
-        return self.objective.constrained and self.progress_fraction() >= self.config.constraint_start
+        if not self.objective.constrained:
+            return False
+        if self.clock_from is not None:
+            return True
+        on = self.progress_fraction() >= self.config.constraint_start
+        if on and self.config.minutes is not None:
+            self.clock_from = (self.progress_fraction(), self.elapsed)
+        return on
+
+    def _step_bound(self) -> int:
+        """The step the loop runs to: the estimate, or, for a run on the clock, the cap (its budget
+        ends it)."""
+        if self.clock_from is not None:
+            return self.config.steps
+        return self.total_steps or self.config.steps
 
     # ---------------------------------------------------------------- step
     def _batch(self, size: int, weights: torch.Tensor):
@@ -189,6 +218,7 @@ class Trainer:
             "history": self.history, "rollbacks": self.rollbacks, "prev_block_loss": self.prev_block_loss,
             "constraint_stats": self.constraint_stats, "data_seconds": self.data_seconds,
             "probes": self.probes, "constraint_extra": getattr(self, "_constraint_extra", 0.0),
+            "clock_from": self.clock_from,
         }
 
     @property
@@ -257,6 +287,8 @@ class Trainer:
         self.constraint_stats = state.get("constraint_stats") or {"waypoints": 0, "kept": 0}
         self.probes = list(state.get("probes") or [])
         self._constraint_extra = float(state.get("constraint_extra") or 0.0)
+        clock = state.get("clock_from") if self.config.minutes is not None else None
+        self.clock_from = (float(clock[0]), float(clock[1])) if clock is not None else None
         return True
 
     # ------------------------------------------------------------------ run
@@ -318,7 +350,7 @@ class Trainer:
         if not self.snapshots:  # a rollback before the first block boundary has somewhere to go
             self.snapshots.append((self.step, copy.deepcopy(self.model.state_dict()),
                                    copy.deepcopy(self.optimizer.state_dict())))
-        while self.step < (self.total_steps or c.steps):
+        while self.step < self._step_bound():
             if self.total_steps is None and self.step >= 5 and probe_t0 is None:
                 probe_t0, probe_step = time.perf_counter(), self.step
             if self.total_steps is None and probe_t0 is not None and self.step - probe_step >= 20:
@@ -339,6 +371,10 @@ class Trainer:
                 if block_t0 is not None and not self.constraints_on():
                     self._extend_total_steps((time.perf_counter() - block_t0) / len(block))
                     bar.total = self.total_steps or c.steps
+                elif block_t0 is not None and self.clock_from is not None:  # the bar's total: the clock's
+                    per_step = (time.perf_counter() - block_t0) / len(block)
+                    left = max(0.0, 60.0 * c.minutes - self.elapsed)
+                    bar.total = int(min(c.steps, self.step + left / max(per_step, 1e-9)))
                 mean = float(np.mean(block))
                 spike = self.prev_block_loss is not None and mean > c.rollback_ratio * self.prev_block_loss
                 if spike and len(self.snapshots) >= 2:
