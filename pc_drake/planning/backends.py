@@ -69,7 +69,7 @@ class CompiledBackend(NumpyBackend):
         self.compiled = compiled_field.CompiledTimeField(self.field, np.dtype(precision))
         if not compiled_field.compiled_before(precision):
             print(f"pc_drake: compiling the planner's descent ({precision}) with numba (once on this machine, "
-                  "about 20 s; cached for later runs)", file=sys.stderr, flush=True)
+                  "about 40 s; cached for later runs)", file=sys.stderr, flush=True)
             row = np.zeros((1, self.field.config.dof))
             self.compiled.descend(row, row, alpha=0.02, tol=0.04, max_iters=1, patience=1)  # compiles now
             self.compiled.value_and_grad(row, row)

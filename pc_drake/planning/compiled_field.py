@@ -44,7 +44,7 @@ def _marker(precision: str) -> str:
 
 def compiled_before(precision: str = "float64") -> bool:
     """Whether numba's on-disk cache holds the descent for this network precision already (a first
-    use compiles it: about 20 s)."""
+    use compiles it: about 40 s)."""
     import os
 
     try:
