@@ -141,12 +141,12 @@ class Trainer:
     # ------------------------------------------------------------ schedule
     def lr_at(self, step: int) -> float:
         c = self.config
-        total = self.total_steps or c.steps
         if step < c.warmup_steps:
             return c.lr * (step + 1) / c.warmup_steps
         if self.clock_from is not None:
             p = self.progress_fraction()
         else:
+            total = self.total_steps or c.steps
             p = min(1.0, (step - c.warmup_steps) / max(1, total - c.warmup_steps))
             if c.minutes is not None:  # a slower machine still finishes the schedule in time
                 p = max(p, min(1.0, self.elapsed / (60.0 * c.minutes)))
@@ -173,9 +173,10 @@ class Trainer:
             return False
         if self.clock_from is not None:
             return True
-        on = self.progress_fraction() >= self.config.constraint_start
-        if on and self.config.minutes is not None:
-            self.clock_from = (self.progress_fraction(), self.elapsed)
+        progress = self.progress_fraction()
+        on = progress >= self.config.constraint_start
+        if on and self.config.minutes is not None:  # latched: from here the run goes on the clock
+            self.clock_from = (progress, self.elapsed)
         return on
 
     def _step_bound(self) -> int:
