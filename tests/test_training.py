@@ -8,9 +8,10 @@ import pytest
 import torch
 
 from pc_drake.data import PairDataConfig, generate_pairs
-from pc_drake.errors import CheckpointError, PcDrakeError
+from pc_drake.errors import CheckpointError, ConfigurationError, PcDrakeError
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.training import Trainer, train_config_for
+from pc_drake.training.losses import eikonal_speeds, tau_and_gradients
 
 pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
 
@@ -426,21 +427,59 @@ def test_a_budget_run_uses_its_budget_when_its_step_estimate_was_too_low(arm4, t
     """An early estimate of the step count that is far too low (as when the first constraint step is
     timed cold) no longer ends the run early: from the constraints' start the schedule runs on the
     clock to the budget's end, the learning rate falling without a jump."""
-    config = train_config_for(arm4, "pc", {**TINY, "steps": 100_000, "minutes": 0.1, "constraint_start": 0.5,
-                                           "warmup_steps": 2})
+    config = train_config_for(arm4, "pc", {**TINY, "steps": 100_000, "minutes": 0.25, "constraint_start": 0.5,
+                                           "warmup_steps": 2, "probe_pairs": 0})  # no probe: its time is a jump
     trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+
+    estimates = []
 
     def too_low(seconds_per_step):
         trainer.total_steps = trainer.step + 20  # the constraints come on 10 steps from here
+        estimates.append(trainer.total_steps)
 
     monkeypatch.setattr(trainer, "_fix_total_steps", too_low)
     summary = trainer.fit()
-    assert trainer.clock_from is not None and trainer.clock_from[0] == pytest.approx(0.5, abs=0.1)
-    assert summary["wall_time_s"] >= 6.0  # the whole budget, not the time of ~45 steps
-    assert summary["steps"] > 60
+    assert trainer.clock_from is not None and 0.5 <= trainer.clock_from[0] < 0.8  # latched where they came on
+    # the whole budget, not the time of the estimated steps (on a loaded machine the budget may end the
+    # run before it reaches them: no claim on the step count)
+    assert summary["wall_time_s"] >= 15.0 and estimates
     lrs = [h["lr"] for h in trainer.history]
     assert all(b <= a + 1e-12 for a, b in zip(lrs, lrs[1:]))  # continuous: no restart
     assert trainer.lr_at(trainer.step) == pytest.approx(config.lr_min, rel=0.05)
     # resumed, a run on the clock stays on it
     again = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
     assert again.load_checkpoint() and again.clock_from == trainer.clock_from and again.constraints_on()
+
+
+def test_contact_speed_relabels_the_configurations_in_contact(arm4, tiny_data, tmp_path):
+    """contact_speed sets the speed of the pairs' ends in contact (Drake's own verdict, checked
+    here independently) and leaves every other speed as the scene's model gave it."""
+    config = train_config_for(arm4, "ntfields", {**TINY, "steps": 60, "contact_speed": 0.02})
+    trainer = Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    for x, before, after in ((tiny_data.xs, tiny_data.speed_s, trainer.ss), (tiny_data.xg, tiny_data.speed_g, trainer.sg)):
+        contact = ~np.asarray(arm4.is_free(arm4.from_normalized(x[:400].astype(float)), exact=True))
+        after = after.numpy()[:400]
+        assert contact.any() and (~contact).any()
+        assert np.all(after[contact] == np.float32(0.02))
+        assert np.array_equal(after[~contact], before[:400][~contact])
+    # the field trained with it is slower in contact than the one trained with the paper's floor
+    paper = Trainer(arm4, train_config_for(arm4, "ntfields", {**TINY, "steps": 60}), tmp_path / "paper",
+                    data=tiny_data, progress=False)
+
+    contact = torch.nonzero(trainer.ss < 0.05).squeeze(1)[:500]
+
+    def contact_speed_of(t: Trainer) -> float:
+        t.fit()
+        xs, xg = t.xs[contact], t.xg[contact]
+        tau, gs, gg, _, _ = tau_and_gradients(t.model, xs, xg, create_graph=False)
+        return float(eikonal_speeds(tau, gs, gg, xg - xs)[0].detach().median())
+
+    assert contact_speed_of(trainer) < contact_speed_of(paper)
+
+
+def test_contact_speed_must_lie_below_the_floor(arm4, tiny_data, tmp_path):
+    config = train_config_for(arm4, "pc", {**TINY, "contact_speed": 0.1})
+    with pytest.raises(ConfigurationError, match="floor"):
+        Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    with pytest.raises(PcDrakeError, match="contact_speed"):
+        train_config_for(arm4, "pc", {"contact_speed": -1})

@@ -15,7 +15,15 @@ paths, which the roadmap's anchors and directions (travel times and directions b
 configurations) do not target; on arm6 neither they nor a longer budget raised it
 (docs/global_structure.md). The next lever there is clearance, not global structure.
 
+Each colliding path is densified and checked sample by sample: on arm6 the shipped field's colliding
+paths have a median 15 % of their samples in contact, 64 mm deep into an obstacle (a third of the contacts
+self-contact), so the field's optimum goes through obstacles, which the speed model's floor d_min / d_max
+= 0.1 makes only ten times slower than free motion. ``--model LABEL=PATH`` (repeatable, one scene) puts
+other fields beside the shipped one: trained with ``contact_speed=0.02`` arm6's colliding paths fell
+from 165 to 68 (8 mm deep) while its stalls rose from 47 to 192 (``contact_speed_failures.md``).
+
     python benchmarks/probes/descent_failures.py --pairs 1000 arm4_crafted arm6_crafted ur5_single_cabinet
+    python benchmarks/probes/descent_failures.py --pairs 1000 arm6_crafted --model c=runs/c/pc.pt --out contact_speed_failures
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import argparse
 import collections
 from pathlib import Path
 
+import numpy as np
 import torch
 from tqdm import tqdm
 
@@ -36,43 +45,74 @@ OUT = Path(__file__).resolve().parents[1] / "results" / "descent_failures.md"
 OUTCOMES = ("solved", "collides", "stalled", "other")
 
 
-def outcomes(scene: Scene, pairs: int) -> collections.Counter:
-    """Counts of ``OUTCOMES`` for the plain descent on the first ``pairs`` benchmark pairs."""
-    planner = TimeFieldPlanner.load(scene, "pc", config=PlannerConfig(adaptive=False, straight_first=False))
+def contact_along(scene: Scene, path: np.ndarray) -> tuple[float, float, float]:
+    """Of a path densified at the scene's resolution: the share of its samples in contact, the
+    share of those that are self-contact, and the deepest penetration of an obstacle (m, >= 0)."""
+    samples, _ = scene.densify(path)
+    bad = samples[~np.asarray(scene.is_free(samples, exact=True))]
+    if not len(bad):
+        return 0.0, 0.0, 0.0
+    clear = scene.clearance(bad, influence=scene.d_max)
+    return len(bad) / len(samples), float(np.mean(clear.self < 0)), float(max(0.0, -clear.environment.min()))
+
+
+def outcomes(scene: Scene, pairs: int, model: str | None = None) -> tuple[collections.Counter, np.ndarray]:
+    """Counts of ``OUTCOMES`` for the plain descent on the first ``pairs`` benchmark pairs, and
+    ``contact_along`` of each colliding path ``(K, 3)``."""
+    planner = TimeFieldPlanner.load(scene, "pc", path=model, config=PlannerConfig(adaptive=False, straight_first=False))
     test = make_test_pairs(scene, 1000, seed=12345)
     count: collections.Counter = collections.Counter()
+    contact = []
     for i in tqdm(range(pairs), desc=f"descent {scene.name}", unit="pair"):
         r = planner.plan(test.q_start[i], test.q_goal[i])
         if r.success:
             count["solved"] += 1
         elif r.failure is Failure.COLLIDES:
             count["collides"] += 1
+            contact.append(contact_along(scene, r.path))
         elif r.failure is Failure.STALLED:
             count["stalled"] += 1
         else:
             count["other"] += 1
-    return count
+    return count, np.array(contact).reshape(-1, 3)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="+")
     parser.add_argument("--pairs", type=int, default=1000)
+    parser.add_argument("--model", action="append", default=[], metavar="LABEL=PATH",
+                        help="also this model file (one scene; repeatable); 'shipped' is always a row")
+    parser.add_argument("--out", default=OUT.stem, help="results file stem under benchmarks/results/")
     args = parser.parse_args()
+    models = [("shipped", None)] + [tuple(m.split("=", 1)) for m in args.model]
+    if any(len(m) != 2 for m in models):
+        parser.error("--model takes LABEL=PATH")
+    if args.model and len(args.scenes) != 1:
+        parser.error("--model takes one scene")
     torch.set_num_threads(1)
-    rows = {name: outcomes(Scene.load(name), args.pairs) for name in args.scenes}
-    lines = [f"`python benchmarks/probes/descent_failures.py --pairs {args.pairs} {' '.join(args.scenes)}` "
-             f"(commit {git_commit()}, one thread)", "",
-             "| scene | pairs | " + " | ".join(OUTCOMES) + " | failures that collide % |",
-             "|---|---|" + "---|" * (len(OUTCOMES) + 1)]
-    for name, c in rows.items():
+    rows = [(name, label, *outcomes(Scene.load(name), args.pairs, path))
+            for name in args.scenes for label, path in models]
+    lines = [f"`python benchmarks/probes/descent_failures.py --pairs {args.pairs} {' '.join(args.scenes)}"
+             + "".join(f" --model {m}" for m in args.model) + f"` (commit {git_commit()}, one thread)", "",
+             "| scene | model | pairs | " + " | ".join(OUTCOMES) + " | failures that collide % | colliding paths: "
+             "samples in contact, median % | of those self-contact % | deepest penetration, median (mm) |",
+             "|---|---|---|" + "---|" * (len(OUTCOMES) + 4)]
+    for name, label, c, contact in rows:
         failed = args.pairs - c["solved"]
         share = f"{100.0 * c['collides'] / failed:.0f}" if failed else "-"
-        lines.append(f"| {name} | {args.pairs} | " + " | ".join(str(c[o]) for o in OUTCOMES) + f" | {share} |")
-    lines += ["", "The shipped pc field alone (no straight segment first, no replanning), the first pairs of the "
+        depth = (f"{100 * np.median(contact[:, 0]):.0f} | {100 * contact[:, 1].mean():.0f} | "
+                 f"{1000 * np.median(contact[:, 2]):.0f}" if len(contact) else "- | - | -")
+        lines.append(f"| {name} | {label} | {args.pairs} | " + " | ".join(str(c[o]) for o in OUTCOMES)
+                     + f" | {share} | {depth} |")
+    lines += ["", "The pc field alone (no straight segment first, no replanning), the first pairs of the "
               "1,000-pair benchmark set (seed 12345); 'collides': the branches met and the exact Drake check "
-              "found the path in collision; 'stalled': they never met (a minimum of T)."]
-    OUT.write_text("\n".join(lines) + "\n")
+              "found the path in collision; 'stalled': they never met (a minimum of T). Of each colliding path, "
+              "densified at the scene's path resolution: the share of its samples in contact (self-contact or "
+              "closer than d_min to an obstacle), the share of those in self-contact (averaged over the paths), "
+              "and how deep it went into an obstacle (0 where only its own links touched)."]
+    out = OUT.with_name(f"{args.out}.md")
+    out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

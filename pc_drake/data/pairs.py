@@ -30,7 +30,7 @@ from pc_drake.settings import COUNT, FRACTION, NON_NEGATIVE_INT, check_fields
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source", "data_estimate"]
+__all__ = ["PairDataConfig", "PairData", "generate_pairs", "exact_speed_source", "data_estimate", "with_contact_speed"]
 
 _CHUNK = 20_000
 _WALK_PILOT = 4
@@ -91,6 +91,16 @@ class PairData:
 
     def __len__(self) -> int:
         return len(self.xs)
+
+
+def with_contact_speed(data: PairData, floor: float, speed: float) -> PairData:
+    """``data`` with every speed at or below the speed model's ``floor`` (contact: the clip of
+    d_min / d_max) set to ``speed``; the other speeds and the configurations are ``data``'s."""
+    def relabel(s: np.ndarray) -> np.ndarray:
+        return np.where(s <= floor * (1 + 1e-5), np.float32(speed), s).astype(np.float32)
+
+    return PairData(xs=data.xs, xg=data.xg, speed_s=relabel(data.speed_s), speed_g=relabel(data.speed_g),
+                    sampler=data.sampler)
 
 
 def exact_speed_source(scene: Scene) -> Callable[[np.ndarray], np.ndarray]:

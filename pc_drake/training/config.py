@@ -151,6 +151,13 @@ class TrainConfig:
     roadmap_minutes: float | None = 5.0
     """And at most this many minutes, with or without a budget (unless ``roadmap.minutes`` is set;
     None: no cap)."""
+    contact_speed: float | None = None
+    """The speed the field is trained to at configurations in contact (self-contact or closer than
+    ``d_min`` to the obstacles), below the speed model's floor d_min / d_max (None: the floor, the
+    paper's model). The floor (0.1 with the default d_min, d_max) makes crossing an obstacle only 10x
+    slower than free motion, so where the way round is more than 10x longer the field's optimum goes
+    through it; a lower contact speed makes such crossings dearer. A relabelling of the training
+    data's speeds (the data cache is shared); ``speed_model: clearance`` scenes only."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""
     model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
@@ -195,7 +202,7 @@ def _apply(obj, overrides: dict, where: str):
     return obj
 
 
-_OPTIONAL_FLOATS = ("minutes", "roadmap_minutes")
+_OPTIONAL_FLOATS = ("minutes", "roadmap_minutes", "contact_speed")
 """Settings whose default is None but whose values are numbers (``minutes``, ``roadmap.minutes``)."""
 
 
@@ -241,7 +248,7 @@ _RULES = {
     "directions.seed": NON_NEGATIVE_INT, "bellman_weight": NON_NEGATIVE, "bellman_batch": COUNT,
     "bellman.max_edges": COUNT, "bellman.near_goals": COUNT, "bellman.near_share": FRACTION,
     "roadmap_share": Rule(low=0.0, low_inclusive=False, high=1.0),
-    "roadmap_minutes": OPTIONAL_POSITIVE,
+    "roadmap_minutes": OPTIONAL_POSITIVE, "contact_speed": OPTIONAL_POSITIVE,
 }
 """What each numeric training setting must be (``pc_drake.settings``)."""
 

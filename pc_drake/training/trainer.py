@@ -22,7 +22,7 @@ from tqdm.auto import tqdm
 
 from pc_drake.data.anchors import AnchorData, DirectionData
 from pc_drake.data.bellman import BellmanGraph
-from pc_drake.data.pairs import PairData, generate_pairs
+from pc_drake.data.pairs import PairData, generate_pairs, with_contact_speed
 from pc_drake.errors import CheckpointError, ConfigurationError, first_line
 from pc_drake.files import atomic_path, write_json_atomic
 from pc_drake.model.time_field import TimeField
@@ -86,9 +86,12 @@ class Trainer:
         self.progress = progress
         torch.set_num_threads(config.threads)
         self.oracle = collision_oracle or (lambda x: scene.is_free(scene.from_normalized(x)))
+        floor = _contact_floor(scene, config.contact_speed) if config.contact_speed is not None else None
         t0 = time.perf_counter()
         self.data = data if data is not None else generate_pairs(scene, config.data, progress=progress)
         self.data_seconds = time.perf_counter() - t0
+        if floor is not None:
+            self.data = with_contact_speed(self.data, floor, config.contact_speed)
         torch.manual_seed(config.seed)
         self.model = TimeField(config.model).to(self.device)
         self.optimizer = torch.optim.AdamW(_parameter_groups(self.model, config.weight_decay), lr=config.lr)
@@ -443,6 +446,17 @@ class Trainer:
 
     def write_log(self, summary: dict) -> None:
         write_json_atomic(self.run_dir / "summary.json", summary, indent=2, default=str)
+
+
+def _contact_floor(scene: Scene, contact_speed: float) -> float:
+    """The speed model's contact floor d_min / d_max, which ``contact_speed`` must lie below."""
+    if scene.surface is not None:
+        raise ConfigurationError("contact_speed applies to the clearance speed model; this scene's is the manifold's")
+    floor = scene.speed_range()[0]
+    if not contact_speed < floor:
+        raise ConfigurationError(f"contact_speed ({contact_speed:g}) must lie below the speed model's floor "
+                                 f"d_min / d_max = {floor:g}")
+    return floor
 
 
 def _parameter_groups(model: TimeField, weight_decay: float) -> list[dict]:
