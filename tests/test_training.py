@@ -478,8 +478,22 @@ def test_contact_speed_relabels_the_configurations_in_contact(arm4, tiny_data, t
 
 
 def test_contact_speed_must_lie_below_the_floor(arm4, tiny_data, tmp_path):
-    config = train_config_for(arm4, "pc", {**TINY, "contact_speed": 0.1})
-    with pytest.raises(ConfigurationError, match="floor"):
-        Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+    with pytest.raises(ConfigurationError, match="floor"):  # before any work: where the settings are read
+        train_config_for(arm4, "pc", {**TINY, "contact_speed": 0.1})
     with pytest.raises(PcDrakeError, match="contact_speed"):
         train_config_for(arm4, "pc", {"contact_speed": -1})
+    assert train_config_for(arm4, "pc", {"contact_speed": "0.02"}).contact_speed == 0.02  # as --set gives it
+    config = train_config_for(arm4, "pc", TINY)
+    config.contact_speed = 0.5  # set past the reader: the trainer refuses it too
+    with pytest.raises(ConfigurationError, match="floor"):
+        Trainer(arm4, config, tmp_path, data=tiny_data, progress=False)
+
+
+def test_a_run_resumes_only_with_its_contact_speed(arm4, tiny_data, tmp_path):
+    config = train_config_for(arm4, "ntfields", {**TINY, "steps": 20, "contact_speed": 0.02})
+    Trainer(arm4, config, tmp_path, data=tiny_data, progress=False).fit()
+    for other in (None, 0.05):
+        changed = dataclasses.replace(config, contact_speed=other)
+        with pytest.raises(CheckpointError, match="contact_speed"):
+            Trainer(arm4, changed, tmp_path, data=tiny_data, progress=False).load_checkpoint()
+    assert Trainer(arm4, config, tmp_path, data=tiny_data, progress=False).load_checkpoint()

@@ -85,11 +85,17 @@ def main() -> int:
                         help="also this model file (one scene; repeatable); 'shipped' is always a row")
     parser.add_argument("--out", default=OUT.stem, help="results file stem under benchmarks/results/")
     args = parser.parse_args()
-    models = [("shipped", None)] + [tuple(m.split("=", 1)) for m in args.model]
-    if any(len(m) != 2 for m in models):
-        parser.error("--model takes LABEL=PATH")
+    models: list[tuple[str, str | None]] = [("shipped", None)]
+    for m in args.model:
+        label, sep, path = m.partition("=")
+        if not (sep and label and path):
+            parser.error(f"--model takes LABEL=PATH, got {m!r}")
+        models.append((label, path))
     if args.model and len(args.scenes) != 1:
         parser.error("--model takes one scene")
+    args.out = args.out.removesuffix(".md")
+    if not args.out or "/" in args.out:
+        parser.error("--out is a file stem under benchmarks/results/ (no '/')")
     torch.set_num_threads(1)
     rows = [(name, label, *outcomes(Scene.load(name), args.pairs, path))
             for name in args.scenes for label, path in models]

@@ -1,5 +1,6 @@
 """Reading a training checkpoint (``run_dir/checkpoint.pt``) and checking that it fits the run:
-the format, the scene version, the method and the objective's settings (anchors, directions); any
+the format, the scene version, the method and the objective's settings (anchors, directions, the
+contact speed); any
 mismatch is a one-line ``CheckpointError``."""
 
 from __future__ import annotations
@@ -44,10 +45,14 @@ def read_checkpoint(path: Path, scene, config) -> dict:
                               f"{old[0]}, direction_weight {old[1]}, bellman_weight {old[2]}, not "
                               f"{config.anchor_weight}, {config.direction_weight}, {config.bellman_weight}); resume "
                               "with the same settings or use another --run-dir")
+    trained = state["config"].get("contact_speed", _BEFORE_SETTING["contact_speed"])
+    if trained != config.contact_speed:
+        raise CheckpointError(f"checkpoint {path} was trained with contact_speed {trained}, not "
+                              f"{config.contact_speed}; resume with the same settings or use another --run-dir")
     return state
 
 
-_BEFORE_SETTING = {"anchor_source": "roadmap"}
+_BEFORE_SETTING = {"anchor_source": "roadmap", "contact_speed": None}
 """What a checkpoint written before a setting existed trained with."""
 
 

@@ -19,7 +19,7 @@ from pc_drake.settings import (COUNT, FRACTION, NON_NEGATIVE, NON_NEGATIVE_INT, 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["TrainConfig", "METHODS", "train_config_for", "WarmStartRecipe", "WARM_START"]
+__all__ = ["TrainConfig", "METHODS", "train_config_for", "check_contact_speed", "WarmStartRecipe", "WARM_START"]
 
 METHODS = ("pc", "ntfields", "pntfields")
 ANCHOR_SOURCE_NAMES = ("roadmap", "grid", "auto")
@@ -152,12 +152,14 @@ class TrainConfig:
     """And at most this many minutes, with or without a budget (unless ``roadmap.minutes`` is set;
     None: no cap)."""
     contact_speed: float | None = None
-    """The speed the field is trained to at configurations in contact (self-contact or closer than
-    ``d_min`` to the obstacles), below the speed model's floor d_min / d_max (None: the floor, the
-    paper's model). The floor (0.1 with the default d_min, d_max) makes crossing an obstacle only 10x
-    slower than free motion, so where the way round is more than 10x longer the field's optimum goes
-    through it; a lower contact speed makes such crossings dearer. A relabelling of the training
-    data's speeds (the data cache is shared); ``speed_model: clearance`` scenes only."""
+    """The speed the field is trained to where the speed model gives its floor d_min / d_max, i.e. in
+    contact (self-contact or closer than ``d_min`` to the obstacles; with ``planning.self_clearance``
+    also links closer than ``d_min`` to each other); below the floor (None: the floor, the paper's
+    model). The floor (0.1 with the default d_min, d_max) makes crossing an obstacle only 10x slower
+    than free motion, so where the way round is more than 10x longer the field's optimum goes through
+    it; a lower contact speed makes such crossings dearer. A relabelling of the training data's speeds
+    (the data cache is shared); ``speed_model: clearance`` scenes only. Opt-in: on arm6 and ur5_single
+    0.02 turned most crossings into stalls and did not raise the plain descent (``docs/training.md``)."""
     data: PairDataConfig = field(default_factory=PairDataConfig)
     """Training pairs."""
     model: TimeFieldConfig = field(default_factory=TimeFieldConfig)
@@ -274,6 +276,18 @@ def _validate(c: TrainConfig) -> None:
         raise PcDrakeError(f"training settings: {exc}") from None
 
 
+def check_contact_speed(scene: Scene, contact_speed: float) -> float:
+    """The speed model's floor d_min / d_max, which ``contact_speed`` must lie below (a clearance
+    scene's); else a one-line ``ConfigurationError``."""
+    if scene.surface is not None:
+        raise ConfigurationError("contact_speed applies to the clearance speed model; this scene's is the manifold's")
+    floor = scene.speed_range()[0]
+    if not contact_speed < floor:
+        raise ConfigurationError(f"contact_speed ({contact_speed:g}) must lie below the speed model's floor "
+                                 f"d_min / d_max = {floor:g}")
+    return floor
+
+
 def train_config_for(scene: Scene, method: str = "pc", overrides: dict | None = None) -> TrainConfig:
     """Defaults, then the scene file's ``training:`` section, then ``overrides``.
 
@@ -290,6 +304,8 @@ def train_config_for(scene: Scene, method: str = "pc", overrides: dict | None = 
     _apply(config, overrides or {}, "overrides")
     config.method = method
     config.model.dof = scene.dof
+    if config.contact_speed is not None:
+        check_contact_speed(scene, config.contact_speed)
     if method != "pc":  # the roadmap's terms are pc's: the baselines are the papers' losses
         config.drop_roadmap_terms()
     if method == "pntfields":

@@ -27,7 +27,7 @@ from pc_drake.errors import CheckpointError, ConfigurationError, first_line
 from pc_drake.files import atomic_path, write_json_atomic
 from pc_drake.model.time_field import TimeField
 from pc_drake.training.checkpoint import FORMAT as CHECKPOINT_FORMAT, read_checkpoint
-from pc_drake.training.config import TrainConfig
+from pc_drake.training.config import TrainConfig, check_contact_speed
 from pc_drake.training.losses import speed_loss
 from pc_drake.training.objectives import OBJECTIVES, TERMS, PCObjective
 
@@ -86,7 +86,7 @@ class Trainer:
         self.progress = progress
         torch.set_num_threads(config.threads)
         self.oracle = collision_oracle or (lambda x: scene.is_free(scene.from_normalized(x)))
-        floor = _contact_floor(scene, config.contact_speed) if config.contact_speed is not None else None
+        floor = check_contact_speed(scene, config.contact_speed) if config.contact_speed is not None else None
         t0 = time.perf_counter()
         self.data = data if data is not None else generate_pairs(scene, config.data, progress=progress)
         self.data_seconds = time.perf_counter() - t0
@@ -446,17 +446,6 @@ class Trainer:
 
     def write_log(self, summary: dict) -> None:
         write_json_atomic(self.run_dir / "summary.json", summary, indent=2, default=str)
-
-
-def _contact_floor(scene: Scene, contact_speed: float) -> float:
-    """The speed model's contact floor d_min / d_max, which ``contact_speed`` must lie below."""
-    if scene.surface is not None:
-        raise ConfigurationError("contact_speed applies to the clearance speed model; this scene's is the manifold's")
-    floor = scene.speed_range()[0]
-    if not contact_speed < floor:
-        raise ConfigurationError(f"contact_speed ({contact_speed:g}) must lie below the speed model's floor "
-                                 f"d_min / d_max = {floor:g}")
-    return floor
 
 
 def _parameter_groups(model: TimeField, weight_decay: float) -> list[dict]:
