@@ -1,7 +1,7 @@
 """Why does the plain descent fail: a dead end of the field, or a path through an obstacle?
 
 The field alone (no straight segment first, no replanning: the benchmark's `pc_noadapt`) plans the
-first N pairs of the 1,000-pair set (seed 12345) of each scene with its shipped model, and each
+first N pairs of the 1,000-pair set (seed 12345) of each scene with its shipped model (and others), and each
 failure is counted by its first cause (``PlanResult.failure``): ``stalled`` (the branches never met:
 a minimum of T, the dead end the global anchors address) or ``collides`` (they met, and the exact
 check found the path in collision: the field cut a corner).
@@ -10,17 +10,17 @@ Measured (1,000 pairs, the shipped models of commit 497e23f, `benchmarks/results
 the manipulators' failures are paths that collide, not dead ends: arm6 165 collide / 47 stall,
 ur5_single 125 / 8, ur5_dual 170 / 9, the drone 544 / 13; where the anchors raised the plain descent
 the stalls are the larger share or close to it (arm4 42 / 132, the piano 274 / 323, the bear 196 / 155).
-Decided: on arm6, the UR5s and the drone the plain descent is limited by the field's clearance along its
-paths, which the roadmap's anchors and directions (travel times and directions between distant
-configurations) do not target; on arm6 neither they nor a longer budget raised it
-(docs/global_structure.md). The next lever there is clearance, not global structure.
+On arm6 neither the roadmap's anchors and directions nor a longer budget raised it
+(docs/global_structure.md).
 
 Each colliding path is densified and checked sample by sample: on arm6 the shipped field's colliding
 paths have a median 15 % of their samples in contact, 64 mm deep into an obstacle (a third of the contacts
 self-contact), so the field's optimum goes through obstacles, which the speed model's floor d_min / d_max
 = 0.1 makes only ten times slower than free motion. ``--model LABEL=PATH`` (repeatable, one scene) puts
 other fields beside the shipped one: trained with ``contact_speed=0.02`` arm6's colliding paths fell
-from 165 to 68 (8 mm deep) while its stalls rose from 47 to 192 (``contact_speed_failures.md``).
+from 165 to 58 (4 mm deep) at the shipped step count while its stalls rose from 47 to 201
+(``contact_speed_failures.md``; ur5_single 125 -> 37 and 8 -> 99): the field learned that the obstacle is
+slow, not the way round it.
 
     python benchmarks/probes/descent_failures.py --pairs 1000 arm4_crafted arm6_crafted ur5_single_cabinet
     python benchmarks/probes/descent_failures.py --pairs 1000 arm6_crafted --model c=runs/c/pc.pt --out contact_speed_failures

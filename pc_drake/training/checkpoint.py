@@ -1,7 +1,6 @@
 """Reading a training checkpoint (``run_dir/checkpoint.pt``) and checking that it fits the run:
 the format, the scene version, the method and the objective's settings (anchors, directions, the
-contact speed); any
-mismatch is a one-line ``CheckpointError``."""
+contact speed); any mismatch is a one-line ``CheckpointError``."""
 
 from __future__ import annotations
 

@@ -205,7 +205,8 @@ def _apply(obj, overrides: dict, where: str):
 
 
 _OPTIONAL_FLOATS = ("minutes", "roadmap_minutes", "contact_speed")
-"""Settings whose default is None but whose values are numbers (``minutes``, ``roadmap.minutes``)."""
+"""Settings whose default is None but whose values are numbers (``minutes``, ``roadmap_minutes``,
+``contact_speed``)."""
 
 
 def _coerce(current, value, where: str):
