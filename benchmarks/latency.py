@@ -15,14 +15,16 @@
   configurations that a point of the robot's shapes proves colliding are asked of Drake too);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
-and ``plan_many`` of ``--batch`` queries with the default planner (amortized per query). Per planner:
+and ``plan_many`` of ``--batch`` queries (amortized per query): the default planner on ``--workers``
+threads (default: every core; ``PlannerConfig.workers``) and on one, and the variants above on
+``--workers`` threads. Per planner:
 median / p95 of the whole query and the median of its parts (descent, exact checks, replanning,
 the rest: Python), SR, and false successes (a success that the dense exact check rejects; must be 0).
 The queries are the benchmark's held-out pairs (seed 12345), the same for every planner, and the
 planners take them in turn (query by query, the order rotating), so that the machine's drift during
 the run weighs on every planner alike.
 
-    python benchmarks/latency.py [scenes ...] [--queries 200] [--batch 1000] [--threads 1]
+    python benchmarks/latency.py [scenes ...] [--queries 200] [--batch 1000] [--threads 1] [--workers N]
 
 Run it on an idle machine: these machines differ by up to 4x from day to day, so compare only
 figures of one run. Drake's collision checks run on one thread too (``DRAKE_NUM_THREADS=1``).
@@ -127,7 +129,9 @@ def main() -> int:
     parser.add_argument("scenes", nargs="*")
     parser.add_argument("--queries", type=int, default=100, help="single queries per scene (0: none)")
     parser.add_argument("--batch", type=int, default=1000, help="queries of the plan_many measurement (0: none)")
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (single queries)")
+    parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)),
+                        help="plan_many's worker threads (default: every core)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latency"))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -142,16 +146,20 @@ def main() -> int:
             row["rrt_connect"] = _time_rrt(scene, pairs, args.queries)
         if args.batch:
             many = make_test_pairs(scene, args.batch, seed=54321)
-            row["plan_many"] = _time_batch(scene, many, PlannerConfig())
-            row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False))
-            row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False))
-            row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False))
-            row["plan_many_no_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=False))
+            w = args.workers
+            row["plan_many"] = _time_batch(scene, many, PlannerConfig(workers=w))
+            row["plan_many_one_worker"] = _time_batch(scene, many, PlannerConfig(workers=1))
+            row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False, workers=w))
+            row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False, workers=w))
+            row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False, workers=w))
+            row["plan_many_no_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=False, workers=w))
         rows.append(row)
         print(json.dumps(row), flush=True)
-    head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}` "
-            f"({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, {machine_info()['cpu_count']} cores, one thread"
-            + (", single queries one at a time)" if args.queries else ")"))
+    head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads} "
+            f"--workers {args.workers}` ({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, "
+            f"{machine_info()['cpu_count']} cores" + (f", single queries one at a time on {args.threads} thread(s)"
+                                                      if args.queries else "")
+            + (f", plan_many on {args.workers} worker thread(s) and on one" if args.batch else "") + ")")
     lines = [head, ""]
     if args.queries:
         lines += ["| scene | planner | median (ms) | p95 (ms) | descent | exact checks | replanning | rest (Python) | SR % | "
@@ -175,7 +183,8 @@ def main() -> int:
         lines += ["", "| scene | plan_many of | planner | amortized per query (ms) | descent | exact checks | replanning | "
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
-            for label, name in (("plan_many", "default"), ("plan_many_uncertified", "uncertified"),
+            for label, name in (("plan_many", f"default, {args.workers} workers"), ("plan_many_one_worker", "default, 1 worker"),
+                                ("plan_many_uncertified", "uncertified"),
                                 ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_no_proofs", "no proofs"),
                                 ("plan_many_descent", "no replanning")):
                 b = r.get(label)
@@ -191,7 +200,8 @@ def main() -> int:
               "bounds; a path's first sample they leave is proved colliding by a point of the robot's shapes or "
               "asked of Drake, `no proofs`: Drake alone; what is still open goes coarse to fine); "
               "`replanning`: adaptive rounds and the "
-              "roadmap route with their checks; `rest`: validation, normalization, Python."]
+              "roadmap route with their checks; `rest`: validation, normalization, Python. In `plan_many` the parts "
+              "are thread time summed over the workers, per query of the batch; the whole is wall time."]
     write_report(args.out, lines, rows)
     return 0
 

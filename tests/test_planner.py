@@ -379,3 +379,52 @@ def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
         assert batches[0][j] == 0 and batches[1][j] == 1  # the route came before any round / after one
         # after all rounds: both ran first (unless one of them rescued the pair)
         assert batches[None][j] == (2 if stages[None][j] == "roadmap" else batches[None][j]) >= 1
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
+def test_plan_many_gives_each_query_the_same_result_with_any_number_of_workers(name, scene_by_name):
+    """Worker threads change nothing but the wall time: the same paths (bit for bit), stages,
+    failures and iterations with one, two and three workers, over chunks small enough that each
+    worker gets several and queries that replan (ur5_single's roadmap checks its edges lazily)."""
+    scene = scene_by_name(name)
+    pairs = make_test_pairs(scene, 160, seed=777)
+    runs = {}
+    chunk = 16 if name == "arm4_crafted" else 64  # (ur5_single: descents of more than 16 rows, BLAS products)
+    for workers in (1, 2, 3):
+        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(workers=workers, worker_chunk=chunk))
+        assert planner.workers == workers
+        runs[workers] = planner.plan_many(pairs.q_start, pairs.q_goal)
+    serial = runs[1]
+    assert any(r.replanned for r in serial) and any(r.stage == "straight" for r in serial)
+    assert any(r.stage == "descent" for r in serial)
+    for workers in (2, 3):
+        for a, b in zip(serial, runs[workers]):
+            assert (a.success, a.stage, a.failure, a.iterations, a.replanned) == (b.success, b.stage, b.failure,
+                                                                                 b.iterations, b.replanned)
+            np.testing.assert_array_equal(a.path, b.path)
+    # every success passes the dense exact check, Drake's own verdict on every sample
+    for r in runs[2]:
+        if r.success:
+            assert scene.check_path(r.path, exact=True).free
+
+
+def test_workers_setting_is_checked_and_defaults_to_the_compute_threads(arm4, monkeypatch):
+    with pytest.raises(ConfigurationError, match="workers"):
+        PlannerConfig(workers=0)
+    with pytest.raises(ConfigurationError, match="worker_chunk"):
+        PlannerConfig(worker_chunk=0)
+    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
+    monkeypatch.setattr(torch, "get_num_threads", lambda: 1)
+    assert planner.workers == 1
+    monkeypatch.setattr(torch, "get_num_threads", lambda: 64)
+    assert 1 <= planner.workers <= 64
+
+
+def test_the_kernels_release_the_gil():
+    """``plan_many``'s workers run the compiled descent and the certificates side by side only when
+    their kernels release the GIL."""
+    from pc_drake.planning import compiled_field
+    from pc_drake.scene import certify, path_check
+
+    for kernel in (compiled_field._descend, certify._certify, path_check._densify):
+        assert kernel.targetoptions.get("nogil") is True, kernel

@@ -15,6 +15,7 @@ backend runs that loop as one numba function). Three kinds (``BACKENDS``):
 from __future__ import annotations
 
 import sys
+import threading
 
 import numpy as np
 import torch
@@ -90,15 +91,20 @@ class FieldBackends:
     def __init__(self, model, config, device="cpu"):
         self.model, self.config, self.device = model, config, torch.device(device)
         self._built: dict[str, object] = {}
+        self._lock = threading.RLock()  # plan_many's workers: one build of each backend
 
     def _get(self, name: str):
+        with self._lock:
+            return self._build(name)
+
+    def _build(self, name: str):
         if name not in self._built:
             if name == "torch":
                 self._built[name] = TorchBackend(self.model, self.device)
             elif name == "numpy":
                 self._built[name] = NumpyBackend(self.model)
             else:  # the compiled backend shares the NumPy backend's network
-                self._built[name] = CompiledBackend(self._get("numpy").field, self.config.compiled_precision)
+                self._built[name] = CompiledBackend(self._build("numpy").field, self.config.compiled_precision)
         return self._built[name]
 
     def pick(self, rows: int):

@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover
     _HAVE_NUMBA = False
 
 _EPS = 1e-12
-_KERNEL = "grids"
+_KERNEL = "grids-nogil"
 """The kernel's version in the compile marker: a changed signature compiles again, and says so."""
 
 
@@ -63,7 +63,8 @@ def mark_compiled(precision: str) -> None:
 
 
 def _njit(fn):
-    return numba.njit(cache=True, fastmath=False)(fn) if _HAVE_NUMBA else fn
+    # without the GIL: the planner's worker threads run the descent side by side
+    return numba.njit(cache=True, fastmath=False, nogil=True)(fn) if _HAVE_NUMBA else fn
 
 
 @_njit

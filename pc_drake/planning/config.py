@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from pc_drake.errors import ConfigurationError
-from pc_drake.settings import (COUNT, NON_NEGATIVE_INT, OPTIONAL_NON_NEGATIVE, OPTIONAL_NON_NEGATIVE_INT, POSITIVE, check,
-                               check_fields)
+from pc_drake.settings import (COUNT, NON_NEGATIVE_INT, OPTIONAL_COUNT, OPTIONAL_NON_NEGATIVE, OPTIONAL_NON_NEGATIVE_INT,
+                               POSITIVE, check, check_fields)
 
 __all__ = ["PlannerConfig"]
 
@@ -66,6 +66,16 @@ class PlannerConfig:
     """The compiled backend's network arithmetic (the descent's states stay float64): 'float32' halves
     the weights' memory traffic (a descent step 36 µs against 70 on arm6) and its T agrees with
     float64's to 1e-5 relative (tested); every path is still decided by the exact check."""
+    workers: int | None = None
+    """Threads of one ``plan_many`` batch (None: ``torch.get_num_threads()``, the process's compute
+    threads, at most the cores this process may use). The batch's descents and checks run in chunks
+    of ``worker_chunk`` queries, then each failed query's replanning on its own, side by side; the
+    compiled kernels and Drake's checks release the GIL (Drake's one at a time). Every query gets the
+    same result with any number of workers (tested). Single queries (``plan``) run on the calling thread."""
+    worker_chunk: int = 128
+    """Queries per chunk of a batch's descent and checks, with any number of workers (so that a query's
+    result does not depend on them: in float32, a batch's products round differently from a chunk's).
+    Smaller chunks balance the threads better, larger ones batch the kernels better."""
     straight_joins: bool = True
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is
@@ -129,6 +139,7 @@ class PlannerConfig:
                             "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
                             "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
                             "numpy_max_batch": COUNT, "join_every": COUNT,
+                            "workers": OPTIONAL_COUNT, "worker_chunk": COUNT,
                             "route_after_rounds": OPTIONAL_NON_NEGATIVE_INT}, "PlannerConfig.")
         try:
             rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]

@@ -11,7 +11,11 @@ used *inside* adaptive replanning is pluggable (exact Drake by default).
 
 from __future__ import annotations
 
+import os
+import queue
 import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +72,9 @@ class TimeFieldPlanner:
         router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
                   if roadmap is not None and self.config.roadmap else None)
         self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
+        self._spare_replanners: queue.SimpleQueue = queue.SimpleQueue()
+        """Replanners no thread holds now: ``plan_many``'s workers take one each (copies made as needed)."""
+        self._spare_replanners.put(self.replanner)
 
     @property
     def router(self) -> RoadmapRouter | None:
@@ -212,7 +219,11 @@ class TimeFieldPlanner:
         return self.plan_many(qs[None], qg[None])[0]
 
     def plan_many(self, q_starts, q_goals) -> list[PlanResult]:
-        """Plan a batch of queries ``(B, dof)`` in one batched descent; times are amortized."""
+        """Plan a batch of queries ``(B, dof)``: their straight segments, one batched descent and the
+        exact checks, then each failed query's replanning; times are amortized. With
+        ``PlannerConfig.workers`` > 1, the chunks of ``worker_chunk`` queries and then the replanning,
+        query by query, run on that many threads; each query's result is the same with any number of
+        workers."""
         t0 = time.perf_counter()
         self.scene.enable_certificates(self.config.certificates)  # this planner's choice on a shared scene
         self.scene.collision_proofs = self.config.collision_proofs
@@ -221,80 +232,187 @@ class TimeFieldPlanner:
         if qs.shape != qg.shape:
             raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
         n = len(qs)
-        results: list[PlanResult | None] = [None] * n
+        chunk = int(self.config.worker_chunk)
+        starts = range(0, n, chunk)  # chunks whatever the workers: each query's result is the same either way
+        workers = min(self.workers, len(starts))
+        with _one_blas_thread():  # the same products, rounded the same, with any number of workers
+            if workers <= 1:
+                first = _FirstPass.merge([self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a) for a in starts])
+                replans = [self._replan(job, self.replanner) for job in first.jobs]
+            else:
+                self.scene.prover  # noqa: B018 - built here, not by two threads at once
+                with ThreadPoolExecutor(workers, thread_name_prefix="pc_drake") as pool:
+                    first = _FirstPass.merge(list(pool.map(
+                        lambda a: self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a), starts)))
+                    replans = list(pool.map(self._replan_on_worker, first.jobs))
+        results = first.results
+        replan_s = np.zeros(n)
+        for job, (result, seconds) in zip(first.jobs, replans):
+            results[job.index], replan_s[job.index] = result, seconds
+        elapsed = time.perf_counter() - t0
+        for r, replan in zip(results, replan_s):
+            r.time_s = elapsed / n
+            r.descent_time_s = first.descent_s / n
+            r.check_time_s = first.check_s / n
+            r.replan_time_s = float(replan)
+        return results  # type: ignore[return-value]
+
+    @property
+    def workers(self) -> int:
+        """The threads ``plan_many`` uses (``PlannerConfig.workers``; None: torch's thread count, at
+        most the cores this process may use)."""
+        if self.config.workers is not None:
+            return int(self.config.workers)
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        return max(1, min(torch.get_num_threads(), cores))
+
+    def _first_pass(self, qs: np.ndarray, qg: np.ndarray, offset: int = 0) -> "_FirstPass":
+        """The straight segments, the descent and its path check of validated queries (radians);
+        queries ``offset + i``. Returns the results settled here and the failed descents to replan."""
+        n = len(qs)
+        out = _FirstPass(results=[None] * n, jobs=[], offset=offset)
         ends_free = np.asarray(self.scene.is_free(np.concatenate([qs, qg])), dtype=bool)  # one call for both
         start_free, goal_free = ends_free[:n], ends_free[n:]
         valid = np.nonzero(start_free & goal_free)[0]
         for i in np.nonzero(~(start_free & goal_free))[0]:
             why = Failure.START_IN_COLLISION if not start_free[i] else Failure.GOAL_IN_COLLISION
-            results[i] = PlanResult(success=False, path=np.zeros((0, self.scene.dof)), length=0.0, length_normalized=0.0,
-                                    time_s=0.0, iterations=0, replanned=False, reason=why.value, failure=why)
+            out.results[i] = PlanResult(success=False, path=np.zeros((0, self.scene.dof)), length=0.0,
+                                        length_normalized=0.0, time_s=0.0, iterations=0, replanned=False,
+                                        reason=why.value, failure=why)
         xs, xg = self.scene.to_normalized(qs[valid]), self.scene.to_normalized(qg[valid])
-        descent_s = check_s = 0.0
-        replan_s = np.zeros(n)
         todo = np.arange(len(valid))
         if self.config.straight_first and len(valid):
             t_check = time.perf_counter()
             # (a straight segment between free ends that collides, as a rule collides in its middle)
             straight_free = self._paths_free([np.stack([qs[i], qg[i]]) for i in valid], middle_first=True)
-            check_s += time.perf_counter() - t_check
+            out.check_s += time.perf_counter() - t_check
             for k in np.nonzero(straight_free)[0]:
                 i = valid[k]
                 q_path = np.stack([qs[i], qg[i]])
-                results[i] = PlanResult(success=True, path=q_path, length=self.scene.path_length(q_path),
-                                        length_normalized=self.scene.path_length(np.stack([xs[k], xg[k]])),
-                                        time_s=0.0, iterations=0, replanned=False, stage="straight")
+                out.results[i] = PlanResult(success=True, path=q_path, length=self.scene.path_length(q_path),
+                                            length_normalized=self.scene.path_length(np.stack([xs[k], xg[k]])),
+                                            time_s=0.0, iterations=0, replanned=False, stage="straight")
             todo = np.nonzero(~straight_free)[0]
         if len(todo):
             t_descent = time.perf_counter()
             paths, iters, conv, proven = self._descend(xs[todo], xg[todo])
-            descent_s = time.perf_counter() - t_descent
+            out.descent_s += time.perf_counter() - t_descent
             paths_q = [self.scene.from_normalized(p) for p in paths]
             t_check = time.perf_counter()
             # the verdict alone, coarse to fine (a colliding path stops early; a certified join is not
             # checked twice); where the collisions lie is found only for the paths that the paper's
             # rounds replan (``AdaptiveReplanner``)
             ok = self._paths_free(paths_q, proven)
-            check_s += time.perf_counter() - t_check
+            out.check_s += time.perf_counter() - t_check
             for m, k in enumerate(todo):
                 i = valid[k]
-                replanned = False
                 # A descent that stalls still yields a path (its branches joined by a straight
                 # segment); like any path it succeeds exactly when the exact check passes.
-                path, success, reason = paths[m], bool(ok[m] and (conv[m] or self.config.accept_stalled)), ""
-                stage = "descent" if success else ""
+                success = bool(ok[m] and (conv[m] or self.config.accept_stalled))
                 failure = Failure.NONE
                 if not conv[m] and not success:
                     failure = Failure.STALLED
                 elif not ok[m]:
                     failure = Failure.COLLIDES
-                reason = failure.value
                 if not success and self.config.adaptive:
-                    replanned = True
-                    t_replan = time.perf_counter()
-                    detour, tier = self.replanner.replan(xs[k], xg[k], path, stalled=not conv[m])
-                    replan_s[i] = time.perf_counter() - t_replan
-                    if detour is None and tier == DISCONNECTED:
-                        failure, reason = Failure.DISCONNECTED, Failure.DISCONNECTED.value
-                    elif detour is None:
-                        reason += "; adaptive replanning found no valid detour"
-                        if self.router is not None:
-                            reason += " (roadmap tier included)"
-                    elif isinstance(self.oracle, ExactOracle) or tier == "roadmap" or self.scene.check_path(
-                            self.scene.from_normalized(detour)).free:
-                        # the oracle accepted it; the final verdict is always the exact check
-                        path, success, reason, stage, failure = detour, True, "", tier, Failure.NONE
-                    else:
-                        reason += "; the exact check rejected the replanned path"
-                q_path = self.scene.from_normalized(path)
-                results[i] = PlanResult(success=success, path=q_path, length=self.scene.path_length(q_path),
-                                        length_normalized=self.scene.path_length(path), time_s=0.0,
-                                        iterations=int(iters[m]), replanned=replanned, reason=reason, stage=stage,
-                                        failure=failure)
-        elapsed = time.perf_counter() - t0
-        for r, replan in zip(results, replan_s):
-            r.time_s = elapsed / n
-            r.descent_time_s = descent_s / n
-            r.check_time_s = check_s / n
-            r.replan_time_s = float(replan)
-        return results  # type: ignore[return-value]
+                    out.jobs.append(_Replan(index=offset + int(i), xs=xs[k], xg=xg[k], path=paths[m],
+                                            iterations=int(iters[m]), converged=bool(conv[m]), failure=failure))
+                    continue
+                out.results[i] = self._result(paths[m], success, failure, failure.value, "descent" if success else "",
+                                              int(iters[m]), replanned=False)
+        return out
+
+    def _replan(self, job: "_Replan", replanner: AdaptiveReplanner) -> tuple[PlanResult, float]:
+        """Adaptive replanning of one failed descent with ``replanner``: its result and seconds."""
+        t_replan = time.perf_counter()
+        detour, tier = replanner.replan(job.xs, job.xg, job.path, stalled=not job.converged)
+        seconds = time.perf_counter() - t_replan
+        path, success, stage, failure = job.path, False, "", job.failure
+        reason = failure.value
+        if detour is None and tier == DISCONNECTED:
+            failure, reason = Failure.DISCONNECTED, Failure.DISCONNECTED.value
+        elif detour is None:
+            reason += "; adaptive replanning found no valid detour"
+            if replanner.router is not None:
+                reason += " (roadmap tier included)"
+        elif isinstance(self.oracle, ExactOracle) or tier == "roadmap" or self.scene.check_path(
+                self.scene.from_normalized(detour)).free:
+            # the oracle accepted it; the final verdict is always the exact check
+            path, success, reason, stage, failure = detour, True, "", tier, Failure.NONE
+        else:
+            reason += "; the exact check rejected the replanned path"
+        return self._result(path, success, failure, reason, stage, job.iterations, replanned=True), seconds
+
+    def _replan_on_worker(self, job: "_Replan") -> tuple[PlanResult, float]:
+        """``_replan`` with a replanner no other thread holds (the planner's own or one of its copies,
+        each with its own roadmap router: a router remembers what its routes checked)."""
+        try:
+            replanner = self._spare_replanners.get_nowait()
+        except queue.Empty:
+            replanner = self._copy_replanner()
+        try:
+            return self._replan(job, replanner)
+        finally:
+            self._spare_replanners.put(replanner)
+
+    def _copy_replanner(self) -> AdaptiveReplanner:
+        router = self.router
+        if router is not None:
+            router = RoadmapRouter(self.scene, router.roadmap, router.config)
+        return AdaptiveReplanner(self.scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
+
+    def _result(self, path: np.ndarray, success: bool, failure: Failure, reason: str, stage: str, iterations: int, *,
+                replanned: bool) -> PlanResult:
+        """A descent's (or its replanning's) ``PlanResult`` from its normalized path; times are set later."""
+        q_path = self.scene.from_normalized(path)
+        return PlanResult(success=success, path=q_path, length=self.scene.path_length(q_path),
+                          length_normalized=self.scene.path_length(path), time_s=0.0, iterations=iterations,
+                          replanned=replanned, reason=reason, stage=stage, failure=failure)
+
+
+_BLAS = None
+
+
+def _one_blas_thread():
+    """A context in which BLAS (the descent's larger products) runs on one thread: several threads
+    per worker would oversubscribe the cores, and a product split across threads may round
+    differently. The controller is built once (a limit then costs about 10 us)."""
+    global _BLAS
+    if _BLAS is None:
+        import scipy.linalg.cython_blas  # noqa: F401 - numba's products call this BLAS: loaded before the census
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
+
+
+@dataclass
+class _Replan:
+    """A failed descent waiting for replanning: query ``index`` of the batch (normalized ends), its path."""
+
+    index: int
+    xs: np.ndarray
+    xg: np.ndarray
+    path: np.ndarray
+    iterations: int
+    converged: bool
+    failure: Failure
+
+
+@dataclass
+class _FirstPass:
+    """``TimeFieldPlanner._first_pass`` of a batch or chunk: results settled (None: to replan), the
+    replanning jobs, and the seconds of descent and exact checks."""
+
+    results: list
+    jobs: list
+    offset: int = 0
+    """The batch position of ``results[0]``."""
+    descent_s: float = 0.0
+    check_s: float = 0.0
+
+    @staticmethod
+    def merge(parts: list["_FirstPass"]) -> "_FirstPass":
+        """The chunks of one batch, in order, as one pass (the seconds summed over the chunks)."""
+        return _FirstPass(results=[r for p in parts for r in p.results], jobs=[job for p in parts for job in p.jobs],
+                          descent_s=sum(p.descent_s for p in parts), check_s=sum(p.check_s for p in parts))

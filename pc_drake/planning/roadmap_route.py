@@ -173,11 +173,11 @@ class RoadmapRouter:
     def _check_candidates(self, cand: _Candidates, pos: np.ndarray) -> None:
         """Exact checks of the straight segments from ``cand.x`` to the nodes at ``pos`` whose verdict
         is not known yet, coarse to fine with the certificates (a colliding segment stops at its first
-        colliding sample)."""
+        colliding sample; a collision proof at each segment's middle first)."""
         pos = pos[cand.free[pos] < 0]
         if len(pos):
             rm, q = self.roadmap, self.scene.from_normalized(cand.x)
-            cand.free[pos] = self.scene.paths_free([np.stack([q, rm.q[i]]) for i in cand.idx[pos]])
+            cand.free[pos] = self.scene.paths_free([np.stack([q, rm.q[i]]) for i in cand.idx[pos]], middle_first=True)
 
     def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Roadmap nodes joined to ``x`` by a free straight segment (among the nearest ``attach``, or

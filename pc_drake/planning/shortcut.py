@@ -29,8 +29,10 @@ def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.ran
         ta, tb = rng.random(2)
         a = path[i] + ta * (path[i + 1] - path[i])
         b = path[j] + tb * (path[j + 1] - path[j])
-        window = np.stack([path[i], a, b, path[j + 1]])
-        if scene.paths_free([window])[0]:
+        # the window's verdict, its new piece a-b first (where a shortcut collides, with the collision
+        # proof at its middle first), then the pieces a and b cut from the old segments, sampled anew
+        if scene.paths_free([np.stack([a, b])], middle_first=True)[0] and scene.paths_free(
+                [np.stack([path[i], a]), np.stack([b, path[j + 1]])]).all():
             path = drop_duplicates(np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]]))
     return path
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import threading
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -133,6 +134,9 @@ class Scene(ConfigurationBox, PathChecks):
             self_collision_padding=0.0,
         )
         self.disabled_pairs = self._apply_srdf() + self._apply_filtered_pairs()
+        self._drake_lock = threading.RLock()
+        """Held around every checker query: Drake releases the GIL there, and its implicit contexts are
+        per OpenMP thread, not per Python thread (the planner's workers share one scene)."""
         self._certifier = None
         self._prover = None
         self.certificates = False
@@ -329,7 +333,8 @@ class Scene(ConfigurationBox, PathChecks):
         if arr.ndim == 1:
             return self._free_one(arr)
         try:
-            result = self.checker.CheckConfigsCollisionFree(list(arr), parallelize=parallel)
+            with self._drake_lock:
+                result = self.checker.CheckConfigsCollisionFree(list(arr), parallelize=parallel)
         except RuntimeError:  # one configuration tripped Drake's narrow phase: check one by one
             return np.array([self._free_one(x) for x in arr], dtype=bool)
         return np.asarray(result, dtype=bool)
@@ -339,7 +344,8 @@ class Scene(ConfigurationBox, PathChecks):
         shapes ("The origin is outside of the polytope by 8e-15 ..."); such a configuration is
         reported as not free, which is the safe answer for a planner."""
         try:
-            return bool(self.checker.CheckConfigCollisionFree(q))
+            with self._drake_lock:
+                return bool(self.checker.CheckConfigCollisionFree(q))
         except RuntimeError:
             self.narrow_phase_failures += 1
             return False
