@@ -17,7 +17,8 @@
 
 and ``plan_many`` of ``--batch`` queries (amortized per query): the default planner on ``--workers``
 threads (default: every core; ``PlannerConfig.workers``) and on one, and the variants above on
-``--workers`` threads. Per planner:
+``--workers`` threads (the two default rows take turns ``--batch-runs`` times, the median run
+reported; the variants run once). Per planner:
 median / p95 of the whole query and the median of its parts (descent, exact checks, replanning,
 the rest: Python), SR, and false successes (a success that the dense exact check rejects; must be 0).
 The queries are the benchmark's held-out pairs (seed 12345), the same for every planner, and the
@@ -111,17 +112,31 @@ def _time_rrt(scene, pairs, count: int) -> dict:
 
 
 def _time_batch(scene, pairs_many, config: PlannerConfig) -> dict:
-    planner = TimeFieldPlanner.load(scene, config=config)
-    planner.plan_many(pairs_many.q_start[:8], pairs_many.q_goal[:8])
-    t0 = time.perf_counter()
-    results = planner.plan_many(pairs_many.q_start, pairs_many.q_goal)
-    wall = time.perf_counter() - t0
-    n = len(results)
-    false_ok = sum(int(not scene.check_path(r.path, exact=True).free) for r in results if r.success)
-    return {"queries": n, "per_query_ms": 1e3 * wall / n,
-            "descent_ms": 1e3 * results[0].descent_time_s, "check_ms": 1e3 * results[0].check_time_s,
-            "replan_ms": 1e3 * sum(r.replan_time_s for r in results) / n,
-            "sr": float(np.mean([r.success for r in results])), "false_successes": false_ok}
+    return _time_batches(scene, pairs_many, {"one": config}, 1)["one"]
+
+
+def _time_batches(scene, pairs_many, configs: dict, runs: int) -> dict:
+    """``plan_many`` of the pairs with each planner, ``runs`` times taking turns: per planner the
+    median run (its wall time per query) and that run's parts."""
+    planners = {label: TimeFieldPlanner.load(scene, config=config) for label, config in configs.items()}
+    for planner in planners.values():
+        planner.plan_many(pairs_many.q_start[:8], pairs_many.q_goal[:8])  # compiled, warm
+    timed: dict = {label: [] for label in planners}
+    for _ in range(runs):
+        for label, planner in planners.items():
+            t0 = time.perf_counter()
+            results = planner.plan_many(pairs_many.q_start, pairs_many.q_goal)
+            timed[label].append((time.perf_counter() - t0, results))
+    out = {}
+    for label, tries in timed.items():
+        wall, results = sorted(tries, key=lambda t: t[0])[len(tries) // 2]
+        n = len(results)
+        false_ok = sum(int(not scene.check_path(r.path, exact=True).free) for r in results if r.success)
+        out[label] = {"queries": n, "per_query_ms": 1e3 * wall / n, "runs_ms": [1e3 * t / n for t, _ in tries],
+                      "descent_ms": 1e3 * results[0].descent_time_s, "check_ms": 1e3 * results[0].check_time_s,
+                      "replan_ms": 1e3 * sum(r.replan_time_s for r in results) / n,
+                      "sr": float(np.mean([r.success for r in results])), "false_successes": false_ok}
+    return out
 
 
 def main() -> int:
@@ -132,6 +147,8 @@ def main() -> int:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (single queries)")
     parser.add_argument("--workers", type=int, default=len(os.sched_getaffinity(0)),
                         help="plan_many's worker threads (default: every core)")
+    parser.add_argument("--batch-runs", type=int, default=3,
+                        help="runs of the default plan_many rows, taking turns (the median is reported)")
     parser.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "latency"))
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -147,8 +164,9 @@ def main() -> int:
         if args.batch:
             many = make_test_pairs(scene, args.batch, seed=54321)
             w = args.workers
-            row["plan_many"] = _time_batch(scene, many, PlannerConfig(workers=w))
-            row["plan_many_one_worker"] = _time_batch(scene, many, PlannerConfig(workers=1))
+            both = _time_batches(scene, many, {"plan_many": PlannerConfig(workers=w),
+                                               "plan_many_one_worker": PlannerConfig(workers=1)}, args.batch_runs)
+            row.update(both)
             row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False, workers=w))
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False, workers=w))
             row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False, workers=w))
@@ -156,7 +174,8 @@ def main() -> int:
         rows.append(row)
         print(json.dumps(row), flush=True)
     head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads} "
-            f"--workers {args.workers}` ({time.strftime('%Y-%m-%d %H:%M')}, commit {git_commit()}, "
+            f"--workers {args.workers} --batch-runs {args.batch_runs}` ({time.strftime('%Y-%m-%d %H:%M')}, "
+            f"commit {git_commit()}, "
             f"{machine_info()['cpu_count']} cores" + (f", single queries one at a time on {args.threads} thread(s)"
                                                       if args.queries else "")
             + (f", plan_many on {args.workers} worker thread(s) and on one" if args.batch else "") + ")")
