@@ -173,8 +173,9 @@ def main() -> int:
             row["plan_many_no_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=False, workers=w))
         rows.append(row)
         print(json.dumps(row), flush=True)
-    head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads} "
-            f"--workers {args.workers} --batch-runs {args.batch_runs}` ({time.strftime('%Y-%m-%d %H:%M')}, "
+    batch_flags = f" --workers {args.workers} --batch-runs {args.batch_runs}" if args.batch else ""
+    head = (f"`python benchmarks/latency.py --queries {args.queries} --batch {args.batch} --threads {args.threads}"
+            f"{batch_flags}` ({time.strftime('%Y-%m-%d %H:%M')}, "
             f"commit {git_commit()}, "
             f"{machine_info()['cpu_count']} cores" + (f", single queries one at a time on {args.threads} thread(s)"
                                                       if args.queries else "")
