@@ -384,26 +384,46 @@ def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
 @pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])
 def test_plan_many_gives_each_query_the_same_result_with_any_number_of_workers(name, scene_by_name):
     """Worker threads change nothing but the wall time: the same paths (bit for bit), stages,
-    failures and iterations with one, two and three workers, over chunks small enough that each
-    worker gets several and queries that replan (ur5_single's roadmap checks its edges lazily)."""
+    failures, reasons and iterations with one, two and three workers, over chunks small enough that
+    each worker gets several and queries that replan (ur5_single: descents of more than 16 rows,
+    whose BLAS products would round differently on several BLAS threads); a planner called again
+    (its replanners' copies reused), and two threads planning on one planner at once, too."""
+    import threading
+
     scene = scene_by_name(name)
     pairs = make_test_pairs(scene, 160, seed=777)
-    runs = {}
-    chunk = 16 if name == "arm4_crafted" else 64  # (ur5_single: descents of more than 16 rows, BLAS products)
-    for workers in (1, 2, 3):
-        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(workers=workers, worker_chunk=chunk))
-        assert planner.workers == workers
-        runs[workers] = planner.plan_many(pairs.q_start, pairs.q_goal)
-    serial = runs[1]
+    chunk = 16 if name == "arm4_crafted" else 64
+
+    def same(a, b):
+        for x, y in zip(a, b, strict=True):
+            assert (x.success, x.stage, x.failure, x.reason, x.iterations, x.replanned) == (
+                y.success, y.stage, y.failure, y.reason, y.iterations, y.replanned)
+            np.testing.assert_array_equal(x.path, y.path)
+
+    serial = TimeFieldPlanner.load(scene, config=PlannerConfig(workers=1, worker_chunk=chunk)).plan_many(
+        pairs.q_start, pairs.q_goal)
     assert any(r.replanned for r in serial) and any(r.stage == "straight" for r in serial)
     assert any(r.stage == "descent" for r in serial)
     for workers in (2, 3):
-        for a, b in zip(serial, runs[workers]):
-            assert (a.success, a.stage, a.failure, a.iterations, a.replanned) == (b.success, b.stage, b.failure,
-                                                                                 b.iterations, b.replanned)
-            np.testing.assert_array_equal(a.path, b.path)
+        planner = TimeFieldPlanner.load(scene, config=PlannerConfig(workers=workers, worker_chunk=chunk))
+        assert planner.workers == workers
+        same(serial, planner.plan_many(pairs.q_start, pairs.q_goal))
+        same(serial, planner.plan_many(pairs.q_start, pairs.q_goal))  # the replanners' copies again
+    # two threads at once on one planner (and its BLAS limit counted, not undone by the first to leave)
+    out = {}
+
+    def run(key):
+        out[key] = planner.plan_many(pairs.q_start, pairs.q_goal)
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    same(serial, out[0])
+    same(serial, out[1])
     # every success passes the dense exact check, Drake's own verdict on every sample
-    for r in runs[2]:
+    for r in out[0]:
         if r.success:
             assert scene.check_path(r.path, exact=True).free
 
@@ -418,6 +438,9 @@ def test_workers_setting_is_checked_and_defaults_to_the_compute_threads(arm4, mo
     assert planner.workers == 1
     monkeypatch.setattr(torch, "get_num_threads", lambda: 64)
     assert 1 <= planner.workers <= 64
+    # where torch carries the batch, one worker unless asked
+    assert TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False, backend="torch")).workers == 1
+    assert TimeFieldPlanner.load(arm4, config=PlannerConfig(backend="torch", workers=2)).workers == 2
 
 
 def test_the_kernels_release_the_gil():

@@ -71,7 +71,11 @@ class PlannerConfig:
     threads, at most the cores this process may use). The batch's descents and checks run in chunks
     of ``worker_chunk`` queries, then each failed query's replanning on its own, side by side; the
     compiled kernels and Drake's checks release the GIL (Drake's one at a time). Every query gets the
-    same result with any number of workers (tested). Single queries (``plan``) run on the calling thread."""
+    same result with any number of workers (tested), except where a wall-clock limit decides
+    (``adaptive_time_limit``) or a lazily checked roadmap exhausts ``RouteConfig.lazy_rounds`` (each
+    worker's router learns colliding edges on its own; the shipped roadmaps are fully checked). A
+    custom torch field, a GPU or ``backend='torch'`` defaults to one worker (torch's own threads carry
+    the batch there). Single queries (``plan``) run on the calling thread."""
     worker_chunk: int = 128
     """Queries per chunk of a batch's descent and checks, with any number of workers (so that a query's
     result does not depend on them: in float32, a batch's products round differently from a chunk's).

@@ -9,6 +9,8 @@ The loop runs on NumPy float64 rows; the field comes in through ``velocities(s, 
 (``pc_drake.planning.backends``: torch autograd, in the model's precision and on its device, the rows
 copied there and back each step; the hand-written NumPy network). The compiled backend runs this
 same loop as one numba function (``compiled_field``), tested step for step against it.
+
+Its numba kernels release the GIL (``pc_drake.scene.jit``: the planner's workers run them side by side).
 """
 
 from __future__ import annotations

@@ -11,8 +11,10 @@ used *inside* adaptive replanning is pluggable (exact Drake by default).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -24,6 +26,7 @@ import torch
 from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, load_roadmap
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
+from pc_drake.model.time_field import TimeField
 from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.descent import DescentResult, track_best_gap
@@ -72,9 +75,11 @@ class TimeFieldPlanner:
         router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
                   if roadmap is not None and self.config.roadmap else None)
         self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
+        self._replanner_lock = threading.Lock()
+        """Held by the thread that replans with ``replanner`` (the others take copies)."""
         self._spare_replanners: queue.SimpleQueue = queue.SimpleQueue()
-        """Replanners no thread holds now: ``plan_many``'s workers take one each (copies made as needed)."""
-        self._spare_replanners.put(self.replanner)
+        """Copies of ``replanner`` that no thread holds now (made as ``plan_many``'s workers need them)."""
+        self._spare_key: tuple = ()
 
     @property
     def router(self) -> RoadmapRouter | None:
@@ -234,11 +239,11 @@ class TimeFieldPlanner:
         n = len(qs)
         chunk = int(self.config.worker_chunk)
         starts = range(0, n, chunk)  # chunks whatever the workers: each query's result is the same either way
-        workers = min(self.workers, len(starts))
+        workers = min(self.workers, len(starts))  # a batch of one chunk replans on the calling thread
         with _one_blas_thread():  # the same products, rounded the same, with any number of workers
             if workers <= 1:
                 first = _FirstPass.merge([self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a) for a in starts])
-                replans = [self._replan(job, self.replanner) for job in first.jobs]
+                replans = [self._replan_on_worker(job) for job in first.jobs]
             else:
                 self.scene.prover  # noqa: B018 - built here, not by two threads at once
                 with ThreadPoolExecutor(workers, thread_name_prefix="pc_drake") as pool:
@@ -263,6 +268,8 @@ class TimeFieldPlanner:
         most the cores this process may use)."""
         if self.config.workers is not None:
             return int(self.config.workers)
+        if not isinstance(self.model, TimeField) or self.device.type != "cpu" or self.config.backend == "torch":
+            return 1  # torch's own threads (or the device) carry the batch: more workers would oversubscribe
         cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
         return max(1, min(torch.get_num_threads(), cores))
 
@@ -344,22 +351,34 @@ class TimeFieldPlanner:
         return self._result(path, success, failure, reason, stage, job.iterations, replanned=True), seconds
 
     def _replan_on_worker(self, job: "_Replan") -> tuple[PlanResult, float]:
-        """``_replan`` with a replanner no other thread holds (the planner's own or one of its copies,
-        each with its own roadmap router: a router remembers what its routes checked)."""
+        """``_replan`` with a replanner no other thread holds: the planner's own ``replanner`` when it is
+        free (always, on one thread), else a copy with a roadmap router of its own (a router remembers
+        what its routes checked). The copies are dropped when the planner's replanner, router or oracle
+        is replaced."""
+        if self._replanner_lock.acquire(blocking=False):
+            try:
+                return self._replan(job, self.replanner)
+            finally:
+                self._replanner_lock.release()
+        key = (id(self.replanner), id(self.replanner.router), id(self.oracle))
+        if key != self._spare_key:
+            self._spare_key, self._spare_replanners = key, queue.SimpleQueue()
+        spares = self._spare_replanners
         try:
-            replanner = self._spare_replanners.get_nowait()
+            replanner = spares.get_nowait()
         except queue.Empty:
             replanner = self._copy_replanner()
         try:
             return self._replan(job, replanner)
         finally:
-            self._spare_replanners.put(replanner)
+            spares.put(replanner)
 
     def _copy_replanner(self) -> AdaptiveReplanner:
-        router = self.router
+        primary = self.replanner
+        router = primary.router
         if router is not None:
             router = RoadmapRouter(self.scene, router.roadmap, router.config)
-        return AdaptiveReplanner(self.scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
+        return AdaptiveReplanner(self.scene, primary.config, self.oracle, router, primary.descend, primary.travel_time)
 
     def _result(self, path: np.ndarray, success: bool, failure: Failure, reason: str, stage: str, iterations: int, *,
                 replanned: bool) -> PlanResult:
@@ -370,20 +389,34 @@ class TimeFieldPlanner:
                           replanned=replanned, reason=reason, stage=stage, failure=failure)
 
 
-_BLAS = None
+_BLAS: dict = {"controller": None, "users": 0, "limit": None}
+_BLAS_LOCK = threading.Lock()
 
 
+@contextlib.contextmanager
 def _one_blas_thread():
     """A context in which BLAS (the descent's larger products) runs on one thread: several threads
     per worker would oversubscribe the cores, and a product split across threads may round
-    differently. The controller is built once (a limit then costs about 10 us)."""
-    global _BLAS
-    if _BLAS is None:
-        import scipy.linalg.cython_blas  # noqa: F401 - numba's products call this BLAS: loaded before the census
-        from threadpoolctl import ThreadpoolController
+    differently. Counted, so that overlapping calls (several threads planning at once) keep the
+    limit until the last one leaves and then restore the process's own setting. The controller is
+    built once (a limit then costs about 10 us)."""
+    with _BLAS_LOCK:
+        if _BLAS["controller"] is None:
+            import scipy.linalg.cython_blas  # noqa: F401 - numba's products call this BLAS: loaded before the census
+            from threadpoolctl import ThreadpoolController
 
-        _BLAS = ThreadpoolController()
-    return _BLAS.limit(limits=1, user_api="blas")
+            _BLAS["controller"] = ThreadpoolController()
+        if _BLAS["users"] == 0:
+            _BLAS["limit"] = _BLAS["controller"].limit(limits=1, user_api="blas")
+        _BLAS["users"] += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _BLAS["users"] -= 1
+            if _BLAS["users"] == 0:
+                _BLAS["limit"].restore_original_limits()
+                _BLAS["limit"] = None
 
 
 @dataclass

@@ -46,11 +46,13 @@ class PlanResult:
     reason: str = ""
     """Why it failed ('' on success)."""
     descent_time_s: float = 0.0
-    """Of ``time_s``: the batched gradient descent alone (amortized)."""
+    """The batched gradient descent alone (amortized; in ``plan_many`` thread time summed over its
+    workers, so with several workers the parts can exceed ``time_s``)."""
     check_time_s: float = 0.0
-    """Of ``time_s``: the exact checks of the straight segment and of the descent's path (amortized)."""
+    """The exact checks of the straight segment and of the descent's path (amortized, thread time)."""
     replan_time_s: float = 0.0
-    """Of ``time_s``: adaptive replanning, its own checks included (this query's, not amortized)."""
+    """Adaptive replanning, its own checks included (this query's, not amortized; on a worker thread
+    it includes the waits for the GIL and for Drake's checks)."""
     stage: Stage | Literal[""] = ""
     """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
     field's own quality, the others are what replanning rescued."""

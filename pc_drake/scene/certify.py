@@ -19,6 +19,8 @@ every joint axis that moves it bound how far the joints may move with that spher
 The test is one numba kernel over the configurations (the robot's kinematics in NumPy, a
 bounding sphere per body first, the body's spheres only where that one is close); where numba
 is missing the same function runs as Python.
+
+Its numba kernels release the GIL (``pc_drake.scene.jit``: the planner's workers run them side by side).
 """
 
 from __future__ import annotations

@@ -20,6 +20,8 @@ below the padding by ``PROOF_TOLERANCE`` (floating point). Drake's own distances
 box distances in particular), so on the boundary itself a proof can be the stricter verdict: seen once,
 an arm4 configuration that Drake put 7e-11 m beyond the padding. ``tests/test_collision_proof.py``
 checks every proof against Drake on thousands of configurations per scene, grazing ones included.
+
+Its numba kernels release the GIL (``pc_drake.scene.jit``: the planner's workers run them side by side).
 """
 
 from __future__ import annotations

@@ -15,6 +15,8 @@ conservative however far the iteration gets.
 
 On the robot, a cylinder is bounded by the regular prism around it and an ellipsoid by the sphere
 of its largest radius: both contain the shape, so the bound stays a lower bound.
+
+Its numba kernels release the GIL (``pc_drake.scene.jit``: the planner's workers run them side by side).
 """
 
 from __future__ import annotations

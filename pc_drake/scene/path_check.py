@@ -1,6 +1,9 @@
 """Path checks against the scene's exact Drake checker: a path densified at ``path_resolution``
 passes when every sample is free (``PathChecks``, a part of ``Scene``), and the coarse-to-fine
-order that finds a collision early with the same verdict."""
+order that finds a collision early with the same verdict.
+
+Its numba kernels release the GIL (``pc_drake.scene.jit``: the planner's workers run them side by side).
+"""
 
 from __future__ import annotations
 

@@ -343,12 +343,12 @@ class Scene(ConfigurationBox, PathChecks):
         """One boolean check. Drake's narrow phase (FCL's GJK/EPA) can throw on near-touching
         shapes ("The origin is outside of the polytope by 8e-15 ..."); such a configuration is
         reported as not free, which is the safe answer for a planner."""
-        try:
-            with self._drake_lock:
+        with self._drake_lock:
+            try:
                 return bool(self.checker.CheckConfigCollisionFree(q))
-        except RuntimeError:
-            self.narrow_phase_failures += 1
-            return False
+            except RuntimeError:
+                self.narrow_phase_failures += 1
+                return False
 
     def clearance(self, q, *, influence: float = DEFAULT_INFLUENCE, workers: int | None = None) -> Clearance:
         """Exact signed distances from Drake's geometry queries (see ``Clearance``).
@@ -371,9 +371,11 @@ class Scene(ConfigurationBox, PathChecks):
         d_pad = self.d_min  # the checker reports distances minus padding; add it back
         for i in range(n):
             try:
-                result = self.checker.CalcRobotClearance(q[i], influence)
+                with self._drake_lock:
+                    result = self.checker.CalcRobotClearance(q[i], influence)
             except RuntimeError:  # a narrow-phase failure (see _free_one): report contact, the safe side
-                self.narrow_phase_failures += 1
+                with self._drake_lock:
+                    self.narrow_phase_failures += 1
                 env[i] = slf[i] = 0.0
                 continue
             if result.size() == 0:
