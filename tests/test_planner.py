@@ -451,3 +451,33 @@ def test_the_kernels_release_the_gil():
 
     for kernel in (compiled_field._descend, certify._certify, path_check._densify):
         assert kernel.targetoptions.get("nogil") is True, kernel
+
+
+def test_the_certificates_kernel_lets_other_threads_run(arm4):
+    """At run time too (a kernel loaded from a cache compiled before ``nogil`` would hold the GIL):
+    while the certificates check a large batch on another thread, this thread keeps counting, about
+    as fast as while that thread sleeps (a kernel holding the GIL stops it for the whole call)."""
+    import threading
+    import time
+
+    arm4.enable_certificates()
+    certifier = arm4.certifier
+    q = arm4.from_normalized(np.random.default_rng(5).uniform(-0.5, 0.5, (60_000, arm4.dof)))
+    certifier.certified(q[:10])  # compiled (or loaded) before the clock
+    t0 = time.perf_counter()
+    certifier.certified(q)
+    busy = time.perf_counter() - t0
+    assert busy > 0.02, "the batch is too small to measure"
+
+    def spins_while(work) -> int:
+        worker = threading.Thread(target=work)
+        count = 0
+        worker.start()
+        while worker.is_alive():
+            count += 1
+        worker.join()
+        return count
+
+    idle = spins_while(lambda: time.sleep(busy))
+    during = spins_while(lambda: certifier.certified(q))
+    assert during > 0.2 * idle, (during, idle)
