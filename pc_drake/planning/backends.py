@@ -91,7 +91,7 @@ class FieldBackends:
     def __init__(self, model, config, device="cpu"):
         self.model, self.config, self.device = model, config, torch.device(device)
         self._built: dict[str, object] = {}
-        self._lock = threading.RLock()  # plan_many's workers: one build of each backend
+        self._lock = threading.Lock()  # plan_many's workers: one build of each backend
 
     def _get(self, name: str):
         with self._lock:

@@ -277,7 +277,7 @@ class TimeFieldPlanner:
         """The straight segments, the descent and its path check of validated queries (radians);
         queries ``offset + i``. Returns the results settled here and the failed descents to replan."""
         n = len(qs)
-        out = _FirstPass(results=[None] * n, jobs=[], offset=offset)
+        out = _FirstPass(results=[None] * n, jobs=[])
         ends_free = np.asarray(self.scene.is_free(np.concatenate([qs, qg])), dtype=bool)  # one call for both
         start_free, goal_free = ends_free[:n], ends_free[n:]
         valid = np.nonzero(start_free & goal_free)[0]
@@ -439,8 +439,6 @@ class _FirstPass:
 
     results: list
     jobs: list
-    offset: int = 0
-    """The batch position of ``results[0]``."""
     descent_s: float = 0.0
     check_s: float = 0.0
 

@@ -370,12 +370,13 @@ class Scene(ConfigurationBox, PathChecks):
         slf = np.full(n, influence)
         d_pad = self.d_min  # the checker reports distances minus padding; add it back
         for i in range(n):
-            try:
-                with self._drake_lock:
+            with self._drake_lock:
+                try:
                     result = self.checker.CalcRobotClearance(q[i], influence)
-            except RuntimeError:  # a narrow-phase failure (see _free_one): report contact, the safe side
-                with self._drake_lock:
+                except RuntimeError:  # a narrow-phase failure (see _free_one): report contact, the safe side
                     self.narrow_phase_failures += 1
+                    result = None
+            if result is None:
                 env[i] = slf[i] = 0.0
                 continue
             if result.size() == 0:
