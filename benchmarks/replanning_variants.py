@@ -14,9 +14,10 @@ harness's exact Drake check (``verify``). Variants:
 - ``global16``, ``global64``, ``global16_2048``: other sizes of that round;
 - ``roadmap_after``: after the rounds, the route through the scene's roadmap
   (``models/<scene>/roadmap.npz``) instead of the global round;
-- ``roadmap``: the shipped default: ``roadmap_after``, but a descent that stalled goes to the
-  roadmap before the rounds;
-- ``roadmap_before_rounds``: every failed descent goes to the roadmap first, the rounds after it;
+- ``roadmap_after_one``: a descent that stalled goes to the roadmap at once, one whose path collides
+  after the first round (``route_after_rounds=1``);
+- ``roadmap``: the shipped default: every failed descent goes to the roadmap first, the rounds after it;
+- ``roadmap_before_rounds``: ``route_after_rounds=0``, the default (rows of that name predate the default);
 - ``proofs``: the shipped default with collision proofs (``PlannerConfig.collision_proofs``).
 
 ``--model LABEL=PATH`` plans with another model file (and the ``roadmap.npz`` beside it) instead
@@ -60,9 +61,10 @@ VARIANTS = {
     "global32": {"roadmap": False},
     "global64": {"global_candidates": 1024, "global_descents": 64, "roadmap": False},
     "global16_2048": {"global_candidates": 2048, "global_descents": 16, "roadmap": False},
-    "roadmap_after": {"roadmap_first": False},
+    "roadmap_after": {"roadmap_first": False, "route_after_rounds": None},
+    "roadmap_after_one": {"route_after_rounds": 1},
     "roadmap": {},
-    "roadmap_before_rounds": {"roadmap_before_rounds": True},
+    "roadmap_before_rounds": {"route_after_rounds": 0},
     "proofs": {"collision_proofs": True},
 }
 

@@ -101,8 +101,8 @@ class PlannerConfig:
     ``no proofs``; ``benchmarks/probes/collision_proofs.py``)."""
     roadmap: bool = True
     """Route through the scene's roadmap (``models/<scene>/roadmap.npz``, ``pc_drake.data.roadmap``)
-    when the descent and the first of the paper's rounds found no valid path (``route_after_rounds``;
-    a stalled descent at once, ``roadmap_first``): the start and goal are joined to
+    when the descent found no valid path (before the paper's rounds, ``route_after_rounds``;
+    a stalled descent always at once, ``roadmap_first``): the start and goal are joined to
     nearby nodes, the cheapest route is shortened with free straight segments, and the exact check
     decides. With a roadmap loaded the global round runs only as its backstop (``global_backstop``);
     without one the global round runs after the rounds."""
@@ -121,18 +121,18 @@ class PlannerConfig:
     planner solved none of those pairs with its rounds, and RRT-Connect solved 1-3 of them on four
     scenes of eleven (``benchmarks/results/roadmap_verdict.md``); without it each spends every round,
     up to a second or more. Off: the rounds try anyway."""
-    roadmap_before_rounds: bool = False
-    """Also route a descent whose path collides through the roadmap before the paper's rounds (the
-    rounds stay as the fallback): faster where the rounds rarely succeed, at the price of paths that
-    follow the roadmap instead of the field."""
-    route_after_rounds: int | None = 1
+    route_after_rounds: int | None = 0
     """With a roadmap loaded, route a descent whose path collides through the roadmap after this
-    many of the ``rounds`` (the rest stay as the fallback); None: after all of them. After the
-    first: on held-out pairs the same SR as after all five on every scene measured, 1.3-1.8x less
-    time a query in ``plan_many`` on the manipulators and 1.9-3.6x on the cluttered map, the bear and
-    the drone (the piano's descents stall and go to the route at once already: 1.03x), and the pairs
-    that the route solves instead of a later round get paths 0.80-1.02x as long (median per scene;
-    ``benchmarks/probes/route_after_rounds.py``, ``benchmarks/results/route_after_rounds.md``)."""
+    many of the ``rounds`` (the rest stay as the fallback); 0: before any round; None: after all of
+    them. Before any, against after the first round: on 300 held-out pairs of each of the 15 planning
+    scenes, one query at a time, the same SR, the successes' mean length 0.96-1.00x, the mean time a query
+    0.69-1.00x and the p95 0.54-1.11x (``python benchmarks/replanning_variants.py SCENES --pairs 300
+    --variants roadmap_after_one roadmap --out before_rounds``); in ``plan_many`` of 1,000 pairs
+    0.75-1.04x the time a query (``benchmarks/results/route_first.md``). After the first, against after
+    all five: the same SR on every
+    scene measured, 1.3-1.8x less time a query in ``plan_many`` on the manipulators and 1.9-3.6x on the
+    cluttered map, the bear and the drone (``benchmarks/probes/route_after_rounds.py``,
+    ``benchmarks/results/route_after_rounds.md``)."""
 
     def __post_init__(self) -> None:
         self.validate()

@@ -2,13 +2,13 @@
 
 Tiers, in order (``PlannerConfig``): a query whose start and goal reach only different roadmap
 components is given up (``fast_fail``); a descent that stalled goes to the roadmap route first
-(``roadmap_first``); then the paper's rounds of hypersphere candidates around the collision, each
-candidate joined by two descents, with the route through the scene's roadmap
-(``roadmap_route.RoadmapRouter``) after the first ``route_after_rounds`` of them, or without a roadmap
-the global round after them all (uniform candidates ranked by
-T(s, c) + T(c, g); with one only if ``global_backstop``). A detour is returned only when the
-replanner's collision oracle passes it; the planner then applies the exact check to whatever an
-approximate oracle accepted.
+(``roadmap_first``), and so by default does one whose path collides (``route_after_rounds`` 0); then
+the paper's rounds of hypersphere candidates around the collision, each candidate joined by two
+descents, with the route through the scene's roadmap (``roadmap_route.RoadmapRouter``) after the first
+``route_after_rounds`` of them where that is not 0, or without a roadmap the global round after
+them all (uniform candidates ranked by T(s, c) + T(c, g); with one only if ``global_backstop``). A
+detour is returned only when the replanner's collision oracle passes it; the planner then applies the
+exact check to whatever an approximate oracle accepted.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ class AdaptiveReplanner:
         if c.fast_fail and self.router is not None and self.router.verdict(xs, xg) == "components":
             return None, DISCONNECTED
         routed = False  # the roadmap was asked (and had no verified route)
-        first_tier = (stalled and c.roadmap_first) or c.roadmap_before_rounds
+        first_tier = (stalled and c.roadmap_first) or c.route_after_rounds == 0  # before the collisions are located
         if first_tier and self.router is not None and not out_of_time():
             detour, routed = self._route(xs, xg), True
             if detour is not None:

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from pc_drake.data.roadmap import Roadmap
+from pc_drake.planning.graph_search import cheapest_route, edge_cost_scale
 from pc_drake.planning.seeding import query_rng
 from pc_drake.planning.shortcut import partial_shortcuts
 from pc_drake.settings import COUNT, NON_NEGATIVE_INT, check_fields
@@ -97,10 +98,11 @@ class RoadmapRouter:
         rm, alive = self.roadmap, self._alive
         e, c = rm.edges[alive], rm.cost[alive]
         rows, cols, vals = np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]], np.r_[c, c]
-        # both directions of every live edge, built once per change of the live edges (a query's route
-        # appends its start's row to it: ``_route_chain``)
+        # both directions of every live edge, built once per change of the live edges
         self._graph = coo_matrix((vals, (rows, cols)), shape=(self._n, self._n)).tocsr()
         self._graph.sort_indices()
+        g = self._graph
+        self._cost_scale = edge_cost_scale(g.indptr, g.indices, g.data, rm.x)  # the route search's estimate
         if alive.all():
             self.component = rm.component
         else:
@@ -108,20 +110,14 @@ class RoadmapRouter:
 
     def _route_chain(self, ns: np.ndarray, cs: np.ndarray, ng: np.ndarray, cg: np.ndarray) -> list[int] | None:
         """The roadmap nodes of the cheapest route from the start (joined to nodes ``ns`` at costs
-        ``cs``) to the goal (joined to ``ng`` at ``cg``) over the live edges, or None. The live graph
-        gets one more row, the start's; the goal's cost is the cheapest ``dist[ng] + cg``."""
-        base, n = self._graph, self._n
-        graph = csr_matrix((np.r_[base.data, cs], np.r_[base.indices, ns], np.r_[base.indptr, base.nnz + len(ns)]),
-                           shape=(n + 1, n + 1))
-        dist, pred = dijkstra(graph, directed=True, indices=n, return_predecessors=True)
-        total = dist[ng] + cg
-        best = int(np.argmin(total))
-        if not np.isfinite(total[best]):
+        ``cs``) to the goal (joined to ``ng`` at ``cg``) over the live edges, or None
+        (``graph_search.cheapest_route``: A* guided by the straight-line distance to the goal's
+        attachments, which no edge beats per unit of length)."""
+        g = self._graph
+        chain, total = cheapest_route(g.indptr, g.indices, g.data, ns, cs, ng, cg, self.roadmap.x, self._cost_scale)
+        if not np.isfinite(total):
             return None
-        chain = [int(ng[best])]
-        while pred[chain[-1]] != n:
-            chain.append(int(pred[chain[-1]]))
-        return chain[::-1]
+        return chain.tolist()
 
     def _edge_ids(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         keys = np.minimum(a, b) * self._n + np.maximum(a, b)
