@@ -18,7 +18,7 @@ def _plan_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", help="model file (default models/<scene>/<method>.pt: the shipped one, or beside your scene file)")
     p.add_argument("--no-adaptive", action="store_true", help="plain bidirectional descent only")
     p.add_argument("--planner", choices=["default", "paper"], default="default",
-                   help="default: straight segment, descent, adaptive rounds, roadmap route; paper: descent and the "
+                   help="default: straight segment, descent, roadmap route, adaptive rounds; paper: descent and the "
                         "paper's three adaptive rounds only")
     p.add_argument("--no-fast-fail", action="store_true",
                    help="replan even when start and goal reach only different components of the roadmap "
