@@ -51,7 +51,7 @@ def test_cheapest_route_costs_what_scipy_finds_and_walks_real_edges(seed, guided
         u, v = np.nonzero(dense)
         ratio = dense[u, v] / np.linalg.norm(coords[u] - coords[v], axis=1)
         assert scale == pytest.approx(ratio.min(), rel=1e-8) and scale <= ratio.min()
-        assert scale >= 1.0 or not seed % 2  # geometric weights: every edge at least its length
+        assert scale >= 1.0 - 1e-8 or not seed % 2  # geometric weights: every edge at least its length
     for _ in range(40):
         sources = rng.choice(n, size=rng.integers(1, 6), replace=False)
         targets = rng.choice(n, size=rng.integers(1, 6), replace=False)
@@ -82,3 +82,20 @@ def test_a_node_that_is_source_and_target_is_a_route_of_one_node():
     chain, total = cheapest_route(g.indptr, g.indices, g.data, np.array([3, 5]), np.array([0.5, 0.1]),
                                   np.array([5]), np.array([0.2]))
     assert chain.tolist() == [5] and total == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize("guided", [False, True])
+def test_duplicates_free_edges_and_no_targets(guided):
+    """Duplicate sources and targets keep their cheapest costs; edges of zero length and cost; no target."""
+    coords = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])  # nodes 0 and 1 coincide
+    rows, cols, w = np.array([0, 1, 1, 2, 2, 3]), np.array([1, 0, 2, 1, 3, 2]), np.array([0.0, 0.0, 1.5, 1.5, 2.0, 2.0])
+    g = coo_matrix((w, (rows, cols)), shape=(4, 4)).tocsr()
+    g.sort_indices()
+    scale = edge_cost_scale(g.indptr, g.indices, g.data, coords) if guided else 0.0
+    assert not guided or scale == pytest.approx(1.5, rel=1e-8)  # the zero-length edge left out
+    chain, total = cheapest_route(g.indptr, g.indices, g.data, np.array([0, 0, 2]), np.array([0.3, 0.1, 5.0]),
+                                  np.array([3, 3]), np.array([0.7, 0.2]), coords if guided else None, scale)
+    assert chain.tolist() == [0, 1, 2, 3] and total == pytest.approx(0.1 + 0.0 + 1.5 + 2.0 + 0.2)
+    chain, total = cheapest_route(g.indptr, g.indices, g.data, np.array([0]), np.array([0.0]),
+                                  np.zeros(0, dtype=np.int64), np.zeros(0), coords if guided else None, scale)
+    assert len(chain) == 0 and total == np.inf

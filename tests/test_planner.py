@@ -356,15 +356,17 @@ def test_global_backstop_runs_only_when_asked(arm4):
 
 
 def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
-    # route_after_rounds=k: a path that collides gets k rounds, then the roadmap route, then the rest
+    # route_after_rounds=k: a path that collides gets k rounds, then the roadmap route, then the rest (the
+    # default: 0)
     roadmap = TimeFieldPlanner.load(arm4).router.roadmap
     pairs = make_test_pairs(arm4, 60, seed=3)
     idx = np.nonzero(pairs.challenging)[0][:8]
     rounds = [[4, 0.02], [4, 0.05]]  # around the failed straight path: next to no rescue
     batches, stages = {}, {}
-    for after in (None, 0, 1):
+    for after in (None, 0, 1, "default"):
         oracle = RecordingOracle(arm4)
-        config = PlannerConfig(rounds=rounds, route_after_rounds=after, global_candidates=0)
+        config = (PlannerConfig(rounds=rounds, global_candidates=0) if after == "default" else
+                  PlannerConfig(rounds=rounds, route_after_rounds=after, global_candidates=0))
         planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
         batches[after], stages[after] = [], []
         for i in idx:
@@ -375,6 +377,7 @@ def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
             assert not r.success or arm4.check_path(r.path).free
     routed = [j for j, s in enumerate(stages[0]) if s == "roadmap"]
     assert routed  # the route rescues some of these pairs
+    assert stages["default"] == stages[0] and batches["default"] == batches[0]  # the default: the route first
     for j in routed:
         assert batches[0][j] == 0 and batches[1][j] == 1  # the route came before any round / after one
         # after all rounds: both ran first (unless one of them rescued the pair)

@@ -108,7 +108,9 @@ class PlannerConfig:
     without one the global round runs after the rounds."""
     roadmap_first: bool = True
     """With a roadmap loaded, route a descent that stalled before its branches met through the
-    roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends)."""
+    roadmap at once, before the paper's rounds (which aim at paths that collide, not at dead ends).
+    With ``route_after_rounds`` 0 (the default) every failed descent is routed first, so this matters
+    only when that is not 0."""
     straight_first: bool = True
     """Try the straight segment from start to goal before the descent, and return it when the exact
     check passes (it is the shortest path there is; ``stage`` 'straight'). Off for the paper's

@@ -135,7 +135,7 @@ def _cheapest_route(indptr, indices, weights, n, sources, source_cost, targets, 
         for e in range(indptr[u], indptr[u + 1]):
             v = indices[e]
             nd = dist[u] + weights[e]
-            if nd < dist[v]:
+            if not done[v] and nd < dist[v]:  # (a settled node is final; rounding must not reopen it)
                 dist[v], pred[v] = nd, u
                 if h[v] < 0.0:
                     h[v] = _estimate(v, coords, scale, targets, target_cost) if guided else 0.0
