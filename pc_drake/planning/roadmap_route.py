@@ -102,7 +102,9 @@ class RoadmapRouter:
         self._graph = coo_matrix((vals, (rows, cols)), shape=(self._n, self._n)).tocsr()
         self._graph.sort_indices()
         g = self._graph
-        self._cost_scale = edge_cost_scale(g.indptr, g.indices, g.data, rm.x)  # the route search's estimate
+        # the route search's arrays in its own index type (scipy's are int32: no copy per route)
+        self._csr = (g.indptr.astype(np.int64), g.indices.astype(np.int64), g.data)
+        self._cost_scale = edge_cost_scale(*self._csr, rm.x)  # the route search's estimate
         if alive.all():
             self.component = rm.component
         else:
@@ -113,8 +115,7 @@ class RoadmapRouter:
         ``cs``) to the goal (joined to ``ng`` at ``cg``) over the live edges, or None
         (``graph_search.cheapest_route``: A* guided by the straight-line distance to the goal's
         attachments, which no edge beats per unit of length)."""
-        g = self._graph
-        chain, total = cheapest_route(g.indptr, g.indices, g.data, ns, cs, ng, cg, self.roadmap.x, self._cost_scale)
+        chain, total = cheapest_route(*self._csr, ns, cs, ng, cg, self.roadmap.x, self._cost_scale)
         if not np.isfinite(total):
             return None
         return chain.tolist()
