@@ -175,6 +175,38 @@ def test_route_is_free_joins_the_query_and_shortcuts_shorten(cluttered, roadmap)
     assert found >= 10  # the map is one connected component
 
 
+def test_lazy_attachments_route_as_the_checked_ones_with_fewer_checks(cluttered, roadmap, monkeypatch):
+    """The route checks only the attachments it uses (and a side's whole tier where one collides):
+    the same path and outcome as a router whose attachments were all checked first, in fewer checks."""
+    pairs = make_test_pairs(cluttered, 30, seed=12)
+    original = cluttered.paths_free
+    counted = {"lazy": 0, "eager": 0}
+
+    def counting(label):
+        def paths_free(paths, *a, **k):
+            counted[label] += len(paths)
+            return original(paths, *a, **k)
+        return paths_free
+
+    found = 0
+    for qs, qg in zip(pairs.q_start, pairs.q_goal):
+        xs, xg = cluttered.to_normalized(qs), cluttered.to_normalized(qg)
+        lazy, eager = RoadmapRouter(cluttered, roadmap), RoadmapRouter(cluttered, roadmap)
+        monkeypatch.setattr(cluttered, "paths_free", counting("lazy"))
+        got = lazy.route(xs, xg)
+        monkeypatch.setattr(cluttered, "paths_free", counting("eager"))
+        eager._attachments(xs), eager._attachments(xg)  # every candidate of the tiers checked
+        want = eager.route(xs, xg)
+        monkeypatch.setattr(cluttered, "paths_free", original)
+        assert lazy.last_failure == eager.last_failure
+        assert (got is None) == (want is None)
+        if got is not None:
+            np.testing.assert_array_equal(got, want)
+            found += 1
+    assert found >= 20
+    assert counted["lazy"] < 0.8 * counted["eager"]
+
+
 def test_route_chain_is_the_cheapest_route_and_remembered_verdicts_change_nothing(cluttered, roadmap):
     """The route's Dijkstra (the live graph plus the start's row) against a plain Python Dijkstra over
     the roadmap with the start and the goal joined to their attachments; the node-to-node verdicts

@@ -56,6 +56,10 @@ def _run(tree: Path, scene: str, n: int, out: Path) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*", default=DEFAULT)
@@ -84,17 +88,22 @@ def main() -> int:
                             paths[side] = [f[f"arr_{i}"] for i in range(args.queries)]
                         print(scene, side, runs[side][-1], flush=True)
                 same = sum(np.array_equal(a, b) for a, b in zip(paths["base"], paths["head"]))
+                ratio = [_length(b) / _length(a) for a, b in zip(paths["base"], paths["head"])
+                         if len(a) > 1 and len(b) > 1 and not np.array_equal(a, b) and _length(a) > 0]
                 med = {s: float(np.median([x["ms"] for x in v])) for s, v in runs.items()}
                 rows.append((scene, med["base"], med["head"], runs["base"][-1]["sr"], runs["head"][-1]["sr"], same,
-                             runs["base"][-1]["routed"], runs["base"][-1]["route_ms"], runs["head"][-1]["route_ms"]))
+                             runs["base"][-1]["routed"], runs["base"][-1]["route_ms"], runs["head"][-1]["route_ms"], ratio))
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT, capture_output=True)
     lines = [f"# plan_many: {args.base} against {label}", "",
              "| scene | queries | ms a query (median of runs) base / this | speed-up | SR % base / this | identical paths | "
-             "routed pairs | route ms base / this |", "|---|---|---|---|---|---|---|---|"]
-    for scene, mb, mh, sb, sh, same, nr, rb, rh in rows:
+             "routed pairs | route ms base / this | changed paths' length this / base (median, max) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for scene, mb, mh, sb, sh, same, nr, rb, rh, ratio in rows:
+        change = (f"{np.median(ratio):.3f}, {np.mean(ratio):.3f}, {np.min(ratio):.3f}, {np.max(ratio):.3f}"
+                  if ratio else "-")
         lines.append(f"| {scene} | {args.queries} | {mb:.2f} / {mh:.2f} | x{mb / mh:.2f} | {100 * sb:.1f} / {100 * sh:.1f} | "
-                     f"{same} | {nr} | {rb:.1f} / {rh:.1f} |")
+                     f"{same} | {nr} | {rb:.1f} / {rh:.1f} | {change} |")
     lines += ["", f"Held-out pairs (seed 54321), the default planner, one thread, the two commits taking turns "
               f"{args.rounds} times per scene (each run its own process, the descent compiled before the clock starts). "
               f"`python benchmarks/probes/plan_many_commits.py --base {args.base} {' '.join(args.scenes)} "

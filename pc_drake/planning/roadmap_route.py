@@ -21,7 +21,7 @@ from pc_drake.data.roadmap import Roadmap
 from pc_drake.planning.graph_search import cheapest_route, edge_cost_scale
 from pc_drake.planning.seeding import query_rng
 from pc_drake.planning.shortcut import partial_shortcuts
-from pc_drake.settings import COUNT, NON_NEGATIVE_INT, check_fields
+from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, check_fields
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -42,6 +42,9 @@ class RouteConfig:
     partial_shortcuts: int = 24
     """Then this many random partial shortcuts (a point on one segment to a point on a later one,
     kept when free and shorter), as OMPL's path simplifier does."""
+    partial_min_gain: float = 0.002
+    """A partial shortcut that could save less than this fraction of the route's length is not
+    checked (``benchmarks/probes/partial_shortcuts.py``)."""
     seed: int = 0
     """Seed of the partial shortcuts."""
     lazy_rounds: int = 32
@@ -50,7 +53,7 @@ class RouteConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, {"attach": COUNT, "attach_wide": COUNT, "partial_shortcuts": NON_NEGATIVE_INT,
-                            "seed": NON_NEGATIVE_INT, "lazy_rounds": COUNT}, "RouteConfig.")
+                            "partial_min_gain": NON_NEGATIVE, "seed": NON_NEGATIVE_INT, "lazy_rounds": COUNT}, "RouteConfig.")
 
 
 @dataclass
@@ -229,23 +232,29 @@ class RoadmapRouter:
         return "same" if cs & cg else "components"
 
     def route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
-        """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None."""
+        """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None.
+
+        The attachments are checked lazily, as the unchecked edges are: the search runs over every
+        candidate not known to collide (of the nearest ``attach``; of the nearest ``attach_wide`` where
+        all of those collide), and only the two segments the route uses are checked; where one
+        collides, the rest of that tier is checked at once and the search runs again. The route is the
+        one over the free attachments (``_attachments``), at a fraction of their checks."""
         xs, xg = np.asarray(xs, float), np.asarray(xg, float)
-        self.last_failure = "attach"
-        ns, cs = self._attachments(xs)
-        ng, cg = self._attachments(xg) if len(ns) else (ns, cs)
-        if len(ns) == 0 or len(ng) == 0:
-            return None
+        sides = (self._candidates(xs), self._candidates(xg))
         rm = self.roadmap
         for _ in range(max(1, int(self.config.lazy_rounds))):
-            comp_s, comp_g = set(self.component[ns].tolist()), set(self.component[ng].tolist())
+            self.last_failure = "attach"
+            opened = [self._open_attachments(cand) for cand in sides]
+            if any(len(pos) == 0 for pos in opened):
+                return None
+            (ns, cs), (ng, cg) = [self._attachment_costs(cand, pos) for cand, pos in zip(sides, opened)]
             self.last_failure = "components"
-            if not comp_s & comp_g:
+            if not set(self.component[ns].tolist()) & set(self.component[ng].tolist()):
                 return None  # start and goal reach different components: no route exists here
             chain = self._route_chain(ns, cs, ng, cg)
             if chain is None:
                 return None
-            if self._check_route_edges(chain):
+            if self._attachments_free(sides, (chain[0], chain[-1])) and self._check_route_edges(chain):
                 break
         else:
             self.last_failure = "lazy"
@@ -256,6 +265,35 @@ class RoadmapRouter:
             path = self.shorten(path, np.r_[-1, chain, -1])
         # seeded by the query itself: its shortcuts do not depend on the queries routed before it
         return self.partial_shortcuts(path, self.config.partial_shortcuts, query_rng(self.config.seed, xs, xg))
+
+    def _open_attachments(self, cand: _Candidates) -> np.ndarray:
+        """Positions in ``cand`` of the attachments a route may use: the nodes of tier 0 not known to
+        collide, or where all of them collide, those of tier 1 (``_tier``); none checked here."""
+        for tier in (0, 1):
+            pos = self._tier(cand, tier)
+            pos = pos[cand.free[pos] != 0]
+            if len(pos):
+                return pos
+        return np.zeros(0, dtype=np.int64)
+
+    def _attachment_costs(self, cand: _Candidates, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nodes at ``pos`` and their segments' travel times at the nodes' speeds."""
+        nodes = cand.idx[pos]
+        return nodes, np.maximum(cand.dist[pos], 1e-9) / self.roadmap.speed[nodes]
+
+    def _attachments_free(self, sides: tuple[_Candidates, _Candidates], nodes: tuple[int, int]) -> bool:
+        """Whether the route's attachments (start to ``nodes[0]``, ``nodes[1]`` to goal) are free, each
+        checked if not known; where one collides, the rest of its tier is checked too (the next search
+        then sees every free attachment of that side)."""
+        free = True
+        for cand, node in zip(sides, nodes):
+            p = np.nonzero(cand.idx == node)[0][:1]
+            self._check_candidates(cand, p)
+            if cand.free[p[0]] == 0:
+                free = False
+                tier = 0 if p[0] < min(int(self.config.attach), len(self.roadmap)) else 1
+                self._check_candidates(cand, self._tier(cand, tier))
+        return free
 
     def shorten(self, path: np.ndarray, nodes: np.ndarray | None = None) -> np.ndarray:
         """Greedy shortcutting of a free path: from each kept waypoint, jump to the farthest later
@@ -304,4 +342,5 @@ class RoadmapRouter:
     def partial_shortcuts(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
         """Random partial shortcuts of a free normalized path (``pc_drake.planning.shortcut``)."""
         scene = self.scene
-        return scene.to_normalized(partial_shortcuts(scene, scene.from_normalized(path), attempts, rng))
+        return scene.to_normalized(partial_shortcuts(scene, scene.from_normalized(path), attempts, rng,
+                                                     min_gain=self.config.partial_min_gain))

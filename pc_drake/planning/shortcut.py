@@ -2,9 +2,16 @@
 
 Replace the stretch from a point ``a`` on segment ``i`` to a point ``b`` on a later segment ``j``
 by the straight segment ``a-b`` when the new window ``path[i] -> a -> b -> path[j + 1]`` passes the
-exact check as a whole (its pieces are sampled anew, not at the old segments' samples), as OMPL's
-path simplifier does. The result is never longer than the input and is free at ``path_resolution``.
-Used by the roadmap route (``roadmap_route.py``) and by the execution's timing (``execution/timing.py``).
+exact check, as OMPL's path simplifier does. The result is never longer than the input and is free at
+``path_resolution``. Used by the roadmap route (``roadmap_route.py``) and by the execution's timing
+(``execution/timing.py``).
+
+Two things keep the checks few. An attempt whose most possible saving (the stretch's length less
+``|a - b|``) is below ``min_gain`` of the path's length is not checked. And the pieces ``path[i] -> a``
+and ``b -> path[j + 1]``, cut from segments that passed, are checked once at the end (their samples
+differ from their old segment's, so they need a check of their own; they almost always pass):
+where one of them fails there, the attempts are made again with every window checked as a whole
+before it is kept, from the same random draws.
 """
 
 from __future__ import annotations
@@ -18,10 +25,29 @@ if TYPE_CHECKING:
 
 __all__ = ["partial_shortcuts", "drop_duplicates"]
 
+_EPS = 1e-9
+"""Consecutive waypoints closer than this are one."""
 
-def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
-    """``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units."""
+
+def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.random.Generator, *,
+                      min_gain: float = 0.0) -> np.ndarray:
+    """``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units; an attempt that
+    could save less than ``min_gain`` of the path's length is not checked."""
     path = drop_duplicates(np.asarray(path, dtype=float))
+    state = rng.bit_generator.state
+    short, open_ = _attempts(scene, path, attempts, rng, min_gain, whole_windows=False)
+    if not open_.any() or scene.paths_free(_segments(short, open_)).all():
+        return short
+    # a piece cut from a segment that passed collides at its own samples (a graze): the same draws again,
+    # each window checked whole before it is kept
+    rng.bit_generator.state = state
+    return _attempts(scene, path, attempts, rng, min_gain, whole_windows=True)[0]
+
+
+def _attempts(scene: Scene, path: np.ndarray, attempts: int, rng: np.random.Generator, min_gain: float,
+              whole_windows: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The shortcut path and, per segment, whether it is still to be checked (``whole_windows``: none)."""
+    open_ = np.zeros(max(len(path) - 1, 0), dtype=bool)  # the input's segments are free
     for _ in range(int(attempts)):
         if len(path) < 3:
             break
@@ -29,15 +55,38 @@ def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.ran
         ta, tb = rng.random(2)
         a = path[i] + ta * (path[i + 1] - path[i])
         b = path[j] + tb * (path[j + 1] - path[j])
-        # the window's verdict, its new piece a-b first (where a shortcut collides, with the collision
-        # proof at its middle first), then the pieces a and b cut from the old segments, sampled anew
-        if scene.paths_free([np.stack([a, b])], middle_first=True)[0] and scene.paths_free(
-                [np.stack([path[i], a]), np.stack([b, path[j + 1]])]).all():
-            path = drop_duplicates(np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]]))
-    return path
+        seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        gain = (1.0 - ta) * seg[i] + seg[i + 1:j].sum() + tb * seg[j] - np.linalg.norm(b - a)
+        if gain <= 0.0 or gain < min_gain * seg.sum():
+            continue
+        # the new piece a-b first (where a shortcut collides, with the collision proof at its middle first)
+        if not scene.paths_free([np.stack([a, b])], middle_first=True)[0]:
+            continue
+        if whole_windows and not scene.paths_free([np.stack([path[i], a]), np.stack([b, path[j + 1]])]).all():
+            continue
+        points = np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]])
+        pending = np.concatenate([open_[:i], [not whole_windows, False, not whole_windows], open_[j + 1:]])
+        path, open_ = _drop_duplicates_marked(points, pending)
+    return path, open_
 
 
-def drop_duplicates(path: np.ndarray, eps: float = 1e-9) -> np.ndarray:
+def _segments(path: np.ndarray, which: np.ndarray) -> list[np.ndarray]:
+    return [path[k:k + 2] for k in np.nonzero(which)[0]]
+
+
+def _drop_duplicates_marked(path: np.ndarray, pending: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``drop_duplicates`` with a flag per segment: a segment whose start point moved (a duplicate
+    before it dropped) is a new segment and is flagged."""
+    keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > _EPS]
+    idx = np.nonzero(keep)[0]
+    if len(idx) == 1:  # one repeated point: both ends stay
+        return path[[0, -1]], np.ones(1, dtype=bool)
+    ends = idx[1:]  # the kept segment ending at kept point q is old segment q - 1, from kept point p
+    flags = pending[ends - 1] | (ends - 1 != idx[:-1])
+    return path[idx], flags
+
+
+def drop_duplicates(path: np.ndarray, eps: float = _EPS) -> np.ndarray:
     """The path without repeated consecutive waypoints (a path of one repeated point keeps both ends)."""
     keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > eps]
     out = path[keep]
