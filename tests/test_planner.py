@@ -253,7 +253,7 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
     from pc_drake.planning import Failure
 
     fast = TimeFieldPlanner.load(arm4)
-    slow = TimeFieldPlanner.load(arm4, config=PlannerConfig(fast_fail=False))
+    slow = TimeFieldPlanner.load(arm4, config=PlannerConfig(fast_fail=False, rounds_after_route=True))
     router = fast.router
     pairs = make_test_pairs(arm4, 40, seed=7)
     xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
@@ -265,9 +265,10 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
         for x in (xs[i], xg[i]):
             order = np.argsort(np.linalg.norm(rm.x - x, axis=1))
             q = arm4.from_normalized(x)
-            free = [int(n) for n in order[:16] if arm4.check_path(np.stack([q, rm.q[n]]), exact=True).free]
-            if not free:
-                free = [int(n) for n in order[16:64] if arm4.check_path(np.stack([q, rm.q[n]]), exact=True).free]
+            free = []
+            for low, high in ((0, 16), (16, 64), (64, 256)):  # the tiers, each only where those before reach none
+                if not free:
+                    free = [int(n) for n in order[low:high] if arm4.check_path(np.stack([q, rm.q[n]]), exact=True).free]
             assert sorted(router._attachments(x)[0].tolist()) == sorted(free)
     rounds = []
     for planner in (fast, slow):  # count the paper's rounds each planner runs
@@ -337,7 +338,7 @@ def test_global_backstop_runs_only_when_asked(arm4):
     from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 
     roadmap = TimeFieldPlanner.load(arm4).router.roadmap
-    narrow = RouteConfig(attach=1, attach_wide=1)
+    narrow = RouteConfig(attach=1, attach_wide=1, attach_far=1)
     pairs = make_test_pairs(arm4, 120, seed=5)
     xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
     probe = RoadmapRouter(arm4, roadmap, narrow)
@@ -382,6 +383,61 @@ def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
         assert batches[0][j] == 0 and batches[1][j] == 1  # the route came before any round / after one
         # after all rounds: both ran first (unless one of them rescued the pair)
         assert batches[None][j] == (2 if stages[None][j] == "roadmap" else batches[None][j]) >= 1
+
+
+def test_a_failed_route_ends_the_replanning_unless_the_rounds_are_asked_for(arm4):
+    """``rounds_after_route`` off (the default): a query whose route fails runs no round; on: the
+    paper's rounds follow. Queries whose route fails are made with attachments narrowed to the single
+    nearest node."""
+    from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
+
+    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
+    narrow = RouteConfig(attach=1, attach_wide=1, attach_far=1)
+    pairs = make_test_pairs(arm4, 120, seed=5)
+    xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
+    probe = RoadmapRouter(arm4, roadmap, narrow)
+    idx = [i for i in np.nonzero(pairs.challenging)[0] if probe.verdict(xs[i], xg[i]) == "attach"][:3]
+    assert idx
+    batches = {}
+    for on in (False, True):
+        oracle = RecordingOracle(arm4)
+        config = PlannerConfig(rounds=[[4, 0.02], [4, 0.05]], rounds_after_route=on)
+        planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
+        planner.replanner.router = RoadmapRouter(arm4, roadmap, narrow)
+        results = [planner.plan(pairs.q_start[i], pairs.q_goal[i]) for i in idx]
+        batches[on] = sum(len(a) <= 4 for a in oracle.asked)  # the rounds' candidate batches
+        assert all(arm4.check_path(r.path).free for r in results if r.success)
+        assert all(r.stage != "roadmap" for r in results)
+    assert batches[False] == 0 and batches[True] >= len(idx)
+
+
+def test_the_far_attachment_tier_is_tried_only_where_the_nearer_ones_reach_nothing(arm4):
+    """Tiers of 1, 2 and 32 nearest nodes: an end none of whose two nearest is reachable gets the
+    free ones among its 32 nearest (a plain loop of exact checks), the route uses them, and an end
+    that reaches its nearest never asks the far tier."""
+    from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
+
+    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
+    config = RouteConfig(attach=1, attach_wide=2, attach_far=32)
+    pairs = make_test_pairs(arm4, 60, seed=21)
+    far = near = 0
+    for q in np.concatenate([pairs.q_start, pairs.q_goal]):
+        x = arm4.to_normalized(q)
+        order = np.argsort(np.linalg.norm(roadmap.x - x, axis=1))
+        free = []
+        for low, high in ((0, 1), (1, 2), (2, 32)):
+            if not free:
+                free = [int(n) for n in order[low:high] if arm4.check_path(np.stack([q, roadmap.q[n]]), exact=True).free]
+        router = RoadmapRouter(arm4, roadmap, config)
+        got = router._attachments(x)[0]
+        assert sorted(got.tolist()) == sorted(free)
+        cand = router._candidates(x)
+        if free and free[0] == int(order[0]):
+            near += 1
+            assert len(cand.idx) == 1  # the far tiers were never looked up
+        elif free and int(np.nonzero(order == free[0])[0][0]) >= 2:
+            far += 1
+    assert near and far
 
 
 @pytest.mark.parametrize("name", ["arm4_crafted", "ur5_single_cabinet"])

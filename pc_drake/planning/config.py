@@ -135,6 +135,14 @@ class PlannerConfig:
     scene measured, 1.3-1.8x less time a query in ``plan_many`` on the manipulators and 1.9-3.6x on the
     cluttered map, the bear and the drone (``benchmarks/probes/route_after_rounds.py``,
     ``benchmarks/results/route_after_rounds.md``)."""
+    rounds_after_route: bool = False
+    """With a roadmap loaded, run the paper's rounds that are left after the roadmap route has failed
+    (with ``route_after_rounds`` 0: all of them). Off: with the route before the rounds, on the
+    benchmarks' 1,000 held-out pairs of the 14 planning scenes the rounds rescued no query (stage
+    ``adaptive``: none); they ran only where the route had failed, for 11 queries, 0.1-0.6 s each, and
+    failed all (RRT-Connect solved one of them, which the route's farthest attachment tier,
+    ``RouteConfig.attach_far``, now solves; ``benchmarks/probes/attach_tiers.py``). The rounds before the
+    route (``route_after_rounds`` > 0) run either way."""
 
     def __post_init__(self) -> None:
         self.validate()
@@ -173,4 +181,4 @@ class PlannerConfig:
         certificates, without the fast fail, with the global backstop and with the route after every
         round (the planner as it was before them: the latency benchmark measures it beside the default)."""
         return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, "fast_fail": False,
-                      "global_backstop": True, "route_after_rounds": None, **overrides})
+                      "global_backstop": True, "route_after_rounds": None, "rounds_after_route": True, **overrides})

@@ -2,9 +2,10 @@
 
 Tiers, in order (``PlannerConfig``): a query whose start and goal reach only different roadmap
 components is given up (``fast_fail``); a descent that stalled goes to the roadmap route first
-(``roadmap_first``), and so by default does one whose path collides (``route_after_rounds`` 0); then
-the paper's rounds of hypersphere candidates around the collision, each candidate joined by two
-descents, with the route through the scene's roadmap (``roadmap_route.RoadmapRouter``) after the first
+(``roadmap_first``), and so by default does one whose path collides (``route_after_rounds`` 0), and
+a query whose route failed is given up there (``rounds_after_route`` off); otherwise the paper's
+rounds of hypersphere candidates around the collision, each candidate joined by two descents, with the
+route through the scene's roadmap (``roadmap_route.RoadmapRouter``) after the first
 ``route_after_rounds`` of them where that is not 0, or without a roadmap the global round after
 them all (uniform candidates ranked by T(s, c) + T(c, g); with one only if ``global_backstop``). A
 detour is returned only when the replanner's collision oracle passes it; the planner then applies the
@@ -88,6 +89,8 @@ class AdaptiveReplanner:
             detour, routed = self._route(xs, xg), True
             if detour is not None:
                 return detour, "roadmap"
+            if not c.rounds_after_route:
+                return self._backstop(xs, xg, global_rng)
         if first is None or last is None:
             _, head, tail = first_collisions(self.scene, [self.scene.from_normalized(path)])
             first, last = int(head[0]), int(tail[0])
@@ -105,6 +108,8 @@ class AdaptiveReplanner:
                 detour, routed = self._route(xs, xg), True
                 if detour is not None:
                     return detour, "roadmap"
+                if not c.rounds_after_route:
+                    return self._backstop(xs, xg, global_rng)
             centres = []
             for _ in range(int(count)):
                 side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
@@ -122,11 +127,17 @@ class AdaptiveReplanner:
             detour = self._route(xs, xg)
             if detour is not None:
                 return detour, "roadmap"
-        # the global round: without a roadmap, or (``global_backstop``) as its backstop when the start or
-        # the goal found no free attachment (not when the roadmap puts them in different components)
+        if out_of_time():
+            return None, ""
+        return self._backstop(xs, xg, global_rng)
+
+    def _backstop(self, xs: np.ndarray, xg: np.ndarray, global_rng: np.random.Generator) -> tuple[np.ndarray | None, str]:
+        """The global round: without a roadmap, or (``global_backstop``) as its backstop when the start
+        or the goal found no free attachment (not when the roadmap puts them in different components)."""
+        c = self.config
         backstop = self.router is None or (c.global_backstop and self.router.last_failure == "attach")
-        if c.global_candidates > 0 and backstop and not out_of_time():
-            cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), dof))
+        if c.global_candidates > 0 and backstop:
+            cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), len(xs)))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):
                 cost = self._detour_cost(xs, xg, cand)

@@ -37,6 +37,10 @@ class RouteConfig:
     """Nearest nodes tried as attachments of the start and of the goal."""
     attach_wide: int = 64
     """Tried next when none of the nearest ``attach`` is reachable by a free segment."""
+    attach_far: int = 256
+    """Tried last when none of the nearest ``attach_wide`` is: an end in a pocket of the free space
+    (on the benchmarks' held-out pairs, the one pair of 11 such that RRT-Connect solved, which no
+    tier before it reached; ``benchmarks/probes/attach_tiers.py``)."""
     shortcut: bool = True
     """Shorten the route greedily with free straight segments."""
     partial_shortcuts: int = 24
@@ -52,8 +56,12 @@ class RouteConfig:
     dropped and the route is searched again, at most this many times per query."""
 
     def __post_init__(self) -> None:
-        check_fields(self, {"attach": COUNT, "attach_wide": COUNT, "partial_shortcuts": NON_NEGATIVE_INT,
+        check_fields(self, {"attach": COUNT, "attach_wide": COUNT, "attach_far": COUNT, "partial_shortcuts": NON_NEGATIVE_INT,
                             "partial_min_gain": NON_NEGATIVE, "seed": NON_NEGATIVE_INT, "lazy_rounds": COUNT}, "RouteConfig.")
+
+
+_TIERS = (0, 1, 2)
+"""The attachment tiers (``RoadmapRouter._tier``)."""
 
 
 @dataclass
@@ -157,17 +165,27 @@ class RoadmapRouter:
             self._attached[key] = _Candidates(np.array(x, float))  # a copy: the caller's array may change
         return self._attached[key]
 
+    def _tier_sizes(self) -> list[int]:
+        """How many nearest nodes each tier reaches: ``attach``, ``attach_wide``, ``attach_far`` (each at
+        least the one before, at most the roadmap)."""
+        c, n = self.config, len(self.roadmap)
+        sizes = [min(int(c.attach), n)]
+        for k in (c.attach_wide, c.attach_far):
+            sizes.append(max(sizes[-1], min(int(k), n)))
+        return sizes
+
     def _tier(self, cand: _Candidates, tier: int) -> np.ndarray:
         """Positions in ``cand`` of the nodes of a tier: 0 the nearest ``attach``, 1 the rest of the
-        nearest ``attach_wide`` (tried only when no node of tier 0 is reachable)."""
+        nearest ``attach_wide`` (tried only when no node of tier 0 is reachable), 2 the rest of the
+        nearest ``attach_far`` (only when none of tier 1 is)."""
         rm = self.roadmap
-        sizes = [min(int(self.config.attach), len(rm)), min(int(self.config.attach_wide), len(rm))]
+        sizes = self._tier_sizes()
         if len(cand.idx) < sizes[tier]:
             dist, idx = rm.tree.query(cand.x, k=sizes[tier])
             idx, dist = np.atleast_1d(idx)[len(cand.idx):], np.atleast_1d(dist)[len(cand.idx):]  # the nearer ones are known
             cand.idx, cand.dist = np.r_[cand.idx, idx].astype(np.int64), np.r_[cand.dist, dist]
             cand.free = np.r_[cand.free, np.full(len(idx), -1, dtype=np.int8)]
-        low = 0 if tier == 0 else sizes[0]
+        low = 0 if tier == 0 else sizes[tier - 1]
         return np.arange(low, max(low, sizes[tier]))
 
     def _check_candidates(self, cand: _Candidates, pos: np.ndarray) -> None:
@@ -181,10 +199,10 @@ class RoadmapRouter:
 
     def _attachments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Roadmap nodes joined to ``x`` by a free straight segment (among the nearest ``attach``, or
-        when none of those is, among the nearest ``attach_wide``), and the segments' travel times at
+        when none of those is, among the nearest ``attach_wide``, then ``attach_far``), and the segments' travel times at
         the nodes' speeds (the query's own clearance is not computed)."""
         cand = self._candidates(x)
-        for tier in (0, 1):
+        for tier in _TIERS:
             pos = self._tier(cand, tier)
             self._check_candidates(cand, pos)
             pos = pos[cand.free[pos] == 1]
@@ -199,7 +217,7 @@ class RoadmapRouter:
         order of distance until one is free (a free segment costs every sample, a colliding one
         stops at its first collision), the components side by side in one batch."""
         cand, comp = self._candidates(x), self.roadmap.component
-        for tier in (0, 1):
+        for tier in _TIERS:
             pos = self._tier(cand, tier)
             while True:
                 c = comp[cand.idx[pos]]
@@ -235,8 +253,8 @@ class RoadmapRouter:
         """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None.
 
         The attachments are checked lazily, as the unchecked edges are: the search runs over every
-        candidate not known to collide (of the nearest ``attach``; of the nearest ``attach_wide`` where
-        all of those collide), and only the two segments the route uses are checked; where one
+        candidate not known to collide (of the nearest ``attach``; of the nearest ``attach_wide``, then
+        ``attach_far``, where all of those collide), and only the two segments the route uses are checked; where one
         collides, the rest of that tier is checked at once and the search runs again. The route is the
         one over the free attachments (``_attachments``), at a fraction of their checks."""
         xs, xg = np.asarray(xs, float), np.asarray(xg, float)
@@ -268,8 +286,8 @@ class RoadmapRouter:
 
     def _open_attachments(self, cand: _Candidates) -> np.ndarray:
         """Positions in ``cand`` of the attachments a route may use: the nodes of tier 0 not known to
-        collide, or where all of them collide, those of tier 1 (``_tier``); none checked here."""
-        for tier in (0, 1):
+        collide, or where all of them collide, those of the next tier (``_tier``); none checked here."""
+        for tier in _TIERS:
             pos = self._tier(cand, tier)
             pos = pos[cand.free[pos] != 0]
             if len(pos):
@@ -291,7 +309,7 @@ class RoadmapRouter:
             self._check_candidates(cand, p)
             if cand.free[p[0]] == 0:
                 free = False
-                tier = 0 if p[0] < min(int(self.config.attach), len(self.roadmap)) else 1
+                tier = int(np.searchsorted(self._tier_sizes(), p[0], side="right"))
                 self._check_candidates(cand, self._tier(cand, tier))
         return free
 
