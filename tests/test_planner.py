@@ -9,6 +9,7 @@ from pc_drake.errors import CheckpointError, ConfigurationError
 from pc_drake.model import TimeField, TimeFieldConfig
 from pc_drake.model.io import load_time_field, save_time_field
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, bidirectional_descent, make_test_pairs
+from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 
 
 class StraightField(torch.nn.Module):
@@ -214,7 +215,6 @@ def test_verdict_checks_one_free_segment_per_component_and_agrees_with_every_att
     """The fast fail's verdict reads the components that the attachments reach without checking every
     free attachment; it must say what the full attachments say, with fewer segments checked, and the
     route's attachments found after it must be the full ones."""
-    from pc_drake.planning.roadmap_route import RoadmapRouter
 
     scene = arm4
     roadmap = TimeFieldPlanner.load(scene).router.roadmap
@@ -332,11 +332,9 @@ def test_the_joining_descent_of_a_batch_is_that_of_each_query_alone(arm4):
         np.testing.assert_allclose(p1[0], paths[m], rtol=0, atol=1e-9)
 
 
-def test_global_backstop_runs_only_when_asked(arm4):
-    # with a roadmap, the global round backs the route up (start or goal without a free attachment)
-    # only with global_backstop; attachments narrowed to the single nearest node make such queries
-    from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
-
+def _unattached_queries(arm4):
+    """arm4's roadmap, attachments narrowed to the single nearest node, and queries of which one end
+    reaches no node with them (their route fails: 'attach')."""
     roadmap = TimeFieldPlanner.load(arm4).router.roadmap
     narrow = RouteConfig(attach=1, attach_wide=1, attach_far=1)
     pairs = make_test_pairs(arm4, 120, seed=5)
@@ -344,6 +342,13 @@ def test_global_backstop_runs_only_when_asked(arm4):
     probe = RoadmapRouter(arm4, roadmap, narrow)
     idx = [i for i in np.nonzero(pairs.challenging)[0] if probe.verdict(xs[i], xg[i]) == "attach"][:3]
     assert idx
+    return roadmap, narrow, pairs, idx
+
+
+def test_global_backstop_runs_only_when_asked(arm4):
+    # with a roadmap, the global round backs the route up (start or goal without a free attachment)
+    # only with global_backstop; attachments narrowed to the single nearest node make such queries
+    roadmap, narrow, pairs, idx = _unattached_queries(arm4)
     asked = {}
     for on in (False, True):
         oracle = RecordingOracle(arm4)
@@ -389,15 +394,7 @@ def test_a_failed_route_ends_the_replanning_unless_the_rounds_are_asked_for(arm4
     """``rounds_after_route`` off (the default): a query whose route fails runs no round; on: the
     paper's rounds follow. Queries whose route fails are made with attachments narrowed to the single
     nearest node."""
-    from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
-
-    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
-    narrow = RouteConfig(attach=1, attach_wide=1, attach_far=1)
-    pairs = make_test_pairs(arm4, 120, seed=5)
-    xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
-    probe = RoadmapRouter(arm4, roadmap, narrow)
-    idx = [i for i in np.nonzero(pairs.challenging)[0] if probe.verdict(xs[i], xg[i]) == "attach"][:3]
-    assert idx
+    roadmap, narrow, pairs, idx = _unattached_queries(arm4)
     batches = {}
     for on in (False, True):
         oracle = RecordingOracle(arm4)
@@ -411,12 +408,32 @@ def test_a_failed_route_ends_the_replanning_unless_the_rounds_are_asked_for(arm4
     assert batches[False] == 0 and batches[True] >= len(idx)
 
 
+def test_the_lazy_route_is_the_route_over_the_checked_attachments(arm4):
+    """Without a verdict before it (``fast_fail`` off), with the default tiers and with tiers of 1, 2
+    and 32 nodes (the far one in use): the lazy route gives the path and the outcome ('', 'components',
+    'attach') of a router whose attachments were all checked first, on a roadmap of several components."""
+    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
+    pairs = make_test_pairs(arm4, 40, seed=7)
+    xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
+    for config in (RouteConfig(), RouteConfig(attach=1, attach_wide=2, attach_far=32)):
+        outcomes = []
+        for a, b in zip(xs, xg):
+            lazy, eager = RoadmapRouter(arm4, roadmap, config), RoadmapRouter(arm4, roadmap, config)
+            got = lazy.route(a, b)
+            eager._attachments(a), eager._attachments(b)
+            want = eager.route(a, b)
+            assert lazy.last_failure == eager.last_failure
+            assert (got is None) == (want is None)
+            if got is not None:
+                np.testing.assert_array_equal(got, want)
+            outcomes.append(lazy.last_failure)
+        assert "" in outcomes and "components" in outcomes
+
+
 def test_the_far_attachment_tier_is_tried_only_where_the_nearer_ones_reach_nothing(arm4):
     """Tiers of 1, 2 and 32 nearest nodes: an end none of whose two nearest is reachable gets the
     free ones among its 32 nearest (a plain loop of exact checks), the route uses them, and an end
     that reaches its nearest never asks the far tier."""
-    from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
-
     roadmap = TimeFieldPlanner.load(arm4).router.roadmap
     config = RouteConfig(attach=1, attach_wide=2, attach_far=32)
     pairs = make_test_pairs(arm4, 60, seed=21)

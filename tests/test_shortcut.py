@@ -11,6 +11,11 @@ from pc_drake.planning.shortcut import _attempts, _drop_duplicates_marked, drop_
 pytestmark = pytest.mark.integration  # end to end: outside the fast subset (-m "not slow and not integration")
 
 
+def _marked(path):
+    """The path without repeated waypoints and its segments' flags (none open)."""
+    return _drop_duplicates_marked(path, np.zeros(len(path) - 1, dtype=bool))
+
+
 @pytest.fixture(scope="module")
 def paths(arm4):
     """Free descent paths of arm4 with many waypoints (joint units)."""
@@ -24,9 +29,11 @@ def paths(arm4):
 def test_deferred_pieces_give_the_whole_window_paths_free_and_never_longer(arm4, paths):
     for k, path in enumerate(paths):
         fast = partial_shortcuts(arm4, path, 24, np.random.default_rng(k), min_gain=0.002)
-        slow, pending = _attempts(arm4, drop_duplicates(path), 24, np.random.default_rng(k), 0.002, whole_windows=True)
+        slow, pending = _attempts(arm4, *_marked(path), 24, np.random.default_rng(k), 0.002, whole_windows=True)
         assert not pending.any()
-        np.testing.assert_array_equal(fast, slow)  # every piece passed: the same windows kept
+        # the same windows kept: on these paths no piece that the slow version checks collides (the
+        # fast one checks only the pieces left at the end; a piece cut away later is never checked)
+        np.testing.assert_array_equal(fast, slow)
         assert arm4.check_path(fast, exact=True).free  # every sample to Drake, no certificates
         assert arm4.path_length(fast) <= arm4.path_length(path) + 1e-12
         np.testing.assert_array_equal(fast[[0, -1]], path[[0, -1]])
@@ -36,7 +43,7 @@ def test_a_piece_that_fails_at_the_end_falls_back_to_checking_every_window(arm4,
     """The pieces' check at the end rejected (as if one grazed): the result is the slow version's from
     the same draws, and free."""
     path = paths[0]
-    slow, _ = _attempts(arm4, drop_duplicates(path), 24, np.random.default_rng(3), 0.0, whole_windows=True)
+    slow, _ = _attempts(arm4, *_marked(path), 24, np.random.default_rng(3), 0.0, whole_windows=True)
     original = arm4.paths_free
     rejected, windows = [], []
 
@@ -72,6 +79,28 @@ def test_attempts_that_could_save_little_are_not_checked(arm4, paths, monkeypatc
     calls.clear()
     partial_shortcuts(arm4, path, 24, np.random.default_rng(0), min_gain=0.01)
     assert 0 < len(calls) < every
+
+
+def test_a_moved_segment_is_checked_and_a_colliding_one_gives_back_the_input(arm4, paths, monkeypatch):
+    """A repeated waypoint (1e-12 apart) dropped moves the segment after it: that segment is checked at
+    the end like a piece, and where every check at the end fails the input comes back unchanged."""
+    path = paths[2]
+    doubled = np.concatenate([path[:3], path[2:3] + 1e-12, path[3:]])
+    short = partial_shortcuts(arm4, doubled, 0, np.random.default_rng(0))  # no attempt: the moved segment alone
+    np.testing.assert_array_equal(short, drop_duplicates(doubled))
+    original = arm4.paths_free
+    asked = []
+
+    def paths_free(batch, *args, **kwargs):
+        if not kwargs.get("middle_first"):
+            asked.append(len(batch))
+            return np.zeros(len(batch), dtype=bool)  # every check at the end (and every whole window) fails
+        return original(batch, *args, **kwargs)
+
+    monkeypatch.setattr(arm4, "paths_free", paths_free)
+    back = partial_shortcuts(arm4, doubled, 0, np.random.default_rng(0))
+    assert asked == [1, 1]  # the moved segment, once per pass
+    np.testing.assert_array_equal(back, doubled)
 
 
 def test_marked_duplicates_against_a_loop():

@@ -90,7 +90,7 @@ def joint_limits(plant, config: TimingConfig) -> tuple[np.ndarray, np.ndarray]:
 
 
 def shortcut_path(scene: Scene, path: np.ndarray, iterations: int, rng: np.random.Generator) -> np.ndarray:
-    """Random partial shortcuts, each window verified by the exact check; never longer than ``path``."""
+    """Random partial shortcuts (``pc_drake.planning.shortcut``), free by the exact check; never longer than ``path``."""
     return partial_shortcuts(scene, path, iterations, rng)
 
 

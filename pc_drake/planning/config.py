@@ -142,7 +142,8 @@ class PlannerConfig:
     ``adaptive``: none); they ran only where the route had failed, for 11 queries, 0.1-0.6 s each, and
     failed all (RRT-Connect solved one of them, which the route's farthest attachment tier,
     ``RouteConfig.attach_far``, now solves; ``benchmarks/probes/attach_tiers.py``). The rounds before the
-    route (``route_after_rounds`` > 0) run either way."""
+    route (``route_after_rounds`` > 0) of a descent whose path collides run either way; a stalled descent
+    is routed before any round (``roadmap_first``), so it gets none after a failed route."""
 
     def __post_init__(self) -> None:
         self.validate()

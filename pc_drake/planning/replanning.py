@@ -3,7 +3,8 @@
 Tiers, in order (``PlannerConfig``): a query whose start and goal reach only different roadmap
 components is given up (``fast_fail``); a descent that stalled goes to the roadmap route first
 (``roadmap_first``), and so by default does one whose path collides (``route_after_rounds`` 0), and
-a query whose route failed is given up there (``rounds_after_route`` off); otherwise the paper's
+a query whose route failed gets no round (``rounds_after_route`` off; only the global backstop, where
+asked for); otherwise the paper's
 rounds of hypersphere candidates around the collision, each candidate joined by two descents, with the
 route through the scene's roadmap (``roadmap_route.RoadmapRouter``) after the first
 ``route_after_rounds`` of them where that is not 0, or without a roadmap the global round after
@@ -55,9 +56,11 @@ class AdaptiveReplanner:
 
     def replan(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int | None = None,
                last: int | None = None, stalled: bool = False) -> tuple[np.ndarray | None, str]:
-        """Replanning for one failed path (normalized units): the paper's rounds, with the roadmap
-        route after the first ``route_after_rounds`` of them (or, without a roadmap, the global round
-        after them all). Returns (detour or None, its ``STAGES`` name).
+        """Replanning for one failed path (normalized units): the roadmap route after the first
+        ``route_after_rounds`` of the paper's rounds (0, the default: before any; a stalled descent with
+        ``roadmap_first``: before any), the rounds left after a failed route only with
+        ``rounds_after_route``; without a roadmap the rounds, then the global round. Returns (detour or
+        None, its ``STAGES`` name).
 
         ``first``/``last``: its first and last colliding segments from the exact check (-1 if free;
         None: found here by the exact check, only if the rounds run);
@@ -90,7 +93,7 @@ class AdaptiveReplanner:
             if detour is not None:
                 return detour, "roadmap"
             if not c.rounds_after_route:
-                return self._backstop(xs, xg, global_rng)
+                return self._backstop(xs, xg, global_rng, out_of_time)
         if first is None or last is None:
             _, head, tail = first_collisions(self.scene, [self.scene.from_normalized(path)])
             first, last = int(head[0]), int(tail[0])
@@ -109,7 +112,7 @@ class AdaptiveReplanner:
                 if detour is not None:
                     return detour, "roadmap"
                 if not c.rounds_after_route:
-                    return self._backstop(xs, xg, global_rng)
+                    return self._backstop(xs, xg, global_rng, out_of_time)
             centres = []
             for _ in range(int(count)):
                 side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
@@ -127,16 +130,15 @@ class AdaptiveReplanner:
             detour = self._route(xs, xg)
             if detour is not None:
                 return detour, "roadmap"
-        if out_of_time():
-            return None, ""
-        return self._backstop(xs, xg, global_rng)
+        return self._backstop(xs, xg, global_rng, out_of_time)
 
-    def _backstop(self, xs: np.ndarray, xg: np.ndarray, global_rng: np.random.Generator) -> tuple[np.ndarray | None, str]:
+    def _backstop(self, xs: np.ndarray, xg: np.ndarray, global_rng: np.random.Generator,
+                  out_of_time: Callable[[], bool]) -> tuple[np.ndarray | None, str]:
         """The global round: without a roadmap, or (``global_backstop``) as its backstop when the start
         or the goal found no free attachment (not when the roadmap puts them in different components)."""
         c = self.config
         backstop = self.router is None or (c.global_backstop and self.router.last_failure == "attach")
-        if c.global_candidates > 0 and backstop:
+        if c.global_candidates > 0 and backstop and not out_of_time():
             cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), len(xs)))
             cand = cand[self.oracle.configs_free(cand)]
             if len(cand):

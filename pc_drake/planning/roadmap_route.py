@@ -254,29 +254,43 @@ class RoadmapRouter:
 
         The attachments are checked lazily, as the unchecked edges are: the search runs over every
         candidate not known to collide (of the nearest ``attach``; of the nearest ``attach_wide``, then
-        ``attach_far``, where all of those collide), and only the two segments the route uses are checked; where one
-        collides, the rest of that tier is checked at once and the search runs again. The route is the
-        one over the free attachments (``_attachments``), at a fraction of their checks."""
+        ``attach_far``, where all of those collide), and only the two segments the route uses are
+        checked; where one collides, the rest of that tier is checked at once and the search runs
+        again, and so where no route is found over a side's tier before any of its nodes is known to
+        be free. The route is the one over the free attachments (``_attachments``), at a fraction of
+        their checks; ``lazy_rounds`` bounds the searches that ran into colliding edges."""
         xs, xg = np.asarray(xs, float), np.asarray(xg, float)
         sides = (self._candidates(xs), self._candidates(xg))
         rm = self.roadmap
-        for _ in range(max(1, int(self.config.lazy_rounds))):
+        searches = 0  # the searches whose route ran into unchecked edges that collide (``lazy_rounds``)
+        while True:
             self.last_failure = "attach"
             opened = [self._open_attachments(cand) for cand in sides]
             if any(len(pos) == 0 for pos in opened):
                 return None
             (ns, cs), (ng, cg) = [self._attachment_costs(cand, pos) for cand, pos in zip(sides, opened)]
-            self.last_failure = "components"
-            if not set(self.component[ns].tolist()) & set(self.component[ng].tolist()):
-                return None  # start and goal reach different components: no route exists here
-            chain = self._route_chain(ns, cs, ng, cg)
+            chain = None
+            if set(self.component[ns].tolist()) & set(self.component[ng].tolist()):
+                chain = self._route_chain(ns, cs, ng, cg)
             if chain is None:
-                return None
-            if self._attachments_free(sides, (chain[0], chain[-1])) and self._check_route_edges(chain):
+                # no route over the attachments not known to collide: final once each side's tier holds
+                # a node known to be free (then it is the tier of the free attachments); else that
+                # side's tier is checked and the search runs again
+                open_sides = [(cand, pos) for cand, pos in zip(sides, opened) if not (cand.free[pos] == 1).any()]
+                if not open_sides:
+                    self.last_failure = "components"
+                    return None  # start and goal reach different components: no route exists here
+                for cand, pos in open_sides:
+                    self._check_candidates(cand, pos)
+                continue
+            if not self._attachments_free(sides, (chain[0], chain[-1])):
+                continue  # (each such pass checks a candidate more: bounded by the tiers)
+            if self._check_route_edges(chain):
                 break
-        else:
-            self.last_failure = "lazy"
-            return None
+            searches += 1
+            if searches >= max(1, int(self.config.lazy_rounds)):
+                self.last_failure = "lazy"
+                return None
         self.last_failure = ""
         path = np.concatenate([xs[None], rm.x[chain], xg[None]])
         if self.config.shortcut:

@@ -33,21 +33,28 @@ def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.ran
                       min_gain: float = 0.0) -> np.ndarray:
     """``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units; an attempt that
     could save less than ``min_gain`` of the path's length is not checked."""
-    path = drop_duplicates(np.asarray(path, dtype=float))
+    given = np.asarray(path, dtype=float)
+    if len(given) < 2:
+        return given
+    # (a segment that dropping a repeated waypoint moved, by at most _EPS, is new: checked at the end)
+    path, merged = _drop_duplicates_marked(given, np.zeros(len(given) - 1, dtype=bool))
     state = rng.bit_generator.state
-    short, open_ = _attempts(scene, path, attempts, rng, min_gain, whole_windows=False)
+    short, open_ = _attempts(scene, path, merged, attempts, rng, min_gain, whole_windows=False)
     if not open_.any() or scene.paths_free(_segments(short, open_)).all():
         return short
     # a piece cut from a segment that passed collides at its own samples (a graze): the same draws again,
-    # each window checked whole before it is kept
+    # each window checked whole before it is kept (what is left open is moved segments alone)
     rng.bit_generator.state = state
-    return _attempts(scene, path, attempts, rng, min_gain, whole_windows=True)[0]
+    short, open_ = _attempts(scene, path, merged, attempts, rng, min_gain, whole_windows=True)
+    if not open_.any() or scene.paths_free(_segments(short, open_)).all():
+        return short
+    return given
 
 
-def _attempts(scene: Scene, path: np.ndarray, attempts: int, rng: np.random.Generator, min_gain: float,
-              whole_windows: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The shortcut path and, per segment, whether it is still to be checked (``whole_windows``: none)."""
-    open_ = np.zeros(max(len(path) - 1, 0), dtype=bool)  # the input's segments are free
+def _attempts(scene: Scene, path: np.ndarray, open_: np.ndarray, attempts: int, rng: np.random.Generator,
+              min_gain: float, whole_windows: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The shortcut path and, per segment, whether it is still to be checked (``open_``: the input's;
+    with ``whole_windows`` only segments that dropping a repeated waypoint moved)."""
     for _ in range(int(attempts)):
         if len(path) < 3:
             break
@@ -75,8 +82,8 @@ def _segments(path: np.ndarray, which: np.ndarray) -> list[np.ndarray]:
 
 
 def _drop_duplicates_marked(path: np.ndarray, pending: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``drop_duplicates`` with a flag per segment: a segment whose start point moved (a duplicate
-    before it dropped) is a new segment and is flagged."""
+    """``drop_duplicates`` of a path of two waypoints or more, with a flag per segment: a segment whose
+    start point moved (a duplicate before it dropped) is a new segment and is flagged."""
     keep = np.r_[True, np.linalg.norm(np.diff(path, axis=0), axis=1) > _EPS]
     idx = np.nonzero(keep)[0]
     if len(idx) == 1:  # one repeated point: both ends stay
