@@ -1,7 +1,7 @@
 """Probe: the queries that the paper's rounds ran for after a failed roadmap route, and whether a
 farther attachment tier reaches them (``RouteConfig.attach_far``, ``PlannerConfig.rounds_after_route``).
 
-    python benchmarks/probes/attach_tiers.py [--far 64 256 1024]
+    python benchmarks/probes/attach_tiers.py [--far 64 256 1024] [--tables-at COMMIT]
 
 Per 1,000-pair benchmark table (``benchmarks/results/bench1000_*.json``, ``rigid/*_pc1000.json``): how
 many successes of ``pc`` the rounds made (stage ``adaptive``), the pairs on which ``pc`` failed after
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import time
 from pathlib import Path
 
@@ -32,20 +33,29 @@ ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "benchmarks" / "results"
 
 
-def _tables() -> list[Path]:
-    return sorted(RESULTS.glob("bench1000_*.json")) + sorted((RESULTS / "rigid").glob("*_pc1000.json"))
+def _tables(commit: str | None) -> list[dict]:
+    """The 1,000-pair tables of this checkout, or as committed at ``commit``."""
+    files = sorted(RESULTS.glob("bench1000_*.json")) + sorted((RESULTS / "rigid").glob("*_pc1000.json"))
+    if commit is None:
+        return [json.loads(f.read_text()) for f in files]
+    out = []
+    for f in files:
+        shown = subprocess.run(["git", "show", f"{commit}:{f.relative_to(ROOT)}"], cwd=ROOT, capture_output=True, text=True)
+        if shown.returncode == 0:
+            out.append(json.loads(shown.stdout))
+    return out
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--far", type=int, nargs="+", default=[64, 256, 1024])
+    parser.add_argument("--tables-at", default=None, help="read the tables as committed at this commit")
     args = parser.parse_args()
     lines = [f"# Attachment tiers on the queries the rounds ran for after a failed route (commit {git_commit()})", "",
              "| scene | table's commit | pc's successes by the rounds | pairs failed after the rounds | RRT-Connect solves | "
              + " | ".join(f"routed with far tier {k} (ms each)" for k in args.far) + " |",
              "|---|---|---|---|---|" + "---|" * len(args.far)]
-    for table in _tables():
-        data = json.loads(table.read_text())
+    for data in _tables(args.tables_at):
         methods = data.get("methods", {})
         if "pc" not in methods:
             continue
@@ -76,8 +86,9 @@ def main() -> int:
         lines.append(f"| {data['scene']} | {data.get('git_commit', '?')} | {by_rounds} | {len(failed)} | {solved} | "
                      + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
+    at = f" --tables-at {args.tables_at}" if args.tables_at else ""
     lines += ["", "Each table's own pairs (its seed); a route counts when its path passes the dense exact check. "
-              f"`python benchmarks/probes/attach_tiers.py --far {' '.join(map(str, args.far))}`."]
+              f"`python benchmarks/probes/attach_tiers.py --far {' '.join(map(str, args.far))}{at}`."]
     out = RESULTS / "attach_tiers.md"
     out.write_text("\n".join(lines) + "\n")
     print(f"wrote {out}")
