@@ -26,7 +26,7 @@ import torch  # noqa: E402
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs  # noqa: E402
 from pc_drake.scene import Scene  # noqa: E402
 
-PARTS = {"route": "roadmap_route.py:route", "attachments": "_attachments", "dijkstra": "_route_chain",
+PARTS = {"route": "roadmap_route.py:route", "attachment checks": "_check_candidates", "A* search": "_route_chain",
          "greedy shortcut": "shorten", "partial shortcuts": "shortcut.py:partial_shortcuts",
          "adaptive round candidates": "_through_candidates", "fast-fail verdicts": "verdict"}
 

@@ -139,9 +139,10 @@ class PlannerConfig:
     """With a roadmap loaded, run the paper's rounds that are left after the roadmap route has failed
     (with ``route_after_rounds`` 0: all of them). Off: with the route before the rounds, on the
     benchmarks' 1,000 held-out pairs of the 14 planning scenes the rounds rescued no query (stage
-    ``adaptive``: none); they ran only where the route had failed, for 11 queries, 0.1-0.6 s each, and
-    failed all (RRT-Connect solved one of them, which the route's farthest attachment tier,
-    ``RouteConfig.attach_far``, now solves; ``benchmarks/probes/attach_tiers.py``). The rounds before the
+    ``adaptive``: none); they ran only where the route had failed, for 11 queries, 0.09-0.59 s each, and
+    failed all (without them those fail in 0.02-0.07 s). RRT-Connect solved one of the 11, which the
+    route's farthest attachment tier (``RouteConfig.attach_far``) now solves
+    (``benchmarks/probes/attach_tiers.py``). The rounds before the
     route (``route_after_rounds`` > 0) of a descent whose path collides run either way; a stalled descent
     is routed before any round (``roadmap_first``), so it gets none after a failed route."""
 
