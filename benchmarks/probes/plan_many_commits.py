@@ -1,7 +1,7 @@
 """Probe: ``plan_many`` of the default planner at two commits, on the same held-out pairs, the two
 taking turns (each run in its own process; the checkout of ``--base`` is a temporary git worktree).
 
-    python benchmarks/probes/plan_many_commits.py --base COMMIT [scenes ...] [--queries 1000] [--rounds 2]
+    python benchmarks/probes/plan_many_commits.py --base COMMIT [scenes ...] [--queries 1000] [--rounds 2] [--workers 1]
 
 Per scene: ms per query amortized in each run (the model and the roadmap loaded and the descent
 compiled before the clock starts), SR, the pairs whose paths are identical bit for bit at both
@@ -31,12 +31,13 @@ import numpy as np, torch
 torch.set_num_threads(1)
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene
-name, n, models, out = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+name, n, models, out, workers = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], int(sys.argv[5])
 scene = Scene.load(name)
 pairs = make_test_pairs(scene, n, seed=54321)
 model = os.path.join(models, name, "pc.pt")
-TimeFieldPlanner.load(scene, path=model).plan_many(pairs.q_start[:8], pairs.q_goal[:8])  # compiled, warm
-planner = TimeFieldPlanner.load(scene, path=model)
+config = PlannerConfig(workers=workers)
+TimeFieldPlanner.load(scene, path=model, config=config).plan_many(pairs.q_start[:8], pairs.q_goal[:8])  # compiled, warm
+planner = TimeFieldPlanner.load(scene, path=model, config=config)
 t0 = time.perf_counter()
 res = planner.plan_many(pairs.q_start, pairs.q_goal)
 wall = time.perf_counter() - t0
@@ -47,9 +48,9 @@ print(json.dumps({"ms": 1e3 * wall / n, "sr": float(np.mean([r.success for r in 
 """
 
 
-def _run(tree: Path, scene: str, n: int, out: Path) -> dict:
+def _run(tree: Path, scene: str, n: int, out: Path, workers: int) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    proc = subprocess.run([sys.executable, "-c", _WORKER, scene, str(n), str(ROOT / "models"), str(out)],
+    proc = subprocess.run([sys.executable, "-c", _WORKER, scene, str(n), str(ROOT / "models"), str(out), str(workers)],
                           env=env, cwd=tree, capture_output=True, text=True)
     if proc.returncode:
         raise SystemExit(f"{scene} at {tree}: {proc.stderr.strip().splitlines()[-1]}")
@@ -67,6 +68,7 @@ def main() -> int:
     parser.add_argument("--queries", type=int, default=1000)
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--out", default="plan_many_commits")
+    parser.add_argument("--workers", type=int, default=1, help="plan_many's worker threads (PlannerConfig.workers)")
     args = parser.parse_args()
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "pc_drake"], cwd=ROOT, capture_output=True, text=True).stdout
@@ -83,7 +85,7 @@ def main() -> int:
                 for r in range(args.rounds):
                     for side in (("base", "head") if r % 2 == 0 else ("head", "base")):
                         out = Path(tmp) / f"{side}.npz"
-                        runs[side].append(_run(base_tree if side == "base" else ROOT, scene, args.queries, out))
+                        runs[side].append(_run(base_tree if side == "base" else ROOT, scene, args.queries, out, args.workers))
                         with np.load(out) as f:
                             paths[side] = [f[f"arr_{i}"] for i in range(args.queries)]
                         print(scene, side, runs[side][-1], flush=True)
@@ -97,17 +99,19 @@ def main() -> int:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT, capture_output=True)
     lines = [f"# plan_many: {args.base} against {label}", "",
              "| scene | queries | ms a query (median of runs) base / this | speed-up | SR % base / this | identical paths | "
-             "routed pairs | route ms base / this | changed paths' length this / base (median, max) |",
+             "routed pairs | route ms base / this | changed paths' length this / base (median, mean, min, max) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for scene, mb, mh, sb, sh, same, nr, rb, rh, ratio in rows:
         change = (f"{np.median(ratio):.3f}, {np.mean(ratio):.3f}, {np.min(ratio):.3f}, {np.max(ratio):.3f}"
                   if ratio else "-")
         lines.append(f"| {scene} | {args.queries} | {mb:.2f} / {mh:.2f} | x{mb / mh:.2f} | {100 * sb:.1f} / {100 * sh:.1f} | "
                      f"{same} | {nr} | {rb:.1f} / {rh:.1f} | {change} |")
-    lines += ["", f"Held-out pairs (seed 54321), the default planner, one thread, the two commits taking turns "
-              f"{args.rounds} times per scene (each run its own process, the descent compiled before the clock starts). "
+    lines += ["", f"Held-out pairs (seed 54321), the default planner on {args.workers} worker thread(s), the two commits "
+              f"taking turns {args.rounds} times per scene (each run its own process, the descent compiled before the "
+              "clock starts). "
               f"`python benchmarks/probes/plan_many_commits.py --base {args.base} {' '.join(args.scenes)} "
-              f"--queries {args.queries} --rounds {args.rounds}`."]
+              f"--queries {args.queries} --rounds {args.rounds}" + (f" --workers {args.workers}" if args.workers != 1 else "")
+              + "`."]
     path = ROOT / "benchmarks" / "results" / f"{args.out}.md"
     path.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -12,11 +12,11 @@ used *inside* adaptive replanning is pluggable (exact Drake by default).
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import queue
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +31,7 @@ from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.descent import DescentResult, track_best_gap
 from pc_drake.planning.oracle import CollisionOracle, ExactOracle
+from pc_drake.planning.pipeline import run_pipeline
 from pc_drake.planning.replanning import DISCONNECTED, AdaptiveReplanner
 from pc_drake.planning.result import Failure, PlanResult, STAGES
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
@@ -244,15 +245,18 @@ class TimeFieldPlanner:
             if workers <= 1:
                 first = _FirstPass.merge([self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a) for a in starts])
                 replans = [self._replan_on_worker(job) for job in first.jobs]
+                done = list(zip(first.jobs, replans))
             else:
                 self.scene.prover  # noqa: B018 - built here, not by two threads at once
-                with ThreadPoolExecutor(workers, thread_name_prefix="pc_drake") as pool:
-                    first = _FirstPass.merge(list(pool.map(
-                        lambda a: self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a), starts)))
-                    replans = list(pool.map(self._replan_on_worker, first.jobs))
+                # the chunks' compiled descents side by side, one thread on the replanning (Python) while
+                # chunks are left, every thread on it after (``pipeline``)
+                parts, done = run_pipeline(
+                    [functools.partial(self._first_pass, qs[a:a + chunk], qg[a:a + chunk], a) for a in starts],
+                    lambda part: part.jobs, self._replan_on_worker, workers)
+                first = _FirstPass.merge(parts)
         results = first.results
         replan_s = np.zeros(n)
-        for job, (result, seconds) in zip(first.jobs, replans):
+        for job, (result, seconds) in done:
             results[job.index], replan_s[job.index] = result, seconds
         elapsed = time.perf_counter() - t0
         for r, replan in zip(results, replan_s):
