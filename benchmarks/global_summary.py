@@ -121,8 +121,8 @@ def _headline(rows: list[dict]) -> None:
                      f"{_pct(r['pc_sr_solvable'])} / {_pct(r['pc_csr_solvable'])} | {_pct(r['descent_sr'])} | "
                      f"{_pct(r['rrt_connect_sr'])} | {_num(r['pc_length_over_best_median'])} | {r['paper']} |")
     lines += ["", "1,000 random free pairs per scene (seed 12345, never seen in training), RRT-Connect on every pair; every "
-              "success verified by the exact Drake path check. pc is the default planner (descent, roadmap tier, "
-              "adaptive rounds); the plain descent is the field alone. \"Solvable\": the pairs that RRT-Connect or another "
+              "success verified by the exact Drake path check. pc is the default planner (straight segment, "
+              "descent, roadmap tier); the plain descent is the field alone. \"Solvable\": the pairs that RRT-Connect or another "
               "method of the table solved; random free pairs can lie in different connected components, which no "
               "planner joins. The paper's figures are its own scenes' (3D rooms for the apartment and house bodies). "
               "Query times and the tiers' shares: `benchmarks/results/global_summary.md`. "
