@@ -142,9 +142,9 @@ class PlannerConfig:
     ``adaptive``: none); they ran only where the route had failed, for 11 queries, 0.09-0.59 s each, and
     failed all (without them those fail in 0.02-0.07 s). RRT-Connect solved one of the 11, which the
     route's farthest attachment tier (``RouteConfig.attach_far``) now solves
-    (``benchmarks/probes/attach_tiers.py``). The rounds before the
-    route (``route_after_rounds`` > 0) of a descent whose path collides run either way; a stalled descent
-    is routed before any round (``roadmap_first``), so it gets none after a failed route."""
+    (``benchmarks/probes/attach_tiers.py``). The rounds before the route (``route_after_rounds`` > 0) of
+    a descent whose path collides run either way; a stalled descent is routed before any round
+    (``roadmap_first``), so it gets none after a failed route."""
 
     def __post_init__(self) -> None:
         self.validate()

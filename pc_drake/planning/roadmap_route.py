@@ -207,8 +207,7 @@ class RoadmapRouter:
             self._check_candidates(cand, pos)
             pos = pos[cand.free[pos] == 1]
             if len(pos):
-                nodes = cand.idx[pos]
-                return nodes, np.maximum(cand.dist[pos], 1e-9) / self.roadmap.speed[nodes]
+                return self._attachment_costs(cand, pos)
         return np.zeros(0, dtype=np.int64), np.zeros(0)
 
     def _reached_components(self, x: np.ndarray) -> set[int]:
