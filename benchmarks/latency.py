@@ -13,6 +13,8 @@
   components anyway (``PlannerConfig(fast_fail=False)``);
 - ``no proofs``: the default planner without collision proofs (``PlannerConfig(collision_proofs=False)``:
   configurations that a point of the robot's shapes proves colliding are asked of Drake too);
+- ``no early verdict``: the default planner whose descents run to their end before the fast fail's
+  verdict (``PlannerConfig(verdict_after=0)``);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries (amortized per query): the default planner on ``--workers``
@@ -57,7 +59,8 @@ PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certi
             "descent": lambda: PlannerConfig(adaptive=False, straight_first=False),
             "float64": lambda: PlannerConfig(compiled_precision="float64"),
             "no fast fail": lambda: PlannerConfig(fast_fail=False),
-            "no proofs": lambda: PlannerConfig(collision_proofs=False)}
+            "no proofs": lambda: PlannerConfig(collision_proofs=False),
+            "no early verdict": lambda: PlannerConfig(verdict_after=0)}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
 
@@ -171,6 +174,7 @@ def main() -> int:
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False, workers=w))
             row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False, workers=w))
             row["plan_many_no_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=False, workers=w))
+            row["plan_many_no_early_verdict"] = _time_batch(scene, many, PlannerConfig(verdict_after=0, workers=w))
         rows.append(row)
         print(json.dumps(row), flush=True)
     batch_flags = f" --workers {args.workers} --batch-runs {args.batch_runs}" if args.batch else ""
@@ -206,6 +210,7 @@ def main() -> int:
             for label, name in (("plan_many", f"default, {args.workers} workers"), ("plan_many_one_worker", "default, 1 worker"),
                                 ("plan_many_uncertified", "uncertified"),
                                 ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_no_proofs", "no proofs"),
+                                ("plan_many_no_early_verdict", "no early verdict"),
                                 ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:

@@ -367,6 +367,41 @@ def test_the_walk_of_many_paths_stops_each_at_its_own_first_unproved_sample(scen
         assert proved.any() and scene.is_free(flat[proved], exact=True).all()
 
 
+@pytest.mark.parametrize("name", ["arm6_crafted", "ur5_dual_cabinet", "se2_house_piano"])
+def test_the_walk_along_straight_pieces_proves_what_the_walk_sample_by_sample_proves(scene_by_name, name):
+    """A certificate covers a convex set of configurations, so the walk finds the end of its run along
+    a straight piece by doubling and bisection (``lines``): the same samples proved as testing each in
+    turn, on straight segments, polylines, segments that graze obstacles and paths with a segment left
+    out, at the scene's resolution and eight times finer; and every proved sample is free by Drake."""
+    scene = scene_by_name(name)
+    cert = _certifier(scene)
+    rng = np.random.default_rng(12)
+    q = scene.sample_free(40, rng)
+    near = grazing_configurations(scene, rng, 40)
+    steps = rng.normal(size=near.shape)
+    ends = np.clip(near + steps * (40 * scene.path_resolution / np.linalg.norm(steps, axis=1, keepdims=True)),
+                   scene.q_min, scene.q_max)
+    waypoints = ([np.stack([q[i], q[(i + 1) % 40]]) for i in range(40)] + [np.stack([a, b]) for a, b in zip(near, ends)]
+                 + [np.stack([q[i], q[i + 1], q[i + 5], q[i + 9]]) for i in range(20)])
+    proved_samples, runs = [], 0
+    for fine in (1, 8):
+        dense = [scene.densify(w, scene.path_resolution / fine) for w in waypoints]
+        samples, lines = [x for x, _ in dense], [seg for _, seg in dense]
+        cut = [(x[seg != 1], seg[seg != 1]) for x, seg in dense[-20:]]  # a proved segment left out
+        samples, lines = samples + [x for x, _ in cut], lines + [seg for _, seg in cut]
+        by_runs, one_by_one = cert.walk(samples, lines), cert.walk(samples)
+        np.testing.assert_array_equal(by_runs, one_by_one)
+        runs += int((by_runs > 10).sum())
+        proved_samples += [x[:r] for x, r in zip(samples, by_runs)]
+        assert (by_runs < [len(x) for x in samples]).any()
+    assert runs > 40
+    flat = np.concatenate(proved_samples)
+    assert scene.is_free(flat[rng.permutation(len(flat))[:4000]], exact=True).all()
+    # one segment's samples as one straight piece
+    x = scene.densify(waypoints[0])[0]
+    assert cert.proves_free(x, collinear=True) == cert.proves_free(x)
+
+
 @pytest.mark.parametrize("name", ["ur5_dual_cabinet", "panda_cabinet", "se3_apartment_bird"])
 def test_configurations_at_the_edge_of_a_certificates_reach_are_free_by_drake(scene_by_name, name):
     """From certified configurations (those whose shapes' bounds were needed among them), bisect along

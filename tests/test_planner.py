@@ -296,6 +296,75 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
     assert router.verdict(xs[same], xg[same]) == "same"
 
 
+def test_the_early_verdict_stops_only_descents_whose_ends_reach_different_large_components(arm4):
+    """``verdict_after``: the descents still running at that step whose ends reach only different
+    components (each of ``verdict_min_component`` nodes or more) stop there and fail as the replanning
+    would have failed them; every other query is planned as with the verdict in the replanning alone
+    (float64: a smaller batch's products round alike), and with a threshold no component meets,
+    bit for bit."""
+    from pc_drake.planning import Failure
+
+    pairs = make_test_pairs(arm4, 200, seed=7)
+    idx = np.nonzero(pairs.challenging)[0]
+
+    def plan(**kw):
+        config = PlannerConfig(workers=1, compiled_precision="float64", **kw)
+        return TimeFieldPlanner.load(arm4, config=config).plan_many(pairs.q_start[idx], pairs.q_goal[idx])
+
+    early, late, never = plan(), plan(verdict_after=0), plan(verdict_min_component=10**9)
+    after = PlannerConfig().verdict_after
+    stopped = [k for k, (e, w) in enumerate(zip(early, late)) if e.iterations < w.iterations]
+    assert stopped
+    for k in stopped:
+        assert early[k].iterations == after and late[k].iterations > after
+        assert early[k].failure is late[k].failure is Failure.DISCONNECTED and not late[k].success
+        assert early[k].replanned and early[k].replan_time_s > 0
+    for k, (e, w, n) in enumerate(zip(early, late, never)):
+        assert (e.success, e.stage, e.failure, e.reason) == (w.success, w.stage, w.failure, w.reason)
+        assert (n.success, n.stage, n.failure, n.reason, n.iterations) == (
+            w.success, w.stage, w.failure, w.reason, w.iterations)
+        np.testing.assert_array_equal(n.path, w.path)
+        if k not in stopped:
+            assert e.iterations == w.iterations
+            np.testing.assert_allclose(e.path, w.path, rtol=0, atol=1e-9)
+        if e.success:
+            assert arm4.check_path(e.path, exact=True).free
+    # the threshold: a component of fewer nodes than it at either end lets the descent go on
+    router = TimeFieldPlanner.load(arm4).router
+    xs, xg = arm4.to_normalized(pairs.q_start[idx]), arm4.to_normalized(pairs.q_goal[idx])
+    for k in stopped:
+        assert router.verdict(xs[k], xg[k]) == "components"
+        assert min(router.reach(xs[k]), router.reach(xg[k])) >= PlannerConfig().verdict_min_component
+
+
+def test_a_router_takes_what_another_learned_of_the_attachments(arm4, monkeypatch):
+    """``remember``: a router given another's ``known_attachments`` gives the same verdict and route
+    without checking a segment again, and holds its own copy."""
+    roadmap = TimeFieldPlanner.load(arm4).router.roadmap
+    pairs = make_test_pairs(arm4, 40, seed=7)
+    xs, xg = arm4.to_normalized(pairs.q_start), arm4.to_normalized(pairs.q_goal)
+    first, second, fresh = (RoadmapRouter(arm4, roadmap) for _ in range(3))
+    checked = []
+    original = arm4.paths_free
+    seen = set()
+    for a, b in zip(xs, xg):
+        verdict = first.verdict(a, b)
+        seen.add(verdict)
+        for x in (a, b):
+            second.remember(first.known_attachments(x))
+        monkeypatch.setattr(arm4, "paths_free", lambda paths, *p, **k: (checked.append(len(paths)), original(paths, *p, **k))[1])
+        assert second.verdict(a, b) == verdict
+        assert not checked
+        monkeypatch.setattr(arm4, "paths_free", original)
+        if verdict == "same":
+            got, want = second.route(a, b), fresh.route(a, b)
+            np.testing.assert_array_equal(got, want)
+    assert {"same", "components"} <= seen
+    cand = first.known_attachments(xs[-1])  # (the last pair: a router remembers the last few points)
+    cand.free[:] = -1  # the other router's copy is its own
+    assert (second.known_attachments(xs[-1]).free >= 0).any()
+
+
 def test_join_probes_spare_walks_and_keep_the_paths(arm4, monkeypatch):
     """The straight joins' quarter-point probes spare walks that would fail: fewer walks, and on these
     queries the same paths as walking every join (the walk alone accepts a join)."""
@@ -305,7 +374,7 @@ def test_join_probes_spare_walks_and_keep_the_paths(arm4, monkeypatch):
     planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
     certifier = arm4.certifier if arm4.enable_certificates() else None
     walks = []
-    monkeypatch.setattr(certifier, "proves_free", lambda q, _f=certifier.proves_free: (walks.append(1), _f(q))[1])
+    monkeypatch.setattr(certifier, "proves_free", lambda q, _f=certifier.proves_free, **k: (walks.append(1), _f(q, **k))[1])
     probed = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
     with_probes, walks[:] = len(walks), []
     monkeypatch.setattr(planner_module, "JOIN_PROBES", ())

@@ -5,7 +5,8 @@ taking turns (each run in its own process; the checkout of ``--base`` is a tempo
 
 Per scene: ms per query amortized in each run (the model and the roadmap loaded and the descent
 compiled before the clock starts), SR, the pairs whose paths are identical bit for bit at both
-commits, and the routed pairs' mean replanning time. The shipped models and roadmaps are this
+commits (and among the pairs both solve), the changed solved paths' lengths, and the routed pairs'
+mean replanning time. The shipped models and roadmaps are this
 checkout's, for both commits. Output: ``benchmarks/results/plan_many_commits.md``.
 """
 
@@ -42,7 +43,7 @@ t0 = time.perf_counter()
 res = planner.plan_many(pairs.q_start, pairs.q_goal)
 wall = time.perf_counter() - t0
 routed = [r.replan_time_s for r in res if r.stage == "roadmap"]
-np.savez(out, *[r.path for r in res])
+np.savez(out, *[r.path for r in res], success=np.array([r.success for r in res]))
 print(json.dumps({"ms": 1e3 * wall / n, "sr": float(np.mean([r.success for r in res])), "routed": len(routed),
                   "route_ms": 1e3 * float(np.mean(routed)) if routed else float("nan")}))
 """
@@ -81,31 +82,36 @@ def main() -> int:
         try:
             for scene in args.scenes:
                 runs = {"base": [], "head": []}
-                paths = {}
+                paths, solved = {}, {}
                 for r in range(args.rounds):
                     for side in (("base", "head") if r % 2 == 0 else ("head", "base")):
                         out = Path(tmp) / f"{side}.npz"
                         runs[side].append(_run(base_tree if side == "base" else ROOT, scene, args.queries, out, args.workers))
                         with np.load(out) as f:
                             paths[side] = [f[f"arr_{i}"] for i in range(args.queries)]
+                            solved[side] = f["success"]
                         print(scene, side, runs[side][-1], flush=True)
                 same = sum(np.array_equal(a, b) for a, b in zip(paths["base"], paths["head"]))
-                ratio = [_length(b) / _length(a) for a, b in zip(paths["base"], paths["head"])
-                         if len(a) > 1 and len(b) > 1 and not np.array_equal(a, b) and _length(a) > 0]
+                both = np.nonzero(solved["base"] & solved["head"])[0]
+                same_solved = sum(np.array_equal(paths["base"][i], paths["head"][i]) for i in both)
+                ratio = [_length(paths["head"][i]) / _length(paths["base"][i]) for i in both
+                         if not np.array_equal(paths["base"][i], paths["head"][i]) and _length(paths["base"][i]) > 0]
                 med = {s: float(np.median([x["ms"] for x in v])) for s, v in runs.items()}
                 rows.append((scene, med["base"], med["head"], runs["base"][-1]["sr"], runs["head"][-1]["sr"], same,
-                             runs["base"][-1]["routed"], runs["base"][-1]["route_ms"], runs["head"][-1]["route_ms"], ratio))
+                             f"{same_solved} / {len(both)}", runs["base"][-1]["routed"], runs["base"][-1]["route_ms"],
+                             runs["head"][-1]["route_ms"], ratio))
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT, capture_output=True)
     lines = [f"# plan_many: {args.base} against {label}", "",
              "| scene | queries | ms a query (median of runs) base / this | speed-up | SR % base / this | identical paths | "
-             "routed pairs | route ms base / this | changed paths' length this / base (median, mean, min, max) |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for scene, mb, mh, sb, sh, same, nr, rb, rh, ratio in rows:
+             "identical / solved at both | routed pairs | route ms base / this | "
+             "changed solved paths' length this / base (median, mean, min, max) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for scene, mb, mh, sb, sh, same, same_solved, nr, rb, rh, ratio in rows:
         change = (f"{np.median(ratio):.3f}, {np.mean(ratio):.3f}, {np.min(ratio):.3f}, {np.max(ratio):.3f}"
                   if ratio else "-")
         lines.append(f"| {scene} | {args.queries} | {mb:.2f} / {mh:.2f} | x{mb / mh:.2f} | {100 * sb:.1f} / {100 * sh:.1f} | "
-                     f"{same} | {nr} | {rb:.1f} / {rh:.1f} | {change} |")
+                     f"{same} | {same_solved} | {nr} | {rb:.1f} / {rh:.1f} | {change} |")
     lines += ["", f"Held-out pairs (seed 54321), the default planner on {args.workers} worker thread(s), the two commits "
               f"taking turns {args.rounds} times per scene (each run its own process, the descent compiled before the "
               "clock starts). "

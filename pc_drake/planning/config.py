@@ -123,6 +123,20 @@ class PlannerConfig:
     planner solved none of those pairs with its rounds, and RRT-Connect solved 1-3 of them on four
     scenes of eleven (``benchmarks/results/roadmap_verdict.md``); without it each spends every round,
     up to a second or more. Off: the rounds try anyway."""
+    verdict_after: int = 32
+    """With ``fast_fail``, ``adaptive``, a roadmap loaded and ``straight_joins``: after this many descent
+    steps, the queries still descending get the fast fail's verdict at once, and those whose ends
+    reach only different components, each of at least ``verdict_min_component`` nodes, stop there and
+    fail (``Failure.DISCONNECTED``: their replanning gives them up anyway) instead of descending until
+    ``patience`` or ``max_iters``. On the benchmarks' held-out pairs the pairs with that verdict made
+    49-75 % of the descent's steps on the manipulators (105-185 steps each), and of those 1,000 pairs
+    per scene the planner solved 2 with it on 12 scenes, at step 8 and step 112, the latter with an
+    end that reaches only a component of 4 nodes (``benchmarks/probes/early_verdict.py``,
+    ``benchmarks/results/early_verdict.md``). 0: the verdict only in the replanning."""
+    verdict_min_component: int = 32
+    """The smallest component, in roadmap nodes, that both ends must reach for ``verdict_after`` to stop
+    a descent: an end that reaches only a few nodes lies where the roadmap is thin, and a way out of
+    there may exist that the roadmap lacks (the descent goes on; its replanning still fails fast)."""
     route_after_rounds: int | None = 0
     """With a roadmap loaded, route a descent whose path collides through the roadmap after this
     many of the ``rounds`` (the rest stay as the fallback); 0: before any round; None: after all of
@@ -154,7 +168,8 @@ class PlannerConfig:
         check_fields(self, {"alpha": POSITIVE, "tol": POSITIVE, "max_iters": COUNT, "patience": COUNT,
                             "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
                             "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
-                            "numpy_max_batch": COUNT, "join_every": COUNT,
+                            "numpy_max_batch": COUNT, "join_every": COUNT, "verdict_after": NON_NEGATIVE_INT,
+                            "verdict_min_component": NON_NEGATIVE_INT,
                             "workers": OPTIONAL_COUNT, "worker_chunk": COUNT,
                             "route_after_rounds": OPTIONAL_NON_NEGATIVE_INT}, "PlannerConfig.")
         try:

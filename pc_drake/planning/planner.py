@@ -17,8 +17,9 @@ import os
 import queue
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -128,11 +129,19 @@ class TimeFieldPlanner:
         """Batched descent on the backend for this many rows: (paths with the exact end points,
         iterations, converged, the index of each path's segment already proved free or -1).
         ``join_at_start``: with straight joins, try the straight join before the first step too."""
+        return self._descend_stopping(xs, xg, join_at_start)[:4]
+
+    def _joins(self) -> bool:
+        return bool(self.config.straight_first and self.config.straight_joins and self.scene.certifier is not None)
+
+    def _descend_stopping(self, xs: np.ndarray, xg: np.ndarray, join_at_start: bool = False,
+                          stop: "Callable[[np.ndarray], np.ndarray] | None" = None):
+        """``_descend``, and which rows ``stop`` stopped (``_descend_joining``), as a fifth entry."""
         c = self.config
         backend = self.backends.pick(len(xs))
-        joined = np.zeros(len(xs), dtype=bool)
-        if c.straight_first and c.straight_joins and self.scene.certifier is not None:
-            res, joined = self._descend_joining(backend, xs, xg, join_at_start)
+        joined = stopped = np.zeros(len(xs), dtype=bool)
+        if self._joins():
+            res, joined, stopped = self._descend_joining(backend, xs, xg, join_at_start, stop)
         else:
             res = backend.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)
         paths = []
@@ -142,7 +151,7 @@ class TimeFieldPlanner:
             paths.append(p)
         # a certified join is the segment between the two branches' tips (waypoints k and k + 1)
         proven = [int(k) if j else -1 for j, k in zip(joined, res.iterations)]
-        return paths, res.iterations, res.converged, proven
+        return paths, res.iterations, res.converged, proven, stopped
 
     def _descend_legs(self, xs: np.ndarray, xg: np.ndarray):
         """The replanning rounds' descents (start to candidate, candidate to goal): ``_descend``,
@@ -150,12 +159,15 @@ class TimeFieldPlanner:
         straight segment checked already; a candidate's legs have not)."""
         return self._descend(xs, xg, join_at_start=True)
 
-    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray,
-                         join_at_start: bool = False) -> tuple[DescentResult, np.ndarray]:
+    def _descend_joining(self, backend, xs: np.ndarray, xg: np.ndarray, join_at_start: bool = False,
+                         stop: "Callable[[np.ndarray], np.ndarray] | None" = None
+                         ) -> tuple[DescentResult, np.ndarray, np.ndarray]:
         """The descent in stretches of ``join_every`` steps; after each, a branch pair whose straight
         join the certificates prove free stops there (its path ends start branch, join, goal branch).
         The stopping rules are the descent's own (``tol``; ``patience`` counted across stretches).
-        Returns the descent and which rows stopped at a proved join."""
+        ``stop``: after the first stretch that reaches ``verdict_after`` steps, called once with the
+        rows still descending, returns which of them to stop there.
+        Returns the descent, which rows stopped at a proved join and which ``stop`` stopped."""
         c = self.config
         n = len(xs)
         s, g = np.array(xs, dtype=float), np.array(xg, dtype=float)
@@ -167,6 +179,8 @@ class TimeFieldPlanner:
         best_gap, best_it = gap.copy(), np.zeros(n, dtype=int)
         it = 0
         joined = np.zeros(n, dtype=bool)
+        stopped = np.zeros(n, dtype=bool)
+        asked = stop is None
         if join_at_start:
             self._try_joins(s, g, converged, active, joined)
         while active.any() and it < c.max_iters:
@@ -191,8 +205,13 @@ class TimeFieldPlanner:
             stuck = (it - best_it[idx]) > c.patience
             active[idx[r.converged | stuck | (r.iterations < k)]] = False
             self._try_joins(s, g, converged, active, joined)
+            if not asked and it >= c.verdict_after and active.any():
+                asked = True
+                rows = np.nonzero(active)[0]
+                halt = rows[np.asarray(stop(rows), dtype=bool)]
+                stopped[halt], active[halt] = True, False
         return DescentResult(start_branch=np.concatenate(starts), goal_branch=np.concatenate(goals), iterations=iterations,
-                             converged=converged), joined
+                             converged=converged), joined, stopped
 
     def _try_joins(self, s: np.ndarray, g: np.ndarray, converged: np.ndarray, active: np.ndarray,
                    joined: np.ndarray) -> None:
@@ -212,7 +231,7 @@ class TimeFieldPlanner:
             probe = certifier.certified(np.concatenate([qa + f * (qb - qa) for f in JOIN_PROBES]))
             keep = probe.reshape(len(JOIN_PROBES), -1).all(0)
         for i, a, b in zip(rows[keep], qa[keep], qb[keep]):
-            if certifier.proves_free(self.scene.densify(np.stack([a, b]))[0]):
+            if certifier.proves_free(self.scene.densify(np.stack([a, b]))[0], collinear=True):
                 converged[i], active[i], joined[i] = True, False, True
 
     # --------------------------------------------------------------- API
@@ -258,6 +277,8 @@ class TimeFieldPlanner:
         replan_s = np.zeros(n)
         for job, (result, seconds) in done:
             results[job.index], replan_s[job.index] = result, seconds
+        for index, seconds in first.verdict_s.items():  # an early verdict is part of the query's replanning
+            replan_s[index] += seconds
         elapsed = time.perf_counter() - t0
         for r, replan in zip(results, replan_s):
             r.time_s = elapsed / n
@@ -305,15 +326,22 @@ class TimeFieldPlanner:
                                             time_s=0.0, iterations=0, replanned=False, stage="straight")
             todo = np.nonzero(~straight_free)[0]
         if len(todo):
-            t_descent = time.perf_counter()
-            paths, iters, conv, proven = self._descend(xs[todo], xg[todo])
-            out.descent_s += time.perf_counter() - t_descent
-            paths_q = [self.scene.from_normalized(p) for p in paths]
+            with self._early_verdicts(xs[todo], xg[todo]) as early:
+                t_descent = time.perf_counter()
+                paths, iters, conv, proven, stopped = self._descend_stopping(xs[todo], xg[todo],
+                                                                             stop=early.stop if early else None)
+                out.descent_s += time.perf_counter() - t_descent - (early.seconds.sum() if early else 0.0)
+            # a descent stopped at a 'components' verdict fails, its path unchecked (the path of a stalled
+            # descent is a success only with ``accept_stalled``)
+            check = np.nonzero(~stopped)[0] if not self.config.accept_stalled else np.arange(len(todo))
             t_check = time.perf_counter()
             # the verdict alone, coarse to fine (a colliding path stops early; a certified join is not
             # checked twice); where the collisions lie is found only for the paths that the paper's
             # rounds replan (``AdaptiveReplanner``)
-            ok = self._paths_free(paths_q, proven)
+            ok = np.zeros(len(todo), dtype=bool)
+            if len(check):
+                ok[check] = self._paths_free([self.scene.from_normalized(paths[m]) for m in check],
+                                             [proven[m] for m in check])
             out.check_s += time.perf_counter() - t_check
             for m, k in enumerate(todo):
                 i = valid[k]
@@ -325,18 +353,36 @@ class TimeFieldPlanner:
                     failure = Failure.STALLED
                 elif not ok[m]:
                     failure = Failure.COLLIDES
+                verdict, known, seconds = early.verdict_of(m) if early else (None, None, 0.0)
+                if verdict is not None:
+                    out.verdict_s[offset + int(i)] = seconds
                 if not success and self.config.adaptive:
                     out.jobs.append(_Replan(index=offset + int(i), xs=xs[k], xg=xg[k], path=paths[m],
-                                            iterations=int(iters[m]), converged=bool(conv[m]), failure=failure))
+                                            iterations=int(iters[m]), converged=bool(conv[m]), failure=failure,
+                                            verdict=verdict, attachments=known))
                     continue
                 out.results[i] = self._result(paths[m], success, failure, failure.value, "descent" if success else "",
                                               int(iters[m]), replanned=False)
         return out
 
+    @contextlib.contextmanager
+    def _early_verdicts(self, xs: np.ndarray, xg: np.ndarray):
+        """``_EarlyVerdicts`` of a first pass's descent (normalized ends) with a router no other thread
+        holds, or None where the planner gives none (``PlannerConfig.verdict_after``)."""
+        c = self.config
+        if not (c.verdict_after and c.fast_fail and c.adaptive and self.router is not None and self._joins()):
+            yield None
+            return
+        with self._borrowed_replanner() as replanner:
+            yield _EarlyVerdicts(replanner.router, xs, xg, c.verdict_min_component)
+
     def _replan(self, job: "_Replan", replanner: AdaptiveReplanner) -> tuple[PlanResult, float]:
         """Adaptive replanning of one failed descent with ``replanner``: its result and seconds."""
         t_replan = time.perf_counter()
-        detour, tier = replanner.replan(job.xs, job.xg, job.path, stalled=not job.converged)
+        if job.attachments is not None and replanner.router is not None:
+            for cand in job.attachments:  # what the early verdict checked is not checked again
+                replanner.router.remember(cand)
+        detour, tier = replanner.replan(job.xs, job.xg, job.path, stalled=not job.converged, verdict=job.verdict)
         seconds = time.perf_counter() - t_replan
         path, success, stage, failure = job.path, False, "", job.failure
         reason = failure.value
@@ -355,15 +401,22 @@ class TimeFieldPlanner:
         return self._result(path, success, failure, reason, stage, job.iterations, replanned=True), seconds
 
     def _replan_on_worker(self, job: "_Replan") -> tuple[PlanResult, float]:
-        """``_replan`` with a replanner no other thread holds: the planner's own ``replanner`` when it is
-        free (always, on one thread), else a copy with a roadmap router of its own (a router remembers
-        what its routes checked). The copies are dropped when the planner's replanner, router or oracle
-        is replaced."""
+        """``_replan`` with a replanner no other thread holds (``_borrowed_replanner``)."""
+        with self._borrowed_replanner() as replanner:
+            return self._replan(job, replanner)
+
+    @contextlib.contextmanager
+    def _borrowed_replanner(self):
+        """A replanner no other thread holds: the planner's own ``replanner`` when it is free (always,
+        on one thread), else a copy with a roadmap router of its own (a router remembers what its
+        routes checked). The copies are dropped when the planner's replanner, router or oracle is
+        replaced."""
         if self._replanner_lock.acquire(blocking=False):
             try:
-                return self._replan(job, self.replanner)
+                yield self.replanner
             finally:
                 self._replanner_lock.release()
+            return
         key = (id(self.replanner), id(self.replanner.router), id(self.oracle))
         if key != self._spare_key:
             self._spare_key, self._spare_replanners = key, queue.SimpleQueue()
@@ -373,7 +426,7 @@ class TimeFieldPlanner:
         except queue.Empty:
             replanner = self._copy_replanner()
         try:
-            return self._replan(job, replanner)
+            yield replanner
         finally:
             spares.put(replanner)
 
@@ -434,20 +487,57 @@ class _Replan:
     iterations: int
     converged: bool
     failure: Failure
+    verdict: str | None = None
+    """The router's verdict where the descent asked it already (``_EarlyVerdicts``)."""
+    attachments: tuple | None = None
+    """What that verdict learned of the start's and the goal's attachments (``RoadmapRouter.remember``)."""
+
+
+class _EarlyVerdicts:
+    """The fast fail's verdicts of the rows a first pass's descent still runs at ``verdict_after``
+    steps (``TimeFieldPlanner._descend_joining``'s ``stop``): each row's verdict, what it learned of
+    the attachments, and its seconds."""
+
+    def __init__(self, router: RoadmapRouter, xs: np.ndarray, xg: np.ndarray, min_component: int):
+        self.router, self.xs, self.xg, self.min_component = router, xs, xg, int(min_component)
+        self.verdicts: dict[int, tuple] = {}
+        self.seconds = np.zeros(len(xs))
+
+    def stop(self, rows: np.ndarray) -> np.ndarray:
+        """Which of ``rows`` reach only different components, each of ``min_component`` nodes or more
+        (their descent stops)."""
+        out = np.zeros(len(rows), dtype=bool)
+        router = self.router
+        for m, r in enumerate(rows):
+            t0 = time.perf_counter()
+            xs, xg = self.xs[r], self.xg[r]
+            verdict = router.verdict(xs, xg)
+            out[m] = verdict == "components" and min(router.reach(xs), router.reach(xg)) >= self.min_component
+            self.verdicts[int(r)] = (verdict, (router.known_attachments(xs), router.known_attachments(xg)))
+            self.seconds[r] = time.perf_counter() - t0
+        return out
+
+    def verdict_of(self, row: int) -> tuple:
+        """(verdict or None, attachments or None, seconds) of a row of the descent."""
+        verdict, known = self.verdicts.get(int(row), (None, None))
+        return verdict, known, float(self.seconds[row])
 
 
 @dataclass
 class _FirstPass:
     """``TimeFieldPlanner._first_pass`` of a batch or chunk: results settled (None: to replan), the
-    replanning jobs, and the seconds of descent and exact checks."""
+    replanning jobs, the seconds of descent and exact checks, and per query the seconds of an early
+    verdict (``_EarlyVerdicts``; counted as its replanning)."""
 
     results: list
     jobs: list
     descent_s: float = 0.0
     check_s: float = 0.0
+    verdict_s: dict = field(default_factory=dict)
 
     @staticmethod
     def merge(parts: list["_FirstPass"]) -> "_FirstPass":
         """The chunks of one batch, in order, as one pass (the seconds summed over the chunks)."""
         return _FirstPass(results=[r for p in parts for r in p.results], jobs=[job for p in parts for job in p.jobs],
-                          descent_s=sum(p.descent_s for p in parts), check_s=sum(p.check_s for p in parts))
+                          descent_s=sum(p.descent_s for p in parts), check_s=sum(p.check_s for p in parts),
+                          verdict_s={k: v for p in parts for k, v in p.verdict_s.items()})

@@ -55,7 +55,8 @@ class AdaptiveReplanner:
         self.descend, self.travel_time = descend, travel_time
 
     def replan(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int | None = None,
-               last: int | None = None, stalled: bool = False) -> tuple[np.ndarray | None, str]:
+               last: int | None = None, stalled: bool = False,
+               verdict: str | None = None) -> tuple[np.ndarray | None, str]:
         """Replanning for one failed path (normalized units): the roadmap route after the first
         ``route_after_rounds`` of the paper's rounds (0, the default: before any; a stalled descent with
         ``roadmap_first``: before any), the rounds left after a failed route only with
@@ -65,7 +66,8 @@ class AdaptiveReplanner:
         ``first``/``last``: its first and last colliding segments from the exact check (-1 if free;
         None: found here by the exact check, only if the rounds run);
         ``stalled``: the descent stopped before its branches met. With ``fast_fail``, a query whose
-        ends reach only different roadmap components returns (None, ``DISCONNECTED``) at once.
+        ends reach only different roadmap components returns (None, ``DISCONNECTED``) at once;
+        ``verdict``: the router's ``verdict`` of this query where the caller has it already.
 
         A collision-free waypoint next to the collision bounds the free prefix (start side)
         and the free suffix (goal side); around a random waypoint of those, candidates are
@@ -84,7 +86,7 @@ class AdaptiveReplanner:
         def out_of_time() -> bool:
             return limit is not None and time.perf_counter() - started > limit
 
-        if c.fast_fail and self.router is not None and self.router.verdict(xs, xg) == "components":
+        if c.fast_fail and self.router is not None and (verdict or self.router.verdict(xs, xg)) == "components":
             return None, DISCONNECTED
         routed = False  # the roadmap was asked (and had no verified route)
         first_tier = (stalled and c.roadmap_first) or c.route_after_rounds == 0  # before the collisions are located

@@ -62,6 +62,8 @@ class RouteConfig:
 
 _TIERS = (0, 1, 2)
 """The attachment tiers (``RoadmapRouter._tier``)."""
+_REMEMBERED = 8
+"""Points whose attachments a router remembers (``verdict`` and ``route`` of one query share them)."""
 
 
 @dataclass
@@ -93,6 +95,7 @@ class RoadmapRouter:
         self._keys = roadmap.edges[:, 0] * self._n + roadmap.edges[:, 1]
         self._key_order = np.argsort(self._keys)
         self._graph_from_alive()
+        self._component_sizes = np.bincount(roadmap.component, minlength=1)
         self._attached: dict[bytes, _Candidates] = {}
         self._segments: dict[tuple[int, int], bool] = {}
         """The exact verdicts of straight node-to-node segments that ``shorten`` asked (deterministic
@@ -159,11 +162,28 @@ class RoadmapRouter:
         """The attachment candidates of ``x`` and what is known of their segments (remembered for the
         last few points: ``verdict`` and ``route`` of one query share them)."""
         key = np.asarray(x, float).tobytes()
-        if key not in self._attached:
-            if len(self._attached) >= 8:
-                self._attached.pop(next(iter(self._attached)))
-            self._attached[key] = _Candidates(np.array(x, float))  # a copy: the caller's array may change
-        return self._attached[key]
+        cand = self._attached.get(key)
+        if cand is None:
+            cand = _Candidates(np.array(x, float))  # a copy: the caller's array may change
+            self._remember(key, cand)
+        return cand
+
+    def _remember(self, key: bytes, cand: _Candidates) -> None:
+        while len(self._attached) >= _REMEMBERED:
+            self._attached.pop(next(iter(self._attached)), None)
+        self._attached[key] = cand
+
+    def known_attachments(self, x: np.ndarray) -> _Candidates | None:
+        """What this router knows of the attachments of ``x`` (its candidates and their verdicts), or
+        None: for another router of the same roadmap to ``remember``."""
+        return self._attached.get(np.asarray(x, float).tobytes())
+
+    def remember(self, cand: _Candidates | None) -> None:
+        """Take another router's ``known_attachments`` (of the same roadmap and scene: the verdicts are
+        exact functions of the segments), so that a route after a verdict there checks none again."""
+        if cand is not None:  # a copy: the other router may go on with its own
+            self._remember(cand.x.tobytes(), _Candidates(cand.x.copy(), cand.idx.copy(), cand.dist.copy(),
+                                                         cand.free.copy()))
 
     def _tier_sizes(self) -> list[int]:
         """How many nearest nodes each tier reaches: ``attach``, ``attach_wide``, ``attach_far`` (each at
@@ -231,6 +251,12 @@ class RoadmapRouter:
                 return reached
         return set()
 
+    def reach(self, x: np.ndarray) -> int:
+        """Nodes of the largest roadmap component that the attachments of ``x`` reach (0: none); after
+        a ``verdict`` of ``x`` it checks nothing more."""
+        reached = self._reached_components(np.asarray(x, float))
+        return int(self._component_sizes[list(reached)].max()) if reached else 0
+
     def verdict(self, xs: np.ndarray, xg: np.ndarray) -> str:
         """What the attachments alone say of a query: 'same' (start and goal reach a common component
         by free straight segments), 'components' (only different ones) or 'attach' (one reaches no
@@ -238,15 +264,53 @@ class RoadmapRouter:
         depends on the queries before. 'components' is no proof that no path exists (the roadmap is
         sparse): on the benchmarks' held-out pairs RRT-Connect solved a few such pairs on four scenes of
         eleven, the default planner's rounds none (``benchmarks/roadmap_verdict.py``). The verdict is
-        that of the attachments (``_attachments``), found with a free segment per component reached
-        instead of every free segment."""
+        that of the attachments (``_attachments``), found with few of their checks: each side's tier
+        from its nearest candidates, then only the candidates of components that both sides may still
+        reach, the nearest of each first; 'same' as soon as one component is reached from both."""
         # the roadmap's own components (all its edges, unchecked ones included), not the live graph's:
         # edges found to collide by earlier queries must not change this query's verdict
-        cs = self._reached_components(np.asarray(xs, float))
-        cg = self._reached_components(np.asarray(xg, float)) if cs else set()
-        if not cs or not cg:
-            return "attach"
-        return "same" if cs & cg else "components"
+        sides = (self._candidates(np.asarray(xs, float)), self._candidates(np.asarray(xg, float)))
+        tiers = []
+        for cand in sides:  # each side's tier: the first with a free candidate (nearest first)
+            tier = self._free_tier(cand)
+            if tier is None:
+                return "attach"
+            tiers.append(tier)
+        comp = self.roadmap.component
+        pos = [self._tier(cand, tier) for cand, tier in zip(sides, tiers)]
+        while True:
+            # components both sides may still reach (a candidate there not known to collide on each side)
+            c = [comp[cand.idx[p]] for cand, p in zip(sides, pos)]
+            reached = [set(ci[cand.free[p] == 1].tolist()) for ci, cand, p in zip(c, sides, pos)]
+            if reached[0] & reached[1]:
+                return "same"
+            possible = set(c[0][sides[0].free[pos[0]] != 0].tolist()) & set(c[1][sides[1].free[pos[1]] != 0].tolist())
+            asked = False
+            for ci, cand, p, own in zip(c, sides, pos, reached):
+                # per possible component this side has not reached: its nearest unknown candidate
+                unknown = p[(cand.free[p] < 0) & np.isin(ci, list(possible - own))]
+                if len(unknown):
+                    _, first = np.unique(comp[cand.idx[unknown]], return_index=True)
+                    self._check_candidates(cand, unknown[first])
+                    asked = True
+            if not asked:
+                return "components"
+
+    def _free_tier(self, cand: _Candidates) -> int | None:
+        """The first tier of ``cand`` with a free candidate, or None: its candidates checked nearest
+        first until one is free, one, then two, four, ... at a time (the nearest is free as a rule; an
+        end in a pocket, whose candidates all collide, costs a few batches, not a call per candidate)."""
+        for tier in _TIERS:
+            pos = self._tier(cand, tier)
+            if (cand.free[pos] == 1).any():
+                return tier
+            todo, batch = pos[cand.free[pos] < 0], 1
+            while len(todo):
+                self._check_candidates(cand, todo[:batch])
+                if (cand.free[todo[:batch]] == 1).any():
+                    return tier
+                todo, batch = todo[batch:], 2 * batch
+        return None
 
     def route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
         """A free path ``(M, dof)`` (normalized) from ``xs`` to ``xg`` through the roadmap, or None.

@@ -324,7 +324,20 @@ def _covered(q, q_anchor, margin, arm, pair_margin, pair_arm, body_margin, body_
 
 
 @_njit
-def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
+def _run_ends(lines, bounds):
+    """Per sample, the index after the last one of its run: the samples after it, within its path,
+    with the same ``lines`` id (one straight piece, in order)."""
+    n = lines.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    for k in range(bounds.shape[0] - 1):
+        start, end = bounds[k], bounds[k + 1]
+        for i in range(end - 1, start - 1, -1):
+            out[i] = out[i + 1] if i + 1 < end and lines[i + 1] == lines[i] else i + 1
+    return out
+
+
+@_njit
+def _certify(q, bounds, lines, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, X_root,
              sph_body, sph_center, sph_radius, body_center, body_radius, body_first, body_count,
              env_kind, env_rot, env_trans, env_params, face_start, faces, env_pad, env_active, env_reach,
              pair_a, pair_b, pair_pad, pair_reach, pair_only, core_body_first, core_body_count, core_first, core_count,
@@ -332,9 +345,17 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
     """Per configuration, in order: certified free? A certified configuration (``_anchor``) also
     certifies the later ones its margins cover (``_covered``), so consecutive path samples mostly
     cost a weighted distance in joint space. ``bounds``: the rows of path k are
-    ``bounds[k]:bounds[k + 1]``; ``stop``: a path ends at its first configuration left unproved (its
-    rest stay False); ``ahead``: try certificates ahead of the first uncovered sample (below)."""
+    ``bounds[k]:bounds[k + 1]``; ``lines``: per row, the id of the straight piece it lies on, in order
+    (consecutive rows with one id are collinear); ``stop``: a path ends at its first configuration left
+    unproved (its rest stay False); ``ahead``: try certificates ahead of the first uncovered sample
+    (below).
+
+    What a certificate covers is convex in ``q`` (``_covered``: bounds on weighted L1 distances from its
+    configuration), so of the samples of one straight piece it covers one run: its end is found by
+    doubling and bisection, not sample by sample, and the samples behind a certificate tried ahead
+    are covered when each piece's first and last are."""
     n, dof = q.shape
+    run_end = _run_ends(lines, bounds)
     nb = kinds.shape[0]
     ns = sph_center.shape[0]
     npair = pair_a.shape[0]
@@ -361,8 +382,26 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
         while i < end:
             if anchor >= 0 and _covered(q[i], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
                                         body_first, body_count, hull_margin, hull_arm, dq):
-                ok[i] = True
-                i += 1
+                # the covered samples of i's straight piece: one run from i (doubling, then bisection)
+                lo, step, last = i, 1, run_end[i]
+                hi = last
+                while lo + step < last:
+                    if not _covered(q[lo + step], q[anchor], margin, arm, pair_margin, pair_arm, body_margin,
+                                    body_arm, body_first, body_count, hull_margin, hull_arm, dq):
+                        hi = lo + step
+                        break
+                    lo += step
+                    step *= 2
+                while hi - lo > 1:
+                    mid = (lo + hi) // 2
+                    if _covered(q[mid], q[anchor], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                                body_first, body_count, hull_margin, hull_arm, dq):
+                        lo = mid
+                    else:
+                        hi = mid
+                for m in range(i, lo + 1):
+                    ok[m] = True
+                i = lo + 1
                 continue
             if anchor >= 0 and ahead:  # two thirds of the samples the last certificate covered after its own
                 look = 2 * (i - 1 - anchor) // 3
@@ -382,10 +421,14 @@ def _certify(q, bounds, stop, ahead, kinds, parents, q_index, X_PF, X_MC, axes, 
                                p, va, vb, vu, todo, todo_v, margin, arm, pair_margin, pair_arm, body_margin,
                                body_arm, hull_margin, hull_arm, pair_hull)
                 m = i
-                while good and m < j:
+                while good and m < j:  # each straight piece's first and last sample behind j (convexity)
+                    last = min(run_end[m], j) - 1
                     good = _covered(q[m], q[j], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
                                     body_first, body_count, hull_margin, hull_arm, dq)
-                    m += 1
+                    if good and last > m:
+                        good = _covered(q[last], q[j], margin, arm, pair_margin, pair_arm, body_margin, body_arm,
+                                        body_first, body_count, hull_margin, hull_arm, dq)
+                    m = last + 1
                 if good or j == i:
                     break
                 j = i
@@ -490,9 +533,12 @@ class Certifier:
     def num_spheres(self) -> int:
         return len(self.sph_radius)
 
-    def _run(self, q: np.ndarray, stop: bool, bounds: np.ndarray | None = None) -> np.ndarray:
+    def _run(self, q: np.ndarray, stop: bool, bounds: np.ndarray | None = None,
+             lines: np.ndarray | None = None) -> np.ndarray:
         if bounds is None:
             bounds = np.array([0, len(q)], dtype=np.int64)
+        # (no straight pieces known: each configuration its own)
+        lines = np.arange(len(q), dtype=np.int64) if lines is None else np.ascontiguousarray(lines, dtype=np.int64)
         if self._kernel_args is None:  # the scene's arrays, once (a call cost ~10 us of Python before)
             e = self.env
             self._kernel_args = (*self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
@@ -500,7 +546,7 @@ class Certifier:
                                  e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach,
                                  self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only,
                                  *self._hulls())
-        return _certify(q, bounds, stop, self.ahead, *self._kernel_args)
+        return _certify(q, bounds, lines, stop, self.ahead, *self._kernel_args)
 
     def _hulls(self) -> tuple:
         c = self.cores
@@ -514,18 +560,23 @@ class Certifier:
             return np.zeros(0, dtype=bool)
         return self._run(q, False)
 
-    def proves_free(self, q) -> bool:
-        """Whether every configuration of ``(B, dof)`` is certified (stops at the first that is not)."""
-        return bool(self._run(np.atleast_2d(np.asarray(q, float)), True).all())
+    def proves_free(self, q, collinear: bool = False) -> bool:
+        """Whether every configuration of ``(B, dof)`` is certified (stops at the first that is not);
+        ``collinear``: they are the samples of one straight segment, in order."""
+        q = np.atleast_2d(np.asarray(q, float))
+        return bool(self._run(q, True, lines=np.zeros(len(q), dtype=np.int64) if collinear else None).all())
 
-    def walk(self, samples: list[np.ndarray]) -> np.ndarray:
+    def walk(self, samples: list[np.ndarray], lines: list[np.ndarray] | None = None) -> np.ndarray:
         """Each path's samples ``(M_i, dof)`` certified in order up to the first that is not:
-        ``(len(samples),)`` int, the index of that sample (``M_i`` where the whole path is proved)."""
+        ``(len(samples),)`` int, the index of that sample (``M_i`` where the whole path is proved).
+        ``lines``: per path, each sample's straight piece (consecutive samples with one id are
+        collinear, in order: ``PathChecks.densify``'s segment indices); None: no two known collinear."""
         if not samples:
             return np.zeros(0, dtype=np.int64)
         lengths = np.array([len(x) for x in samples], dtype=np.int64)
         bounds = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
-        ok = self._run(np.ascontiguousarray(np.concatenate(samples), dtype=float), True, bounds)
+        ok = self._run(np.ascontiguousarray(np.concatenate(samples), dtype=float), True, bounds,
+                       None if lines is None else np.concatenate(lines))
         out = lengths.copy()
         bad = np.nonzero(~ok)[0]  # (a path's samples after its first unproved one stay False too)
         if len(bad):

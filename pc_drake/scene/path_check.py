@@ -84,10 +84,14 @@ class PathChecks:
         """
         if proven_segments is not None and len(proven_segments) != len(paths):
             raise ConfigurationError(f"proven_segments has {len(proven_segments)} entries for {len(paths)} paths")
-        samples = []
+        samples, lines = [], []
         for i, p in enumerate(paths):
             x, seg = self.densify(self.validate_q(np.atleast_2d(p), name="path", check_limits=False), resolution)
-            samples.append(x[seg != proven_segments[i]] if proven_segments is not None and proven_segments[i] >= 0 else x)
+            if proven_segments is not None and proven_segments[i] >= 0:
+                keep = seg != proven_segments[i]
+                x, seg = x[keep], seg[keep]
+            samples.append(x)
+            lines.append(seg)  # (a segment's samples lie on it in order: the certificates' runs)
         certifier = getattr(self, "certifier", None)
         if certifier is not None and first_stride > 1 and samples:
             # the certificates walk each path in order first (one proof reaches along it, so a free
@@ -105,7 +109,7 @@ class PathChecks:
                     ok[some[prover.proves_collision(np.stack([samples[i][len(samples[i]) // 2] for i in some]))]] = False
                 todo = np.nonzero(ok)[0]
             reach = np.full(len(samples), -1)
-            reach[todo] = certifier.walk([samples[i] for i in todo])
+            reach[todo] = certifier.walk([samples[i] for i in todo], [lines[i] for i in todo])
             open_ = todo[reach[todo] < np.array([len(samples[i]) for i in todo], dtype=int)]
             if not len(open_):
                 return ok
