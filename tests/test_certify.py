@@ -400,6 +400,8 @@ def test_the_walk_along_straight_pieces_proves_what_the_walk_sample_by_sample_pr
     # one segment's samples as one straight piece
     x = scene.densify(waypoints[0])[0]
     assert cert.proves_free(x, collinear=True) == cert.proves_free(x)
+    with pytest.raises(ValueError, match="one id per sample"):
+        cert.walk([x], [np.zeros(len(x) - 1, dtype=np.int64)])
 
 
 @pytest.mark.parametrize("name", ["ur5_dual_cabinet", "panda_cabinet", "se3_apartment_bird"])

@@ -335,6 +335,12 @@ def test_the_early_verdict_stops_only_descents_whose_ends_reach_different_large_
     for k in stopped:
         assert router.verdict(xs[k], xg[k]) == "components"
         assert min(router.reach(xs[k]), router.reach(xg[k])) >= PlannerConfig().verdict_min_component
+    # ``reaches`` (the stop's test, with fewer checks) against ``reach`` (every component settled)
+    for k in range(0, len(idx), 3):
+        for x in (xs[k], xg[k]):
+            size = RoadmapRouter(arm4, router.roadmap).reach(x)
+            for nodes in (1, 5, 32, 10**9):
+                assert RoadmapRouter(arm4, router.roadmap).reaches(x, nodes) == (size >= nodes)
 
 
 def test_a_router_takes_what_another_learned_of_the_attachments(arm4, monkeypatch):

@@ -124,17 +124,19 @@ class PlannerConfig:
     scenes of eleven (``benchmarks/results/roadmap_verdict.md``); without it each spends every round,
     up to a second or more. Off: the rounds try anyway."""
     verdict_after: int = 32
-    """With ``fast_fail``, ``adaptive``, a roadmap loaded and ``straight_joins``: after this many descent
-    steps, the queries still descending get the fast fail's verdict at once, and those whose ends
-    reach only different components, each of at least ``verdict_min_component`` nodes, stop there and
-    fail (``Failure.DISCONNECTED``: their replanning gives them up anyway) instead of descending until
-    ``patience`` or ``max_iters``. On the benchmarks' held-out pairs the pairs with that verdict made
+    """With ``fast_fail``, ``adaptive``, a roadmap loaded and the straight joins (``straight_first``,
+    ``straight_joins``, certificates): at the end of the first stretch of ``join_every`` descent steps
+    that reaches this many, the queries still descending get the fast fail's verdict, and those whose
+    ends reach only different components, the largest reached from each end of at least
+    ``verdict_min_component`` nodes, stop there and fail (``Failure.DISCONNECTED``: their replanning
+    gives them up anyway; with ``accept_stalled`` too) instead of descending until ``patience`` or
+    ``max_iters``. On the benchmarks' held-out pairs the pairs with that verdict made
     49-75 % of the descent's steps on the manipulators (105-185 steps each), and of those 1,000 pairs
     per scene the planner solved 2 with it on 12 scenes, at step 8 and step 112, the latter with an
     end that reaches only a component of 4 nodes (``benchmarks/probes/early_verdict.py``,
     ``benchmarks/results/early_verdict.md``). 0: the verdict only in the replanning."""
     verdict_min_component: int = 32
-    """The smallest component, in roadmap nodes, that both ends must reach for ``verdict_after`` to stop
+    """The nodes of a component that each end must reach (its largest) for ``verdict_after`` to stop
     a descent: an end that reaches only a few nodes lies where the roadmap is thin, and a way out of
     there may exist that the roadmap lacks (the descent goes on; its replanning still fails fast)."""
     route_after_rounds: int | None = 0

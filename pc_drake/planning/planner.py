@@ -326,14 +326,12 @@ class TimeFieldPlanner:
                                             time_s=0.0, iterations=0, replanned=False, stage="straight")
             todo = np.nonzero(~straight_free)[0]
         if len(todo):
-            with self._early_verdicts(xs[todo], xg[todo]) as early:
-                t_descent = time.perf_counter()
-                paths, iters, conv, proven, stopped = self._descend_stopping(xs[todo], xg[todo],
-                                                                             stop=early.stop if early else None)
-                out.descent_s += time.perf_counter() - t_descent - (early.seconds.sum() if early else 0.0)
-            # a descent stopped at a 'components' verdict fails, its path unchecked (the path of a stalled
-            # descent is a success only with ``accept_stalled``)
-            check = np.nonzero(~stopped)[0] if not self.config.accept_stalled else np.arange(len(todo))
+            early = self._early_verdicts(xs[todo], xg[todo])
+            t_descent = time.perf_counter()
+            paths, iters, conv, proven, stopped = self._descend_stopping(xs[todo], xg[todo],
+                                                                         stop=early.stop if early else None)
+            out.descent_s += time.perf_counter() - t_descent - (early.seconds.sum() if early else 0.0)
+            check = np.nonzero(~stopped)[0]  # a descent stopped at a 'components' verdict fails, its path unchecked
             t_check = time.perf_counter()
             # the verdict alone, coarse to fine (a colliding path stops early; a certified join is not
             # checked twice); where the collisions lie is found only for the paths that the paper's
@@ -365,16 +363,13 @@ class TimeFieldPlanner:
                                               int(iters[m]), replanned=False)
         return out
 
-    @contextlib.contextmanager
-    def _early_verdicts(self, xs: np.ndarray, xg: np.ndarray):
-        """``_EarlyVerdicts`` of a first pass's descent (normalized ends) with a router no other thread
-        holds, or None where the planner gives none (``PlannerConfig.verdict_after``)."""
+    def _early_verdicts(self, xs: np.ndarray, xg: np.ndarray) -> "_EarlyVerdicts | None":
+        """``_EarlyVerdicts`` of a first pass's descent (normalized ends), or None where the planner gives
+        none (``PlannerConfig.verdict_after``)."""
         c = self.config
         if not (c.verdict_after and c.fast_fail and c.adaptive and self.router is not None and self._joins()):
-            yield None
-            return
-        with self._borrowed_replanner() as replanner:
-            yield _EarlyVerdicts(replanner.router, xs, xg, c.verdict_min_component)
+            return None
+        return _EarlyVerdicts(self._borrowed_replanner, xs, xg, c.verdict_min_component)
 
     def _replan(self, job: "_Replan", replanner: AdaptiveReplanner) -> tuple[PlanResult, float]:
         """Adaptive replanning of one failed descent with ``replanner``: its result and seconds."""
@@ -498,23 +493,26 @@ class _EarlyVerdicts:
     steps (``TimeFieldPlanner._descend_joining``'s ``stop``): each row's verdict, what it learned of
     the attachments, and its seconds."""
 
-    def __init__(self, router: RoadmapRouter, xs: np.ndarray, xg: np.ndarray, min_component: int):
-        self.router, self.xs, self.xg, self.min_component = router, xs, xg, int(min_component)
+    def __init__(self, borrow: Callable, xs: np.ndarray, xg: np.ndarray, min_component: int):
+        self.borrow, self.xs, self.xg, self.min_component = borrow, xs, xg, int(min_component)
         self.verdicts: dict[int, tuple] = {}
         self.seconds = np.zeros(len(xs))
 
     def stop(self, rows: np.ndarray) -> np.ndarray:
-        """Which of ``rows`` reach only different components, each of ``min_component`` nodes or more
-        (their descent stops)."""
+        """Which of ``rows`` reach only different components, from each end one of ``min_component``
+        nodes or more (their descent stops); with a router borrowed for these verdicts alone."""
         out = np.zeros(len(rows), dtype=bool)
-        router = self.router
-        for m, r in enumerate(rows):
-            t0 = time.perf_counter()
-            xs, xg = self.xs[r], self.xg[r]
-            verdict = router.verdict(xs, xg)
-            out[m] = verdict == "components" and min(router.reach(xs), router.reach(xg)) >= self.min_component
-            self.verdicts[int(r)] = (verdict, (router.known_attachments(xs), router.known_attachments(xg)))
-            self.seconds[r] = time.perf_counter() - t0
+        with self.borrow() as replanner:
+            router = replanner.router
+            for m, r in enumerate(rows):
+                t0 = time.perf_counter()
+                xs, xg = self.xs[r], self.xg[r]
+                verdict = router.verdict(xs, xg)
+                out[m] = (verdict == "components" and router.reaches(xs, self.min_component)
+                          and router.reaches(xg, self.min_component))
+                # copies: the router goes back to the planner's pool, and another thread may use it
+                self.verdicts[int(r)] = (verdict, (router.known_attachments(xs), router.known_attachments(xg)))
+                self.seconds[r] = time.perf_counter() - t0
         return out
 
     def verdict_of(self, row: int) -> tuple:

@@ -51,8 +51,10 @@ class PlanResult:
     check_time_s: float = 0.0
     """The exact checks of the straight segment and of the descent's path (amortized, thread time)."""
     replan_time_s: float = 0.0
-    """Adaptive replanning, its own checks included (this query's, not amortized; on a worker thread
-    it includes the waits for the GIL and for Drake's checks)."""
+    """Adaptive replanning, its own checks included, and the fast fail's verdict (this query's, not
+    amortized; a verdict given during the descent, ``PlannerConfig.verdict_after``, counts here even
+    where the descent then succeeded; on a worker thread it includes the waits for the GIL and for
+    Drake's checks)."""
     stage: Stage | Literal[""] = ""
     """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
     field's own quality, the others are what replanning rescued."""

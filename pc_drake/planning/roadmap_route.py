@@ -169,21 +169,26 @@ class RoadmapRouter:
         return cand
 
     def _remember(self, key: bytes, cand: _Candidates) -> None:
-        while len(self._attached) >= _REMEMBERED:
-            self._attached.pop(next(iter(self._attached)), None)
+        if key not in self._attached:
+            while len(self._attached) >= _REMEMBERED:
+                self._attached.pop(next(iter(self._attached)), None)
         self._attached[key] = cand
 
     def known_attachments(self, x: np.ndarray) -> _Candidates | None:
-        """What this router knows of the attachments of ``x`` (its candidates and their verdicts), or
-        None: for another router of the same roadmap to ``remember``."""
-        return self._attached.get(np.asarray(x, float).tobytes())
+        """A copy of what this router knows of the attachments of ``x`` (its candidates and their
+        verdicts), or None: for another router of the same roadmap to ``remember`` (a copy: this
+        router goes on with its own, maybe on another thread)."""
+        cand = self._attached.get(np.asarray(x, float).tobytes())
+        if cand is None:
+            return None
+        return _Candidates(cand.x.copy(), cand.idx.copy(), cand.dist.copy(), cand.free.copy())
 
     def remember(self, cand: _Candidates | None) -> None:
         """Take another router's ``known_attachments`` (of the same roadmap and scene: the verdicts are
-        exact functions of the segments), so that a route after a verdict there checks none again."""
-        if cand is not None:  # a copy: the other router may go on with its own
-            self._remember(cand.x.tobytes(), _Candidates(cand.x.copy(), cand.idx.copy(), cand.dist.copy(),
-                                                         cand.free.copy()))
+        exact functions of the segments; the object becomes this router's), so that a route after a
+        verdict there checks none of them again."""
+        if cand is not None:
+            self._remember(cand.x.tobytes(), cand)
 
     def _tier_sizes(self) -> list[int]:
         """How many nearest nodes each tier reaches: ``attach``, ``attach_wide``, ``attach_far`` (each at
@@ -252,10 +257,29 @@ class RoadmapRouter:
         return set()
 
     def reach(self, x: np.ndarray) -> int:
-        """Nodes of the largest roadmap component that the attachments of ``x`` reach (0: none); after
-        a ``verdict`` of ``x`` it checks nothing more."""
+        """Nodes of the largest roadmap component that the attachments of ``x`` reach (0: none): every
+        component among its tier's candidates settled (``_reached_components``)."""
         reached = self._reached_components(np.asarray(x, float))
         return int(self._component_sizes[list(reached)].max()) if reached else 0
+
+    def reaches(self, x: np.ndarray, nodes: int) -> bool:
+        """Whether the attachments of ``x`` reach a component of ``nodes`` nodes or more (``reach(x) >=
+        nodes``), found with fewer checks: a free candidate of such a component known already, else
+        the candidates of those components alone, each one's nearest unknown first."""
+        cand = self._candidates(np.asarray(x, float))
+        tier = self._free_tier(cand)
+        if tier is None:
+            return False
+        pos = self._tier(cand, tier)
+        big = pos[self._component_sizes[self.roadmap.component[cand.idx[pos]]] >= nodes]
+        while True:
+            if (cand.free[big] == 1).any():
+                return True
+            unknown = big[cand.free[big] < 0]
+            if not len(unknown):
+                return False
+            _, first = np.unique(self.roadmap.component[cand.idx[unknown]], return_index=True)
+            self._check_candidates(cand, unknown[first])
 
     def verdict(self, xs: np.ndarray, xg: np.ndarray) -> str:
         """What the attachments alone say of a query: 'same' (start and goal reach a common component

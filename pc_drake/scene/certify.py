@@ -569,11 +569,15 @@ class Certifier:
     def walk(self, samples: list[np.ndarray], lines: list[np.ndarray] | None = None) -> np.ndarray:
         """Each path's samples ``(M_i, dof)`` certified in order up to the first that is not:
         ``(len(samples),)`` int, the index of that sample (``M_i`` where the whole path is proved).
-        ``lines``: per path, each sample's straight piece (consecutive samples with one id are
-        collinear, in order: ``PathChecks.densify``'s segment indices); None: no two known collinear."""
+        ``lines``: per path, each sample's straight piece: consecutive samples with one id must lie on
+        one straight segment, in order along it (``PathChecks.densify``'s segment indices), since the
+        walk then proves the samples between two it covers without testing them; None: no two taken
+        as collinear."""
         if not samples:
             return np.zeros(0, dtype=np.int64)
         lengths = np.array([len(x) for x in samples], dtype=np.int64)
+        if lines is not None and (len(lines) != len(samples) or any(len(a) != n for a, n in zip(lines, lengths))):
+            raise ValueError("walk: lines must give one id per sample of each path")
         bounds = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
         ok = self._run(np.ascontiguousarray(np.concatenate(samples), dtype=float), True, bounds,
                        None if lines is None else np.concatenate(lines))
