@@ -305,6 +305,21 @@ def test_records_of_a_retrained_model_are_not_reused(tmp_path, arm4):
         [r["success"] for r in first["methods"]["pc_noadapt"]["records"]]
 
 
+def test_the_records_hash_covers_the_route_settings(arm4, monkeypatch):
+    """pc's records are keyed by the roadmap route's settings too (the planner takes them at their
+    defaults), so a changed route default does not carry old records over; pc_noadapt has no route."""
+    import dataclasses
+
+    from pc_drake.benchmark import methods
+
+    before = {name: methods.neural_model_sha256(arm4, name) for name in ("pc", "pc_noadapt")}
+    assert before["pc"] is not None and before["pc_noadapt"] is not None
+    changed = dataclasses.replace(methods.route_config(methods.PlannerConfig()), partial_shortcuts=0)
+    monkeypatch.setattr(methods, "route_config", lambda config: changed)
+    assert methods.neural_model_sha256(arm4, "pc") != before["pc"]
+    assert methods.neural_model_sha256(arm4, "pc_noadapt") == before["pc_noadapt"]
+
+
 def test_reuse_refuses_records_of_another_model(tmp_path, arm4):
     """--reuse carries a neural method's records only when they are of the model it would plan with now."""
     table = run_benchmark(arm4, ["pc_noadapt", "rrt_connect"], pairs=2, seed=14, time_limit=0.3,

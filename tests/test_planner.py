@@ -297,8 +297,9 @@ def test_fast_fail_gives_up_only_the_pairs_whose_ends_reach_different_components
 
 
 def test_the_early_verdict_stops_only_descents_whose_ends_reach_different_large_components(arm4):
-    """``verdict_after``: the descents still running at that step whose ends reach only different
-    components (each of ``verdict_min_component`` nodes or more) stop there and fail as the replanning
+    """``verdict_after``: the descents still running at that step whose ends' nearest roadmap nodes lie
+    in different components and whose ends reach only different components (each of
+    ``verdict_min_component`` nodes or more) stop there and fail as the replanning
     would have failed them; every other query is planned as with the verdict in the replanning alone
     (float64: a smaller batch's products round alike), and with a threshold no component meets,
     bit for bit."""
@@ -333,8 +334,13 @@ def test_the_early_verdict_stops_only_descents_whose_ends_reach_different_large_
     router = TimeFieldPlanner.load(arm4).router
     xs, xg = arm4.to_normalized(pairs.q_start[idx]), arm4.to_normalized(pairs.q_goal[idx])
     for k in stopped:
-        assert router.verdict(xs[k], xg[k]) == "components"
+        assert router.nearest_apart(xs[k], xg[k]) and router.verdict(xs[k], xg[k]) == "components"
         assert min(router.reach(xs[k]), router.reach(xg[k])) >= PlannerConfig().verdict_min_component
+    # the hint that picks the rows to ask (``nearest_apart``) against the nearest nodes by brute force
+    rm = router.roadmap
+    for k in range(0, len(idx), 4):
+        near = [int(np.argmin(np.linalg.norm(rm.x - x, axis=1))) for x in (xs[k], xg[k])]
+        assert router.nearest_apart(xs[k], xg[k]) == (rm.component[near[0]] != rm.component[near[1]])
     # ``reaches`` (the stop's test, with fewer checks) against ``reach`` (every component settled)
     for k in range(0, len(idx), 3):
         for x in (xs[k], xg[k]):

@@ -18,6 +18,7 @@ from pc_drake.data.roadmap import RoadmapError, default_roadmap_path
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner
+from pc_drake.planning.planner import route_config
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -47,8 +48,8 @@ def _planner_config(name: str):
 
 def neural_model_sha256(scene: Scene, name: str) -> str | None:
     """SHA-256 (16 hex digits) of what decides neural method ``name``'s answers: its model file, its
-    planner settings and, for the planner with the roadmap tier, the roadmap beside the model;
-    None for other methods or no file."""
+    planner settings and, for the planner with the roadmap tier, the roadmap beside the model and the
+    route's settings; None for other methods or no file."""
     from dataclasses import asdict
 
 
@@ -60,6 +61,7 @@ def neural_model_sha256(scene: Scene, name: str) -> str | None:
     roadmap = default_roadmap_path(scene)
     if config.adaptive and config.roadmap and roadmap.is_file():
         digest.update(roadmap.read_bytes())
+        digest.update(repr(sorted(asdict(route_config(config)).items())).encode())
     return digest.hexdigest()[:16]
 
 

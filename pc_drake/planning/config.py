@@ -126,7 +126,9 @@ class PlannerConfig:
     verdict_after: int = 32
     """With ``fast_fail``, ``adaptive``, a roadmap loaded and the straight joins (``straight_first``,
     ``straight_joins``, certificates): at the end of the first stretch of ``join_every`` descent steps
-    that reaches this many, the queries still descending get the fast fail's verdict, and those whose
+    that reaches this many, the queries still descending whose ends' nearest roadmap nodes lie in
+    different components (``RoadmapRouter.nearest_apart``, no check) get the fast fail's verdict, and
+    those whose
     ends reach only different components, the largest reached from each end of at least
     ``verdict_min_component`` nodes, stop there and fail (``Failure.DISCONNECTED``: their replanning
     gives them up anyway; with ``accept_stalled`` too) instead of descending until ``patience`` or

@@ -39,7 +39,14 @@ from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 from pc_drake.scene import Scene
 
 
-__all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES"]
+__all__ = ["PlannerConfig", "PlanResult", "Failure", "TimeFieldPlanner", "CollisionOracle", "ExactOracle", "STAGES",
+           "route_config"]
+
+
+def route_config(config: PlannerConfig) -> RouteConfig:
+    """The roadmap route's settings of a planner with ``config`` (its defaults, seeded by the planner)."""
+    return RouteConfig(seed=config.seed)
+
 
 JOIN_PROBES = (0.5, 0.25, 0.75)
 """Points (fractions of the way) of a straight join that the certificates must prove before it is walked."""
@@ -74,7 +81,7 @@ class TimeFieldPlanner:
         if roadmap is not None and roadmap.scene_hash != scene.hash:
             raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "
                                f"!= {scene.hash} of {scene.name!r})")
-        router = (RoadmapRouter(scene, roadmap, RouteConfig(seed=self.config.seed))
+        router = (RoadmapRouter(scene, roadmap, route_config(self.config))
                   if roadmap is not None and self.config.roadmap else None)
         self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
         self._replanner_lock = threading.Lock()
@@ -500,13 +507,19 @@ class _EarlyVerdicts:
 
     def stop(self, rows: np.ndarray) -> np.ndarray:
         """Which of ``rows`` reach only different components, from each end one of ``min_component``
-        nodes or more (their descent stops); with a router borrowed for these verdicts alone."""
+        nodes or more (their descent stops); with a router borrowed for these verdicts alone. Only rows
+        whose ends' nearest roadmap nodes lie in different components get a verdict here
+        (``RoadmapRouter.nearest_apart``): for the others it is 'same' as a rule, and a verdict there would
+        be spent on a descent that goes on, most of them to succeed."""
         out = np.zeros(len(rows), dtype=bool)
         with self.borrow() as replanner:
             router = replanner.router
             for m, r in enumerate(rows):
                 t0 = time.perf_counter()
                 xs, xg = self.xs[r], self.xg[r]
+                if not router.nearest_apart(xs, xg):  # 'same' as a rule: no verdict now (the replanning's, if it fails)
+                    self.seconds[r] = time.perf_counter() - t0
+                    continue
                 verdict = router.verdict(xs, xg)
                 out[m] = (verdict == "components" and router.reaches(xs, self.min_component)
                           and router.reaches(xg, self.min_component))

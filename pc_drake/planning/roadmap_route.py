@@ -281,6 +281,21 @@ class RoadmapRouter:
             _, first = np.unique(self.roadmap.component[cand.idx[unknown]], return_index=True)
             self._check_candidates(cand, unknown[first])
 
+    def nearest_apart(self, xs: np.ndarray, xg: np.ndarray) -> bool:
+        """Whether the nearest roadmap nodes of ``xs`` and ``xg`` lie in different components, with no
+        segment checked: a hint of ``verdict``. On 1,000 held-out pairs per scene (seed 54321) of arm4,
+        arm6, ur5_single, ur5_dual and the piano, it held for 89-100 % of the pairs whose verdict is
+        'components' and for 0-0.3 % of those whose verdict is 'same'
+        (``benchmarks/probes/nearest_apart.py``, ``benchmarks/results/nearest_apart.md``)."""
+        nearest = [self._nearest(np.asarray(x, float)) for x in (xs, xg)]
+        return bool(self.roadmap.component[nearest[0]] != self.roadmap.component[nearest[1]])
+
+    def _nearest(self, x: np.ndarray) -> int:
+        """The roadmap node nearest ``x`` (its attachment candidates' first)."""
+        cand = self._candidates(x)
+        self._tier(cand, 0)  # (the candidates' nodes, nearest first)
+        return int(cand.idx[0])
+
     def verdict(self, xs: np.ndarray, xg: np.ndarray) -> str:
         """What the attachments alone say of a query: 'same' (start and goal reach a common component
         by free straight segments), 'components' (only different ones) or 'attach' (one reaches no
