@@ -128,15 +128,17 @@ class PlannerConfig:
     ``straight_joins``, certificates): at the end of the first stretch of ``join_every`` descent steps
     that reaches this many, the queries still descending whose ends' nearest roadmap nodes lie in
     different components (``RoadmapRouter.nearest_apart``, no check) get the fast fail's verdict, and
-    those whose
-    ends reach only different components, the largest reached from each end of at least
+    those whose ends reach only different components, the largest reached from each end of at least
     ``verdict_min_component`` nodes, stop there and fail (``Failure.DISCONNECTED``: their replanning
     gives them up anyway; with ``accept_stalled`` too) instead of descending until ``patience`` or
     ``max_iters``. On the benchmarks' held-out pairs the pairs with that verdict made
     49-75 % of the descent's steps on the manipulators (105-185 steps each), and of those 1,000 pairs
     per scene the planner solved 2 with it on 12 scenes, at step 8 and step 112, the latter with an
     end that reaches only a component of 4 nodes (``benchmarks/probes/early_verdict.py``,
-    ``benchmarks/results/early_verdict.md``). 0: the verdict only in the replanning."""
+    ``benchmarks/results/early_verdict.md``). ``plan_many`` of those pairs on one worker: arm6 2.19 ->
+    1.75 ms a query, ur5_dual 2.55 -> 2.25; on two, level on arm4 and ur5_dual, where a chunk's verdicts
+    and the replanning take turns at the GIL (``benchmarks/probes/verdict_after.py``). 0: the verdict
+    only in the replanning."""
     verdict_min_component: int = 32
     """The nodes of a component that each end must reach (its largest) for ``verdict_after`` to stop
     a descent: an end that reaches only a few nodes lies where the roadmap is thin, and a way out of
