@@ -278,8 +278,7 @@ class RoadmapRouter:
             unknown = big[cand.free[big] < 0]
             if not len(unknown):
                 return False
-            _, first = np.unique(self.roadmap.component[cand.idx[unknown]], return_index=True)
-            self._check_candidates(cand, unknown[first])
+            self._check_nearest_per_component(cand, unknown)
 
     def nearest_apart(self, xs: np.ndarray, xg: np.ndarray) -> bool:
         """Whether the nearest roadmap nodes of ``xs`` and ``xg`` lie in different components, with no
@@ -329,11 +328,15 @@ class RoadmapRouter:
                 # per possible component this side has not reached: its nearest unknown candidate
                 unknown = p[(cand.free[p] < 0) & np.isin(ci, list(possible - own))]
                 if len(unknown):
-                    _, first = np.unique(comp[cand.idx[unknown]], return_index=True)
-                    self._check_candidates(cand, unknown[first])
+                    self._check_nearest_per_component(cand, unknown)
                     asked = True
             if not asked:
                 return "components"
+
+    def _check_nearest_per_component(self, cand: _Candidates, pos: np.ndarray) -> None:
+        """Check, of the candidates at ``pos`` (nearest first), the first of each roadmap component."""
+        _, first = np.unique(self.roadmap.component[cand.idx[pos]], return_index=True)
+        self._check_candidates(cand, pos[first])
 
     def _free_tier(self, cand: _Candidates) -> int | None:
         """The first tier of ``cand`` with a free candidate, or None: its candidates checked nearest
