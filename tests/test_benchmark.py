@@ -320,6 +320,19 @@ def test_the_records_hash_covers_the_route_settings(arm4, monkeypatch):
     assert methods.neural_model_sha256(arm4, "pc_noadapt") == before["pc_noadapt"]
 
 
+def test_the_records_hash_leaves_out_the_settings_that_change_only_the_cost(arm4, monkeypatch):
+    """``replan_batch`` changes no answer (``tests/test_lockstep.py``): the committed records stay current;
+    a setting that changes answers changes the hash."""
+    from pc_drake.benchmark import methods
+
+    before = methods.neural_model_sha256(arm4, "pc")
+    configs = {"batch": methods.PlannerConfig(replan_batch=1), "answers": methods.PlannerConfig(patience=41)}
+    monkeypatch.setattr(methods, "_planner_config", lambda name: configs["batch"])
+    assert methods.neural_model_sha256(arm4, "pc") == before
+    monkeypatch.setattr(methods, "_planner_config", lambda name: configs["answers"])
+    assert methods.neural_model_sha256(arm4, "pc") != before
+
+
 def test_reuse_refuses_records_of_another_model(tmp_path, arm4):
     """--reuse carries a neural method's records only when they are of the model it would plan with now."""
     table = run_benchmark(arm4, ["pc_noadapt", "rrt_connect"], pairs=2, seed=14, time_limit=0.3,

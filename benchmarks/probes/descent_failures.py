@@ -24,6 +24,15 @@ slow, not the way round it.
 
     python benchmarks/probes/descent_failures.py --pairs 1000 arm4_crafted arm6_crafted ur5_single_cabinet
     python benchmarks/probes/descent_failures.py --pairs 1000 arm6_crafted --model c=runs/c/pc.pt --out contact_speed_failures
+
+``--tasks``: a generated cell's task queries (``CELL_tasks.json`` beside the scene file, ``pc-drake cell``)
+instead of the random pairs. On cell 0 (``pc-drake cell 0``, trained with the default settings on one
+thread: 14.5 minutes) its plain descent solved 2 of the 12 task queries; all 10 failures converged in
+17-36 steps on paths 1.06-1.14x the straight segment's length, with 2-16 % of their samples in contact
+(9 % and 63 mm deep at the median, no self-contact): the field's optimum crosses the shelves' boards, as
+on the manipulators (``benchmarks/results/task_failures.md``):
+
+    python benchmarks/probes/descent_failures.py --tasks runs/cells/cell_0.yaml --out task_failures
 """
 
 from __future__ import annotations
@@ -39,6 +48,7 @@ from tqdm import tqdm
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.planning.result import Failure
 from pc_drake.scene import Scene
+from pc_drake.scene.cells import load_tasks
 from pc_drake.provenance import git_commit
 
 OUT = Path(__file__).resolve().parents[1] / "results" / "descent_failures.md"
@@ -56,15 +66,25 @@ def contact_along(scene: Scene, path: np.ndarray) -> tuple[float, float, float]:
     return len(bad) / len(samples), float(np.mean(clear.self < 0)), float(max(0.0, -clear.environment.min()))
 
 
-def outcomes(scene: Scene, pairs: int, model: str | None = None) -> tuple[collections.Counter, np.ndarray]:
-    """Counts of ``OUTCOMES`` for the plain descent on the first ``pairs`` benchmark pairs, and
-    ``contact_along`` of each colliding path ``(K, 3)``."""
-    planner = TimeFieldPlanner.load(scene, "pc", path=model, config=PlannerConfig(adaptive=False, straight_first=False))
+def queries(scene: Scene, pairs: int, tasks: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``pairs`` benchmark pairs, or with ``tasks`` the cell's task queries (all of them)."""
+    if tasks:
+        _, q_start, q_goal = load_tasks(Path(scene.config.path).with_name(f"{scene.name}_tasks.json"), scene)
+        return q_start, q_goal
     test = make_test_pairs(scene, 1000, seed=12345)
+    return test.q_start[:pairs], test.q_goal[:pairs]
+
+
+def outcomes(scene: Scene, pairs: int, model: str | None = None, tasks: bool = False
+             ) -> tuple[collections.Counter, np.ndarray]:
+    """Counts of ``OUTCOMES`` for the plain descent on the first ``pairs`` benchmark pairs (or the task
+    queries), and ``contact_along`` of each colliding path ``(K, 3)``."""
+    planner = TimeFieldPlanner.load(scene, "pc", path=model, config=PlannerConfig(adaptive=False, straight_first=False))
+    q_start, q_goal = queries(scene, pairs, tasks)
     count: collections.Counter = collections.Counter()
     contact = []
-    for i in tqdm(range(pairs), desc=f"descent {scene.name}", unit="pair"):
-        r = planner.plan(test.q_start[i], test.q_goal[i])
+    for i in tqdm(range(len(q_start)), desc=f"descent {scene.name}", unit="pair"):
+        r = planner.plan(q_start[i], q_goal[i])
         if r.success:
             count["solved"] += 1
         elif r.failure is Failure.COLLIDES:
@@ -84,6 +104,8 @@ def main() -> int:
     parser.add_argument("--model", action="append", default=[], metavar="LABEL=PATH",
                         help="also this model file (one scene; repeatable); 'shipped' is always a row")
     parser.add_argument("--out", default=OUT.stem, help="results file stem under benchmarks/results/")
+    parser.add_argument("--tasks", action="store_true",
+                        help="the task queries of generated cells (SCENE: the cell's .yaml) instead of random pairs")
     args = parser.parse_args()
     models: list[tuple[str, str | None]] = [("shipped", None)]
     for m in args.model:
@@ -97,23 +119,30 @@ def main() -> int:
     if not args.out or "/" in args.out:
         parser.error("--out is a file stem under benchmarks/results/ (no '/')")
     torch.set_num_threads(1)
-    rows = [(name, label, *outcomes(Scene.load(name), args.pairs, path))
-            for name in args.scenes for label, path in models]
-    lines = [f"`python benchmarks/probes/descent_failures.py --pairs {args.pairs} {' '.join(args.scenes)}"
-             + "".join(f" --model {m}" for m in args.model) + f"` (commit {git_commit()}, one thread)", "",
+    rows = []
+    for name in args.scenes:
+        scene = Scene.load(name)
+        for label, path in models:
+            count, contact = outcomes(scene, args.pairs, path, args.tasks)
+            rows.append((name, label, sum(count.values()), count, contact))
+    lines = [f"`python benchmarks/probes/descent_failures.py {'--tasks' if args.tasks else f'--pairs {args.pairs}'} "
+             f"{' '.join(args.scenes)}" + "".join(f" --model {m}" for m in args.model)
+             + f"` (commit {git_commit()}, one thread)", "",
              "| scene | model | pairs | " + " | ".join(OUTCOMES) + " | failures that collide % | colliding paths: "
              "samples in contact, median % | of those self-contact % | deepest penetration, median (mm) |",
              "|---|---|---|" + "---|" * (len(OUTCOMES) + 4)]
-    for name, label, c, contact in rows:
-        failed = args.pairs - c["solved"]
+    for name, label, n, c, contact in rows:
+        failed = n - c["solved"]
         share = f"{100.0 * c['collides'] / failed:.0f}" if failed else "-"
         depth = (f"{100 * np.median(contact[:, 0]):.0f} | {100 * contact[:, 1].mean():.0f} | "
                  f"{1000 * np.median(contact[:, 2]):.0f}" if len(contact) else "- | - | -")
-        lines.append(f"| {name} | {label} | {args.pairs} | " + " | ".join(str(c[o]) for o in OUTCOMES)
+        lines.append(f"| {name} | {label} | {n} | " + " | ".join(str(c[o]) for o in OUTCOMES)
                      + f" | {share} | {depth} |")
-    lines += ["", "The pc field alone (no straight segment first, no replanning), the first pairs of the "
-              "1,000-pair benchmark set (seed 12345); 'collides': the branches met and the exact Drake check "
-              "found the path in collision; 'stalled': they never met (a minimum of T). Of each colliding path, "
+    which = ("the cell's task queries (home to reach poses inside shelves and cages, and between them)" if args.tasks
+             else "the first pairs of the 1,000-pair benchmark set (seed 12345)")
+    lines += ["", f"The pc field alone (no straight segment first, no replanning), {which}; 'collides': the branches "
+              "met and the exact Drake check found the path in collision; 'stalled': they never met (a minimum of T). "
+              "Of each colliding path, "
               "densified at the scene's path resolution: the share of its samples in contact (self-contact or "
               "closer than d_min to an obstacle), the share of those in self-contact (averaged over the paths), "
               "and how deep it went into an obstacle (0 where only its own links touched)."]

@@ -46,6 +46,11 @@ def _planner_config(name: str):
                                                                                           straight_first=False))
 
 
+_COST_ONLY = ("replan_batch",)
+"""Planner settings left out of ``neural_model_sha256``: they change what a query costs, never its answer
+(``tests/test_lockstep.py``), so records made with another value stay current."""
+
+
 def neural_model_sha256(scene: Scene, name: str) -> str | None:
     """SHA-256 (16 hex digits) of what decides neural method ``name``'s answers: its model file, its
     planner settings and, for the planner with the roadmap tier, the roadmap beside the model and the
@@ -57,7 +62,7 @@ def neural_model_sha256(scene: Scene, name: str) -> str | None:
         return None
     digest = hashlib.sha256(default_model_path(scene, _MODEL_OF[name]).read_bytes())
     config = _planner_config(name)
-    digest.update(repr(sorted(asdict(config).items())).encode())
+    digest.update(repr(sorted((k, v) for k, v in asdict(config).items() if k not in _COST_ONLY)).encode())
     roadmap = default_roadmap_path(scene)
     if config.adaptive and config.roadmap and roadmap.is_file():
         digest.update(roadmap.read_bytes())

@@ -80,6 +80,11 @@ class PlannerConfig:
     """Queries per chunk of a batch's descent and checks, with any number of workers (so that a query's
     result does not depend on them: in float32, a batch's products round differently from a chunk's).
     Smaller chunks balance the threads better, larger ones batch the kernels better."""
+    replan_batch: int = 8
+    """Failed queries of a ``plan_many`` batch replanned side by side on one thread, their roadmap
+    routes' shortcut checks sharing calls (``lockstep``); every query's answer is the one it gets
+    alone (tested), only its cost changes (``lockstep``: 0-9 % of ``plan_many``'s time on the manipulators).
+    1: one at a time."""
     straight_joins: bool = True
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is
@@ -176,7 +181,7 @@ class PlannerConfig:
                             "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
                             "numpy_max_batch": COUNT, "join_every": COUNT, "verdict_after": NON_NEGATIVE_INT,
                             "verdict_min_component": NON_NEGATIVE_INT,
-                            "workers": OPTIONAL_COUNT, "worker_chunk": COUNT,
+                            "workers": OPTIONAL_COUNT, "worker_chunk": COUNT, "replan_batch": COUNT,
                             "route_after_rounds": OPTIONAL_NON_NEGATIVE_INT}, "PlannerConfig.")
         try:
             rounds = [(int(check("", n, COUNT)), float(check("", r, POSITIVE))) for n, r in self.rounds]
@@ -202,6 +207,8 @@ class PlannerConfig:
     def before_fast_path(cls, **overrides) -> "PlannerConfig":
         """The default planner without the straight segment first, with the NumPy descent, without
         certificates, without the fast fail, with the global backstop and with the route after every
-        round (the planner as it was before them: the latency benchmark measures it beside the default)."""
+        round, replanning one query at a time (the planner as it was before them: the latency benchmark
+        measures it beside the default)."""
         return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, "fast_fail": False,
-                      "global_backstop": True, "route_after_rounds": None, "rounds_after_route": True, **overrides})
+                      "global_backstop": True, "route_after_rounds": None, "rounds_after_route": True, "replan_batch": 1,
+                      **overrides})

@@ -31,6 +31,7 @@ from pc_drake.model.time_field import TimeField
 from pc_drake.planning.backends import FieldBackends
 from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.descent import DescentResult, track_best_gap
+from pc_drake.planning.lockstep import run_lockstep
 from pc_drake.planning.oracle import CollisionOracle, ExactOracle
 from pc_drake.planning.pipeline import run_pipeline
 from pc_drake.planning.replanning import DISCONNECTED, AdaptiveReplanner
@@ -270,16 +271,16 @@ class TimeFieldPlanner:
         with _one_blas_thread():  # the same products, rounded the same, with any number of workers
             if workers <= 1:
                 first = _FirstPass.merge([self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a) for a in starts])
-                replans = [self._replan_on_worker(job) for job in first.jobs]
-                done = list(zip(first.jobs, replans))
+                batches = [(batch, self._replan_on_worker(batch)) for batch in self._replan_batches(first.jobs)]
             else:
                 self.scene.prover  # noqa: B018 - built here, not by two threads at once
                 # the chunks' compiled descents side by side, one thread on the replanning (Python) while
                 # chunks are left, every thread on it after (``pipeline``)
-                parts, done = run_pipeline(
+                parts, batches = run_pipeline(
                     [functools.partial(self._first_pass, qs[a:a + chunk], qg[a:a + chunk], a) for a in starts],
-                    lambda part: part.jobs, self._replan_on_worker, workers)
+                    lambda part: self._replan_batches(part.jobs), self._replan_on_worker, workers)
                 first = _FirstPass.merge(parts)
+        done = [(job, out) for batch, outs in batches for job, out in zip(batch, outs)]
         results = first.results
         replan_s = np.zeros(n)
         for job, (result, seconds) in done:
@@ -378,14 +379,19 @@ class TimeFieldPlanner:
             return None
         return _EarlyVerdicts(self._borrowed_replanner, xs, xg, c.verdict_min_component)
 
-    def _replan(self, job: "_Replan", replanner: AdaptiveReplanner) -> tuple[PlanResult, float]:
-        """Adaptive replanning of one failed descent with ``replanner``: its result and seconds."""
-        t_replan = time.perf_counter()
+    def _replan_batches(self, jobs: list) -> list[list]:
+        """A chunk's replanning jobs in batches of ``replan_batch``, each replanned on one thread."""
+        size = int(self.config.replan_batch)
+        return [jobs[a:a + size] for a in range(0, len(jobs), size)]
+
+    def _replan_steps(self, job: "_Replan", replanner: AdaptiveReplanner):
+        """Adaptive replanning of one failed descent with ``replanner``, as a routine whose roadmap
+        route's checks are requests (``lockstep``): its result."""
         if job.attachments is not None and replanner.router is not None:
             for cand in job.attachments:  # what the early verdict checked is not checked again
                 replanner.router.remember(cand)
-        detour, tier = replanner.replan(job.xs, job.xg, job.path, stalled=not job.converged, verdict=job.verdict)
-        seconds = time.perf_counter() - t_replan
+        detour, tier = yield from replanner.replan_steps(job.xs, job.xg, job.path, stalled=not job.converged,
+                                                         verdict=job.verdict)
         path, success, stage, failure = job.path, False, "", job.failure
         reason = failure.value
         if detour is None and tier == DISCONNECTED:
@@ -400,12 +406,15 @@ class TimeFieldPlanner:
             path, success, reason, stage, failure = detour, True, "", tier, Failure.NONE
         else:
             reason += "; the exact check rejected the replanned path"
-        return self._result(path, success, failure, reason, stage, job.iterations, replanned=True), seconds
+        return self._result(path, success, failure, reason, stage, job.iterations, replanned=True)
 
-    def _replan_on_worker(self, job: "_Replan") -> tuple[PlanResult, float]:
-        """``_replan`` with a replanner no other thread holds (``_borrowed_replanner``)."""
+    def _replan_on_worker(self, batch: list) -> list[tuple[PlanResult, float]]:
+        """The replanning of a batch of jobs side by side (``lockstep.run_lockstep``: their routes'
+        checks share calls) with a replanner no other thread holds (``_borrowed_replanner``): per job its
+        result and seconds (its own steps and its share of the shared calls)."""
         with self._borrowed_replanner() as replanner:
-            return self._replan(job, replanner)
+            results, seconds = run_lockstep(self.scene, [self._replan_steps(job, replanner) for job in batch])
+        return list(zip(results, seconds.tolist()))
 
     @contextlib.contextmanager
     def _borrowed_replanner(self):

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from pc_drake.planning.config import PlannerConfig
+from pc_drake.planning.lockstep import Check, Steps, run
 from pc_drake.planning.oracle import CollisionOracle, first_collisions
 from pc_drake.planning.roadmap_route import RoadmapRouter
 from pc_drake.planning.seeding import query_rng
@@ -75,6 +76,12 @@ class AdaptiveReplanner:
         in one batch; the valid candidate with the smallest T(s, c) + T(c, g) wins. The
         radius grows round by round until a valid detour is found.
         """
+        return run(self.scene, self.replan_steps(xs, xg, path, first, last, stalled, verdict))
+
+    def replan_steps(self, xs: np.ndarray, xg: np.ndarray, path: np.ndarray, first: int | None = None,
+                     last: int | None = None, stalled: bool = False, verdict: str | None = None) -> Steps:
+        """``replan`` as a routine whose roadmap route's exact checks are requests (``lockstep``: the
+        routes of several queries share their calls); the rest is checked here."""
         c = self.config
         limit = c.adaptive_time_limit
         started = time.perf_counter()
@@ -91,11 +98,11 @@ class AdaptiveReplanner:
         routed = False  # the roadmap was asked (and had no verified route)
         first_tier = (stalled and c.roadmap_first) or c.route_after_rounds == 0  # before the collisions are located
         if first_tier and self.router is not None and not out_of_time():
-            detour, routed = self._route(xs, xg), True
+            (detour, failure), routed = (yield from self._route_steps(xs, xg)), True
             if detour is not None:
                 return detour, "roadmap"
             if not c.rounds_after_route:
-                return self._backstop(xs, xg, global_rng, out_of_time)
+                return self._backstop(xs, xg, global_rng, out_of_time, failure)
         if first is None or last is None:
             _, head, tail = first_collisions(self.scene, [self.scene.from_normalized(path)])
             first, last = int(head[0]), int(tail[0])
@@ -110,11 +117,11 @@ class AdaptiveReplanner:
             if out_of_time():
                 return None, ""
             if i == c.route_after_rounds and self.router is not None and not routed:
-                detour, routed = self._route(xs, xg), True
+                (detour, failure), routed = (yield from self._route_steps(xs, xg)), True
                 if detour is not None:
                     return detour, "roadmap"
                 if not c.rounds_after_route:
-                    return self._backstop(xs, xg, global_rng, out_of_time)
+                    return self._backstop(xs, xg, global_rng, out_of_time, failure)
             centres = []
             for _ in range(int(count)):
                 side = prefix if (rng.random() < 0.5 or len(suffix) == 0) else suffix
@@ -128,18 +135,20 @@ class AdaptiveReplanner:
                 return detour, "adaptive"
         if out_of_time():
             return None, ""
+        failure = ""
         if self.router is not None and not routed:
-            detour = self._route(xs, xg)
+            detour, failure = yield from self._route_steps(xs, xg)
             if detour is not None:
                 return detour, "roadmap"
-        return self._backstop(xs, xg, global_rng, out_of_time)
+        return self._backstop(xs, xg, global_rng, out_of_time, failure)
 
     def _backstop(self, xs: np.ndarray, xg: np.ndarray, global_rng: np.random.Generator,
-                  out_of_time: Callable[[], bool]) -> tuple[np.ndarray | None, str]:
+                  out_of_time: Callable[[], bool], failure: str = "") -> tuple[np.ndarray | None, str]:
         """The global round: without a roadmap, or (``global_backstop``) as its backstop when the start
-        or the goal found no free attachment (not when the roadmap puts them in different components)."""
+        or the goal found no free attachment (the route's ``failure`` 'attach'; not when the roadmap puts
+        them in different components)."""
         c = self.config
-        backstop = self.router is None or (c.global_backstop and self.router.last_failure == "attach")
+        backstop = self.router is None or (c.global_backstop and failure == "attach")
         if c.global_candidates > 0 and backstop and not out_of_time():
             cand = global_rng.uniform(-0.5, 0.5, size=(int(c.global_candidates), len(xs)))
             cand = cand[self.oracle.configs_free(cand)]
@@ -149,13 +158,15 @@ class AdaptiveReplanner:
                 return self._through_candidates(xs, xg, cand[best], cost[best]), "global"
         return None, ""
 
-    def _route(self, xs: np.ndarray, xg: np.ndarray) -> np.ndarray | None:
-        """The roadmap route, only when the whole path passes the exact check (else None)."""
-        detour = self.router.route(xs, xg)
+    def _route_steps(self, xs: np.ndarray, xg: np.ndarray) -> Steps:
+        """The roadmap route, only when the whole path passes the exact check (else None), and why the
+        router found none (``RoadmapRouter.last_failure``, read as its route returns)."""
+        detour = yield from self.router.route_steps(xs, xg)
+        failure = self.router.last_failure
         # the fast exact check (certificates walked along the path; the dense check's verdict)
-        if detour is None or not self.scene.paths_free([self.scene.from_normalized(detour)])[0]:
-            return None
-        return detour
+        if detour is None or not (yield Check([self.scene.from_normalized(detour)]))[0]:
+            return None, failure
+        return detour, failure
 
     def _detour_cost(self, xs: np.ndarray, xg: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """T(s, c) + T(c, g) for each candidate ``c``."""

@@ -19,8 +19,9 @@ from scipy.sparse.csgraph import connected_components
 
 from pc_drake.data.roadmap import Roadmap
 from pc_drake.planning.graph_search import cheapest_route, edge_cost_scale
+from pc_drake.planning.lockstep import Check, Steps, run
 from pc_drake.planning.seeding import query_rng
-from pc_drake.planning.shortcut import partial_shortcuts
+from pc_drake.planning.shortcut import partial_shortcut_steps
 from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, check_fields
 
 if TYPE_CHECKING:
@@ -364,6 +365,12 @@ class RoadmapRouter:
         again, and so where no route is found over a side's tier before any of its nodes is known to
         be free. The route is the one over the free attachments (``_attachments``), at a fraction of
         their checks; ``lazy_rounds`` bounds the searches that ran into colliding edges."""
+        return run(self.scene, self.route_steps(xs, xg))
+
+    def route_steps(self, xs: np.ndarray, xg: np.ndarray) -> Steps:
+        """``route`` as a routine whose shortcuts' exact checks are requests (``lockstep``: several
+        queries' routes share their calls); the attachments and the route's edges are checked here.
+        ``last_failure`` is set when it returns, after its last request."""
         xs, xg = np.asarray(xs, float), np.asarray(xg, float)
         sides = (self._candidates(xs), self._candidates(xg))
         rm = self.roadmap
@@ -396,12 +403,14 @@ class RoadmapRouter:
             if searches >= max(1, int(self.config.lazy_rounds)):
                 self.last_failure = "lazy"
                 return None
-        self.last_failure = ""
         path = np.concatenate([xs[None], rm.x[chain], xg[None]])
         if self.config.shortcut:
-            path = self.shorten(path, np.r_[-1, chain, -1])
+            path = yield from self.shorten_steps(path, np.r_[-1, chain, -1])
         # seeded by the query itself: its shortcuts do not depend on the queries routed before it
-        return self.partial_shortcuts(path, self.config.partial_shortcuts, query_rng(self.config.seed, xs, xg))
+        path = yield from self.partial_shortcut_steps(path, self.config.partial_shortcuts,
+                                                      query_rng(self.config.seed, xs, xg))
+        self.last_failure = ""  # (after the requests: other routines on this router may have set it meanwhile)
+        return path
 
     def _open_attachments(self, cand: _Candidates) -> np.ndarray:
         """Positions in ``cand`` of the attachments a route may use: the nodes of tier 0 not known to
@@ -437,6 +446,10 @@ class RoadmapRouter:
         waypoint whose straight segment passes the exact check (checked coarse to fine, each segment's
         middle first). ``nodes``: per waypoint its roadmap node or -1; the verdicts of node-to-node
         segments are remembered for later routes (``_segments``)."""
+        return run(self.scene, self.shorten_steps(path, nodes))
+
+    def shorten_steps(self, path: np.ndarray, nodes: np.ndarray | None = None) -> Steps:
+        """``shorten`` as a routine (``lockstep``)."""
         scene = self.scene
         q = scene.from_normalized(path)
         nodes = np.full(len(path), -1) if nodes is None else np.asarray(nodes)
@@ -446,7 +459,7 @@ class RoadmapRouter:
             targets = np.arange(last, i + 1, -1)  # farthest first, a few at a time
             for a in range(0, len(targets), 4):
                 chunk = targets[a:a + 4]
-                free = self._segments_free(q, nodes, i, chunk)
+                free = yield from self._segments_free(q, nodes, i, chunk)
                 if free.any():
                     j = int(chunk[np.argmax(free)])
                     break
@@ -454,7 +467,7 @@ class RoadmapRouter:
             i = j
         return path[keep]
 
-    def _segments_free(self, q: np.ndarray, nodes: np.ndarray, i: int, targets: np.ndarray) -> np.ndarray:
+    def _segments_free(self, q: np.ndarray, nodes: np.ndarray, i: int, targets: np.ndarray) -> Steps:
         """The exact verdicts of the straight segments from waypoint ``i`` to each of ``targets``
         (``shorten``), those between two roadmap nodes from ``_segments`` where asked before."""
         free = np.zeros(len(targets), dtype=bool)
@@ -467,7 +480,7 @@ class RoadmapRouter:
             else:
                 free[m] = known
         if ask:
-            verdicts = self.scene.paths_free([np.stack([q[i], q[targets[m]]]) for m, _ in ask], middle_first=True)
+            verdicts = yield Check([np.stack([q[i], q[targets[m]]]) for m, _ in ask], middle_first=True)
             if len(self._segments) > 1_000_000:  # a bound on the memory (about 150 MB), seldom reached
                 self._segments.clear()
             for (m, key), f in zip(ask, verdicts):
@@ -478,6 +491,11 @@ class RoadmapRouter:
 
     def partial_shortcuts(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> np.ndarray:
         """Random partial shortcuts of a free normalized path (``pc_drake.planning.shortcut``)."""
+        return run(self.scene, self.partial_shortcut_steps(path, attempts, rng))
+
+    def partial_shortcut_steps(self, path: np.ndarray, attempts: int, rng: np.random.Generator) -> Steps:
+        """``partial_shortcuts`` as a routine (``lockstep``)."""
         scene = self.scene
-        return scene.to_normalized(partial_shortcuts(scene, scene.from_normalized(path), attempts, rng,
-                                                     min_gain=self.config.partial_min_gain))
+        short = yield from partial_shortcut_steps(scene.from_normalized(path), attempts, rng,
+                                                  min_gain=self.config.partial_min_gain)
+        return scene.to_normalized(short)

@@ -20,10 +20,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pc_drake.planning.lockstep import Check, Steps, run
+
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["partial_shortcuts", "drop_duplicates"]
+__all__ = ["partial_shortcuts", "partial_shortcut_steps", "drop_duplicates"]
 
 _EPS = 1e-9
 """Consecutive waypoints closer than this are one."""
@@ -33,20 +35,26 @@ def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.ran
                       min_gain: float = 0.0) -> np.ndarray:
     """``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units; an attempt that
     could save less than ``min_gain`` of the path's length is not checked."""
+    return run(scene, partial_shortcut_steps(path, attempts, rng, min_gain=min_gain))
+
+
+def partial_shortcut_steps(path: np.ndarray, attempts: int, rng: np.random.Generator, *,
+                           min_gain: float = 0.0) -> Steps:
+    """``partial_shortcuts`` as a routine whose exact checks are requests (``lockstep``)."""
     given = np.asarray(path, dtype=float)
     if len(given) < 2:
         return given
     # (a segment that dropping a repeated waypoint moved, by at most _EPS, is new: checked at the end)
     path, merged = _drop_duplicates_marked(given, np.zeros(len(given) - 1, dtype=bool))
     state = rng.bit_generator.state
-    short, open_ = _attempts(scene, path, merged, attempts, rng, min_gain, whole_windows=False)
-    if not open_.any() or scene.paths_free(_segments(short, open_)).all():
+    short, open_ = yield from _attempt_steps(path, merged, attempts, rng, min_gain, whole_windows=False)
+    if not open_.any() or (yield Check(_segments(short, open_))).all():
         return short
     # a piece cut from a segment that passed collides at its own samples (a graze): the same draws again,
     # each window checked whole before it is kept (what is left open is moved segments alone)
     rng.bit_generator.state = state
-    short, open_ = _attempts(scene, path, merged, attempts, rng, min_gain, whole_windows=True)
-    if not open_.any() or scene.paths_free(_segments(short, open_)).all():
+    short, open_ = yield from _attempt_steps(path, merged, attempts, rng, min_gain, whole_windows=True)
+    if not open_.any() or (yield Check(_segments(short, open_))).all():
         return short
     return given
 
@@ -55,6 +63,12 @@ def _attempts(scene: Scene, path: np.ndarray, open_: np.ndarray, attempts: int, 
               min_gain: float, whole_windows: bool) -> tuple[np.ndarray, np.ndarray]:
     """The shortcut path and, per segment, whether it is still to be checked (``open_``: the input's;
     with ``whole_windows`` only segments that dropping a repeated waypoint moved)."""
+    return run(scene, _attempt_steps(path, open_, attempts, rng, min_gain, whole_windows))
+
+
+def _attempt_steps(path: np.ndarray, open_: np.ndarray, attempts: int, rng: np.random.Generator, min_gain: float,
+                   whole_windows: bool) -> Steps:
+    """``_attempts`` as a routine (``lockstep``)."""
     for _ in range(int(attempts)):
         if len(path) < 3:
             break
@@ -67,9 +81,9 @@ def _attempts(scene: Scene, path: np.ndarray, open_: np.ndarray, attempts: int, 
         if gain <= 0.0 or gain < min_gain * seg.sum():
             continue
         # the new piece a-b first (where a shortcut collides, with the collision proof at its middle first)
-        if not scene.paths_free([np.stack([a, b])], middle_first=True)[0]:
+        if not (yield Check([np.stack([a, b])], middle_first=True))[0]:
             continue
-        if whole_windows and not scene.paths_free([np.stack([path[i], a]), np.stack([b, path[j + 1]])]).all():
+        if whole_windows and not (yield Check([np.stack([path[i], a]), np.stack([b, path[j + 1]])])).all():
             continue
         points = np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]])
         pending = np.concatenate([open_[:i], [not whole_windows, False, not whole_windows], open_[j + 1:]])
