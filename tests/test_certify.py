@@ -266,7 +266,6 @@ def test_planner_with_certificates_plans_what_it_plans_without(scene_by_name):
     for on in (True, False):
         planner = TimeFieldPlanner.load(scene, config=PlannerConfig(certificates=on, straight_joins=False))
         out[on] = planner.plan_many(pairs.q_start, pairs.q_goal)
-        assert scene.certificates == on
     for a, b in zip(out[True], out[False]):
         assert (a.success, a.stage) == (b.success, b.stage)
         np.testing.assert_allclose(a.path, b.path)
@@ -437,3 +436,66 @@ def test_configurations_at_the_edge_of_a_certificates_reach_are_free_by_drake(sc
             edges.append(a + lo * d)
     assert len(edges) >= 30 and with_shapes >= 3
     assert scene.is_free(np.array(edges), exact=True).all()
+
+
+def test_check_settings_hold_on_their_own_thread_alone(scene_by_name):
+    """Two threads in ``check_settings`` blocks with different settings, at the same time: each sees its
+    own, and the scene's own settings are untouched."""
+    import threading
+
+    scene = scene_by_name("arm4_crafted")
+    was = scene.certificates, scene.collision_proofs
+    scene.enable_certificates(False)
+    scene.collision_proofs = False
+    both = threading.Barrier(2)
+    seen = {}
+
+    def look(on):
+        with scene.check_settings(on, on):
+            both.wait()  # both blocks open at once
+            seen[on] = (scene.certificates, scene.collision_proofs, scene.certifier is not None,
+                        scene.prover is not None, bool(scene.paths_free([np.zeros((2, scene.dof))])[0]))
+            both.wait()
+
+    try:
+        threads = [threading.Thread(target=look, args=(on,)) for on in (True, False)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert seen[True][:4] == (True, True, True, True) and seen[False][:4] == (False, False, False, False)
+        assert seen[True][4] == seen[False][4]  # the same verdict either way
+        assert (scene.certificates, scene.collision_proofs) == (False, False)
+    finally:
+        scene.enable_certificates(was[0])
+        scene.collision_proofs = was[1]
+
+
+@pytest.mark.integration  # planner runs: the full suite's
+def test_a_planner_checks_with_its_own_settings_while_the_scene_changes(scene_by_name, monkeypatch):
+    """A planner without certificates plans on two workers while the scene's own setting is switched on
+    part way (as another planner of the scene would): its checks never use the certificates."""
+    scene = scene_by_name("arm4_crafted")
+    was = scene.certificates, scene.collision_proofs
+    planner = TimeFieldPlanner.load(scene, config=PlannerConfig(certificates=False, workers=2, worker_chunk=8))
+    pairs = make_test_pairs(scene, 48, seed=779)
+    original, used = scene.paths_free, []
+
+    def paths_free(paths, *args, **kwargs):
+        used.append(scene.certifier is not None)
+        scene.enable_certificates(True)  # the scene's own setting, from another planner
+        return original(paths, *args, **kwargs)
+
+    monkeypatch.setattr(scene, "paths_free", paths_free)
+    try:
+        scene.enable_certificates(False)
+        results = planner.plan_many(pairs.q_start, pairs.q_goal)
+    finally:
+        monkeypatch.setattr(scene, "paths_free", original)
+        scene.enable_certificates(was[0])
+        scene.collision_proofs = was[1]
+    assert len(used) > 5 and not any(used)
+    assert scene.certifier is not None or not was[0]
+    for r in results:
+        if r.success:
+            assert scene.check_path(r.path, exact=True).free

@@ -48,13 +48,43 @@ def test_side_by_side_gives_each_routine_its_own_results_with_fewer_calls():
     assert run_lockstep(together, []) == ([], pytest.approx(np.zeros(0)))
 
 
-def test_an_error_in_a_routine_is_raised():
+def test_an_error_in_a_routine_is_raised_and_the_others_closed():
     def broken():
         yield Check([np.zeros((2, 3))])
         raise RuntimeError("boom")
 
+    other = _routine(3)
     with pytest.raises(RuntimeError, match="boom"):
-        run_lockstep(_Scene(), [_routine(1), broken()])
+        run_lockstep(_Scene(), [other, broken()])
+    assert other.gi_frame is None  # closed
+
+
+def test_a_shared_call_is_shared_by_samples():
+    """Of a shared call's time, a routine checking a path of many samples gets the larger share."""
+    import time
+
+    class Slow(_Scene):
+        path_resolution = 0.01
+
+        def paths_free(self, paths, middle_first=False):
+            time.sleep(0.02)
+            return super().paths_free(paths, middle_first)
+
+    def one(length):
+        yield Check([np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0]])])
+        return length
+
+    got, seconds = run_lockstep(Slow(), [one(1.0), one(0.01)])
+    assert got == [1.0, 0.01]
+    assert seconds[0] > 10 * seconds[1] and seconds.sum() >= 0.02
+
+
+def test_a_time_limit_replans_one_query_at_a_time(arm4):
+    """Under ``adaptive_time_limit`` each query's clock is its own: no batches."""
+    jobs = list(range(20))
+    assert [len(b) for b in TimeFieldPlanner.load(arm4)._replan_batches(jobs)] == [8, 8, 4]
+    limited = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive_time_limit=1.0))
+    assert [len(b) for b in limited._replan_batches(jobs)] == [1] * 20
 
 
 @pytest.mark.integration

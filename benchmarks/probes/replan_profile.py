@@ -26,9 +26,13 @@ import torch  # noqa: E402
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs  # noqa: E402
 from pc_drake.scene import Scene  # noqa: E402
 
-PARTS = {"route": "roadmap_route.py:route", "attachment checks": "_check_candidates", "A* search": "_route_chain",
-         "greedy shortcut": "shorten", "partial shortcuts": "shortcut.py:partial_shortcuts",
+PARTS = {"route (its own steps)": "roadmap_route.py:route_steps", "attachment checks": "_check_candidates",
+         "A* search": "_route_chain", "greedy shortcut (its own steps)": "shorten_steps",
+         "partial shortcuts (their own steps)": "shortcut.py:partial_shortcut_steps",
+         "checks shared by the queries replanned side by side": "lockstep.py:_verdicts",
          "adaptive round candidates": "_through_candidates", "fast-fail verdicts": "verdict"}
+"""The parts timed (``file:function`` or ``function``). The route and its shortcuts are routines
+(``lockstep``): their cumulative times leave out the checks they request, which run in ``_verdicts``."""
 
 
 def main() -> int:

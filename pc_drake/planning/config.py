@@ -69,7 +69,7 @@ class PlannerConfig:
     workers: int | None = None
     """Threads of one ``plan_many`` batch (None: ``torch.get_num_threads()``, the process's compute
     threads, at most the cores this process may use). The batch's descents and checks run in chunks
-    of ``worker_chunk`` queries, then each failed query's replanning on its own, side by side; the
+    of ``worker_chunk`` queries, then the failed queries' replanning in batches of ``replan_batch``, side by side; the
     compiled kernels and Drake's checks release the GIL (Drake's one at a time). Every query gets the
     same result with any number of workers (tested), except where a wall-clock limit decides
     (``adaptive_time_limit``) or a lazily checked roadmap exhausts ``RouteConfig.lazy_rounds`` (each
@@ -84,7 +84,7 @@ class PlannerConfig:
     """Failed queries of a ``plan_many`` batch replanned side by side on one thread, their roadmap
     routes' shortcut checks sharing calls (``lockstep``); every query's answer is the one it gets
     alone (tested), only its cost changes (``lockstep``: 0-9 % of ``plan_many``'s time on the manipulators).
-    1: one at a time."""
+    1: one at a time, as under ``adaptive_time_limit`` (whose clock is each query's own)."""
     straight_joins: bool = True
     """With ``straight_first`` and certificates: every ``join_every`` descent steps, join the two
     branches by a straight segment as soon as the certificates prove it free (the descent's work is
@@ -100,8 +100,8 @@ class PlannerConfig:
     (``pc_drake.scene.collision_proof``: a point of the robot's shapes closer to an environment shape
     than the padding, or inside a shape of another robot body the checker tests it against); the
     verdicts are Drake's (on the boundary itself, within Drake's own 1e-10 m, the stricter one). The
-    planner sets ``Scene.collision_proofs`` from this on every call. The path checks ask first about
-    each path's first sample that the certificates leave, as a rule a colliding one, where Drake's
+    planner's checks use this on every thread it plans on (``Scene.check_settings``). The path checks
+    ask first about each path's first sample that the certificates leave, as a rule a colliding one, where Drake's
     check of a colliding configuration costs 5-10x a proof (``benchmarks/latency.py``, row
     ``no proofs``; ``benchmarks/probes/collision_proofs.py``)."""
     roadmap: bool = True

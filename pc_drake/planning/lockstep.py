@@ -60,37 +60,56 @@ def run(scene: Scene, steps: Steps) -> Any:
         return stop.value
 
 
+def _samples(scene: Scene, paths: Sequence[np.ndarray]) -> float:
+    """About how many samples ``paths_free`` checks of ``paths`` at most (the weight of a share)."""
+    res = getattr(scene, "path_resolution", None)
+    total = 0.0
+    for p in paths:
+        p = np.asarray(p, dtype=float)
+        total += 1.0
+        if res and len(p) > 1:
+            total += float(np.ceil(np.linalg.norm(np.diff(p, axis=0), axis=1) / res).sum())
+    return total
+
+
 def run_lockstep(scene: Scene, routines: Sequence[Steps]) -> tuple[list, np.ndarray]:
     """The results of ``routines`` run side by side, and each one's seconds: its own steps, plus a share
-    of each shared call by its number of paths there. Each round, the checks waiting of one kind
-    (``middle_first`` or not) go into one call."""
+    of each shared call by its paths' samples there. Each round, the checks waiting of one kind
+    (``middle_first`` or not) go into one call. An exception in a routine closes the others and is
+    raised."""
     n = len(routines)
     results: list = [None] * n
     seconds = np.zeros(n)
     waiting: dict[int, Check] = {}
     reply: dict[int, np.ndarray | None] = {k: None for k in range(n)}
     live = list(range(n))
-    while live:
-        for k in live:  # each routine on to its next check (or its end)
-            t0 = time.perf_counter()
-            try:
-                waiting[k] = next(routines[k]) if reply[k] is None else routines[k].send(reply[k])
-            except StopIteration as stop:
-                results[k] = stop.value
-                waiting.pop(k, None)
-            seconds[k] += time.perf_counter() - t0
-        live = sorted(waiting)
-        for middle_first in (True, False):
-            ask = [k for k in live if waiting[k].middle_first == middle_first]
-            if not ask:
-                continue
-            paths = [p for k in ask for p in waiting[k].paths]
-            t0 = time.perf_counter()
-            verdicts = _verdicts(scene, paths, middle_first)
-            share = (time.perf_counter() - t0) / max(1, len(paths))
-            at = 0
-            for k in ask:
-                m = len(waiting[k].paths)
-                reply[k], at = verdicts[at:at + m], at + m
-                seconds[k] += share * m
+    try:
+        while live:
+            for k in live:  # each routine on to its next check (or its end)
+                t0 = time.perf_counter()
+                try:
+                    waiting[k] = next(routines[k]) if reply[k] is None else routines[k].send(reply[k])
+                except StopIteration as stop:
+                    results[k] = stop.value
+                    waiting.pop(k, None)
+                seconds[k] += time.perf_counter() - t0
+            live = sorted(waiting)
+            for middle_first in (True, False):
+                ask = [k for k in live if waiting[k].middle_first == middle_first]
+                if not ask:
+                    continue
+                paths = [p for k in ask for p in waiting[k].paths]
+                t0 = time.perf_counter()
+                verdicts = _verdicts(scene, paths, middle_first)
+                spent = time.perf_counter() - t0
+                weights = np.array([_samples(scene, waiting[k].paths) for k in ask])
+                at = 0
+                for k, w in zip(ask, weights):
+                    m = len(waiting[k].paths)
+                    reply[k], at = verdicts[at:at + m], at + m
+                    seconds[k] += spent * w / max(weights.sum(), 1.0)
+    except BaseException:
+        for routine in routines:
+            routine.close()
+        raise
     return results, seconds

@@ -2,7 +2,7 @@
 
 ``plan_many``'s chunks (straight segments, one batched descent, the path checks) run mostly in
 compiled kernels that release the GIL (the fast fail's early verdicts of a chunk's longest descents
-are Python too); its jobs (the replanning of one failed query) are many small calls
+are Python too); its jobs (the replanning of a few failed queries, ``lockstep``) are many small calls
 driven from Python, which two threads cannot run side by side. So while chunks are left, at most
 ``lane`` threads run jobs and the others run chunks: the Python of one query's replanning overlaps the
 compiled descents of the next chunk instead of the Python of another replanning. Once every chunk has

@@ -12,7 +12,6 @@ used *inside* adaptive replanning is pluggable (exact Drake by default).
 from __future__ import annotations
 
 import contextlib
-import functools
 import os
 import queue
 import threading
@@ -77,8 +76,10 @@ class TimeFieldPlanner:
         self.manifest = manifest or {}
         self.device = torch.device(device)
         self.backends = FieldBackends(self.model, self.config, self.device)
-        if self.config.certificates:
+        if self.config.certificates:  # the scene's own settings too, for checks outside the planner
             scene.enable_certificates()  # built once per scene (a fraction of a second)
+            if self.config.collision_proofs:
+                scene.collision_proofs = True
         if roadmap is not None and roadmap.scene_hash != scene.hash:
             raise RoadmapError(f"the roadmap was built for another scene or scene version (hash {roadmap.scene_hash} "
                                f"!= {scene.hash} of {scene.name!r})")
@@ -254,12 +255,10 @@ class TimeFieldPlanner:
     def plan_many(self, q_starts, q_goals) -> list[PlanResult]:
         """Plan a batch of queries ``(B, dof)``: their straight segments, one batched descent and the
         exact checks, then each failed query's replanning; times are amortized. With
-        ``PlannerConfig.workers`` > 1, the chunks of ``worker_chunk`` queries and then the replanning,
-        query by query, run on that many threads; each query's result is the same with any number of
-        workers."""
+        ``PlannerConfig.workers`` > 1, the chunks of ``worker_chunk`` queries and then the replanning, in
+        batches of ``replan_batch`` queries, run on that many threads; each query's result is the same
+        with any number of workers and any batch."""
         t0 = time.perf_counter()
-        self.scene.enable_certificates(self.config.certificates)  # this planner's choice on a shared scene
-        self.scene.collision_proofs = self.config.collision_proofs
         qs = np.atleast_2d(self.scene.validate_q(q_starts, name="start"))
         qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
         if qs.shape != qg.shape:
@@ -268,7 +267,8 @@ class TimeFieldPlanner:
         chunk = int(self.config.worker_chunk)
         starts = range(0, n, chunk)  # chunks whatever the workers: each query's result is the same either way
         workers = min(self.workers, len(starts))  # a batch of one chunk replans on the calling thread
-        with _one_blas_thread():  # the same products, rounded the same, with any number of workers
+        # this planner's checks on every thread it plans on, whatever other planners of the scene use
+        with self._checking(), _one_blas_thread():  # the same products, rounded the same, with any number of workers
             if workers <= 1:
                 first = _FirstPass.merge([self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a) for a in starts])
                 batches = [(batch, self._replan_on_worker(batch)) for batch in self._replan_batches(first.jobs)]
@@ -277,8 +277,8 @@ class TimeFieldPlanner:
                 # the chunks' compiled descents side by side, one thread on the replanning (Python) while
                 # chunks are left, every thread on it after (``pipeline``)
                 parts, batches = run_pipeline(
-                    [functools.partial(self._first_pass, qs[a:a + chunk], qg[a:a + chunk], a) for a in starts],
-                    lambda part: self._replan_batches(part.jobs), self._replan_on_worker, workers)
+                    [self._on_worker(self._first_pass, qs[a:a + chunk], qg[a:a + chunk], a) for a in starts],
+                    lambda part: self._replan_batches(part.jobs), self._on_worker(self._replan_on_worker), workers)
                 first = _FirstPass.merge(parts)
         done = [(job, out) for batch, outs in batches for job, out in zip(batch, outs)]
         results = first.results
@@ -294,6 +294,18 @@ class TimeFieldPlanner:
             r.check_time_s = first.check_s / n
             r.replan_time_s = float(replan)
         return results  # type: ignore[return-value]
+
+    def _checking(self):
+        """A context in which this thread's exact checks use this planner's certificates and collision
+        proofs (``Scene.check_settings``: other threads on the scene keep theirs)."""
+        return self.scene.check_settings(self.config.certificates, self.config.collision_proofs)
+
+    def _on_worker(self, fn: Callable, *args) -> Callable:
+        """``fn(*args, *more)`` as a function that a worker thread runs within ``_checking``."""
+        def run(*more):
+            with self._checking():
+                return fn(*args, *more)
+        return run
 
     @property
     def workers(self) -> int:
@@ -380,8 +392,9 @@ class TimeFieldPlanner:
         return _EarlyVerdicts(self._borrowed_replanner, xs, xg, c.verdict_min_component)
 
     def _replan_batches(self, jobs: list) -> list[list]:
-        """A chunk's replanning jobs in batches of ``replan_batch``, each replanned on one thread."""
-        size = int(self.config.replan_batch)
+        """A chunk's replanning jobs in batches of ``replan_batch``, each replanned on one thread (one at
+        a time under ``adaptive_time_limit``: its clock is the query's own)."""
+        size = 1 if self.config.adaptive_time_limit is not None else int(self.config.replan_batch)
         return [jobs[a:a + size] for a in range(0, len(jobs), size)]
 
     def _replan_steps(self, job: "_Replan", replanner: AdaptiveReplanner):

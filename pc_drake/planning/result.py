@@ -54,7 +54,8 @@ class PlanResult:
     """Adaptive replanning, its own checks included, and the fast fail's verdict (this query's, not
     amortized; a verdict given during the descent, ``PlannerConfig.verdict_after``, counts here even
     where the descent then succeeded; on a worker thread it includes the waits for the GIL and for
-    Drake's checks)."""
+    Drake's checks; of the checks that queries replanned side by side share, its share by samples,
+    ``PlannerConfig.replan_batch``)."""
     stage: Stage | Literal[""] = ""
     """What produced the path on success (one of ``STAGES``; '' on failure): 'descent' is the
     field's own quality, the others are what replanning rescued."""

@@ -139,11 +139,12 @@ class Scene(ConfigurationBox, PathChecks):
         per OpenMP thread, not per Python thread (the planner's workers share one scene)."""
         self._certifier = None
         self._prover = None
-        self.certificates = False
-        """Whether ``is_free`` uses clearance certificates (``enable_certificates``)."""
-        self.collision_proofs = False
-        """With certificates enabled, whether the checks also skip Drake for configurations that a
-        collision proof shows not free (``pc_drake.scene.collision_proof``; the verdicts stay Drake's)."""
+        self._build_lock = threading.Lock()
+        """Held while the certifier or the collision prover is built (once per scene)."""
+        self._certificates = False
+        self._collision_proofs = False
+        self._thread = threading.local()
+        """This thread's ``check_settings`` (none: the scene's own)."""
         self.end_effector = config.robot.end_effector
         self.surface = None
         """The ``ManifoldSurface`` of a ``speed_model: manifold`` scene, else None."""
@@ -255,29 +256,64 @@ class Scene(ConfigurationBox, PathChecks):
         return self._hash
 
     # ------------------------------------------------------------- collisions
+    @property
+    def certificates(self) -> bool:
+        """Whether ``is_free`` uses clearance certificates (``enable_certificates``; on this thread,
+        ``check_settings`` where it set them)."""
+        local = getattr(self._thread, "settings", None)
+        return self._certificates if local is None else local[0]
+
+    @certificates.setter
+    def certificates(self, on: bool) -> None:
+        self.enable_certificates(on)
+
+    @property
+    def collision_proofs(self) -> bool:
+        """With certificates enabled, whether the checks also skip Drake for configurations that a
+        collision proof shows not free (``pc_drake.scene.collision_proof``; the verdicts stay Drake's);
+        on this thread, ``check_settings`` where it set them."""
+        local = getattr(self._thread, "settings", None)
+        return self._collision_proofs if local is None else local[1]
+
+    @collision_proofs.setter
+    def collision_proofs(self, on: bool) -> None:
+        self._collision_proofs = bool(on)
+
+    def _has_certifier(self) -> bool:
+        """Build the certifier on first use (one thread at a time); whether the scene has one."""
+        with self._build_lock:
+            if self._certifier is None:
+                from pc_drake.scene.certify import Certifier
+
+                self._certifier = Certifier.for_scene(self) or False
+        return bool(self._certifier)
+
     def enable_certificates(self, on: bool = True) -> bool:
         """Let ``is_free`` skip Drake for configurations that clearance certificates prove free
         (``pc_drake.scene.certify``; the verdicts stay Drake's). Returns whether the scene has
-        certificates (a scene with a shape they cannot cover has none: every check goes to Drake)."""
-        if on and self._certifier is None:
-            from pc_drake.scene.certify import Certifier
-
-            self._certifier = Certifier.for_scene(self) or False
-        self.certificates = bool(on and self._certifier)
-        return self.certificates
+        certificates (a scene with a shape they cannot cover has none: every check goes to Drake).
+        The scene's own setting, for every thread without ``check_settings``."""
+        self._certificates = bool(on and self._has_certifier())
+        return self._certificates
 
     @contextlib.contextmanager
-    def fast_checks(self):
-        """Within the block, the exact checks use certificates and collision proofs (where the scene
-        has them); the verdicts are Drake's either way. The previous settings come back after it."""
-        was = self.certificates, self.collision_proofs
+    def check_settings(self, certificates: bool, collision_proofs: bool):
+        """Within the block and on this thread alone, the exact checks use certificates and collision
+        proofs as given (where the scene has them; the verdicts are Drake's either way), whatever other
+        threads use: two planners with different settings may check on one scene at once. The thread's
+        previous settings come back after it."""
+        local = self._thread
+        was = getattr(local, "settings", None)
+        local.settings = (bool(certificates and self._has_certifier()), bool(collision_proofs))
         try:
-            self.enable_certificates(True)
-            self.collision_proofs = True
             yield self
         finally:
-            self.enable_certificates(was[0])
-            self.collision_proofs = was[1]
+            local.settings = was
+
+    def fast_checks(self):
+        """Within the block (on this thread), the exact checks use certificates and collision proofs
+        (where the scene has them); the verdicts are Drake's either way."""
+        return self.check_settings(True, True)
 
     @property
     def certifier(self):
@@ -291,9 +327,11 @@ class Scene(ConfigurationBox, PathChecks):
         if not (self.certificates and self.collision_proofs):
             return None
         if self._prover is None:
-            from pc_drake.scene.collision_proof import CollisionProver
+            with self._build_lock:
+                if self._prover is None:
+                    from pc_drake.scene.collision_proof import CollisionProver
 
-            self._prover = CollisionProver(self, self._certifier)
+                    self._prover = CollisionProver(self, self._certifier)
         return self._prover
 
     def is_free(self, q, *, parallel: bool = True, exact: bool = False) -> np.ndarray | bool:
