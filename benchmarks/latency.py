@@ -18,9 +18,10 @@
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries (amortized per query): the default planner on ``--workers``
-threads (default: every core; ``PlannerConfig.workers``) and on one, and the variants above on
-``--workers`` threads (the two default rows take turns ``--batch-runs`` times, the median run
-reported; the variants run once). Per planner:
+threads (default: every core; ``PlannerConfig.workers``) and on one, the default replanning its failed
+queries one at a time (``PlannerConfig(replan_batch=1)``) on ``--workers`` threads, and the variants above
+on ``--workers`` threads (those three rows take turns ``--batch-runs`` times, the median run reported;
+the variants run once). Per planner:
 median / p95 of the whole query and the median of its parts (descent, exact checks, replanning,
 the rest: Python), SR, and false successes (a success that the dense exact check rejects; must be 0).
 The queries are the benchmark's held-out pairs (seed 12345), the same for every planner, and the
@@ -168,7 +169,9 @@ def main() -> int:
             many = make_test_pairs(scene, args.batch, seed=54321)
             w = args.workers
             both = _time_batches(scene, many, {"plan_many": PlannerConfig(workers=w),
-                                               "plan_many_one_worker": PlannerConfig(workers=1)}, args.batch_runs)
+                                               "plan_many_one_worker": PlannerConfig(workers=1),
+                                               "plan_many_one_at_a_time": PlannerConfig(workers=w, replan_batch=1)},
+                                 args.batch_runs)
             row.update(both)
             row["plan_many_uncertified"] = _time_batch(scene, many, PlannerConfig(certificates=False, workers=w))
             row["plan_many_descent"] = _time_batch(scene, many, PlannerConfig(adaptive=False, workers=w))
@@ -208,6 +211,7 @@ def main() -> int:
                   "SR % | false successes | target |", "|---" * 10 + "|"]
         for r in rows:
             for label, name in (("plan_many", f"default, {args.workers} workers"), ("plan_many_one_worker", "default, 1 worker"),
+                                ("plan_many_one_at_a_time", "replanning one at a time"),
                                 ("plan_many_uncertified", "uncertified"),
                                 ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_no_proofs", "no proofs"),
                                 ("plan_many_no_early_verdict", "no early verdict"),
