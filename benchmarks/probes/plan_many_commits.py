@@ -2,6 +2,9 @@
 taking turns (each run in its own process; the checkout of ``--base`` is a temporary git worktree).
 
     python benchmarks/probes/plan_many_commits.py --base COMMIT [scenes ...] [--queries 1000] [--rounds 2] [--workers 1]
+        [--single]
+
+``--single``: one query at a time (``plan``) instead, the median query's time in each run.
 
 Per scene: ms per query amortized in each run (the model and the roadmap loaded and the descent
 compiled before the clock starts), SR, the pairs whose paths are identical bit for bit at both
@@ -33,15 +36,24 @@ torch.set_num_threads(1)
 from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs
 from pc_drake.scene import Scene
 name, n, models, out, workers = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], int(sys.argv[5])
+single = sys.argv[6] == "1"
 scene = Scene.load(name)
 pairs = make_test_pairs(scene, n, seed=54321)
 model = os.path.join(models, name, "pc.pt")
 config = PlannerConfig(workers=workers)
 TimeFieldPlanner.load(scene, path=model, config=config).plan_many(pairs.q_start[:8], pairs.q_goal[:8])  # compiled, warm
 planner = TimeFieldPlanner.load(scene, path=model, config=config)
-t0 = time.perf_counter()
-res = planner.plan_many(pairs.q_start, pairs.q_goal)
-wall = time.perf_counter() - t0
+if single:  # one query at a time: the median query
+    res, times = [], []
+    for a, b in zip(pairs.q_start, pairs.q_goal):
+        t0 = time.perf_counter()
+        res.append(planner.plan(a, b))
+        times.append(time.perf_counter() - t0)
+    wall = n * float(np.median(times))
+else:
+    t0 = time.perf_counter()
+    res = planner.plan_many(pairs.q_start, pairs.q_goal)
+    wall = time.perf_counter() - t0
 routed = [r.replan_time_s for r in res if r.stage == "roadmap"]
 np.savez(out, *[r.path for r in res], success=np.array([r.success for r in res]))
 print(json.dumps({"ms": 1e3 * wall / n, "sr": float(np.mean([r.success for r in res])), "routed": len(routed),
@@ -49,9 +61,10 @@ print(json.dumps({"ms": 1e3 * wall / n, "sr": float(np.mean([r.success for r in 
 """
 
 
-def _run(tree: Path, scene: str, n: int, out: Path, workers: int) -> dict:
+def _run(tree: Path, scene: str, n: int, out: Path, workers: int, single: bool = False) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
-    proc = subprocess.run([sys.executable, "-c", _WORKER, scene, str(n), str(ROOT / "models"), str(out), str(workers)],
+    proc = subprocess.run([sys.executable, "-c", _WORKER, scene, str(n), str(ROOT / "models"), str(out), str(workers),
+                           "1" if single else "0"],
                           env=env, cwd=tree, capture_output=True, text=True)
     if proc.returncode:
         raise SystemExit(f"{scene} at {tree}: {proc.stderr.strip().splitlines()[-1]}")
@@ -70,6 +83,7 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--out", default="plan_many_commits")
     parser.add_argument("--workers", type=int, default=1, help="plan_many's worker threads (PlannerConfig.workers)")
+    parser.add_argument("--single", action="store_true", help="one query at a time (plan): the median query")
     args = parser.parse_args()
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "pc_drake"], cwd=ROOT, capture_output=True, text=True).stdout
@@ -86,7 +100,8 @@ def main() -> int:
                 for r in range(args.rounds):
                     for side in (("base", "head") if r % 2 == 0 else ("head", "base")):
                         out = Path(tmp) / f"{side}.npz"
-                        runs[side].append(_run(base_tree if side == "base" else ROOT, scene, args.queries, out, args.workers))
+                        runs[side].append(_run(base_tree if side == "base" else ROOT, scene, args.queries, out, args.workers,
+                                               args.single))
                         with np.load(out) as f:
                             paths[side] = [f[f"arr_{i}"] for i in range(args.queries)]
                             solved[side] = f["success"]
@@ -102,8 +117,10 @@ def main() -> int:
                              runs["head"][-1]["route_ms"], ratio))
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base_tree)], cwd=ROOT, capture_output=True)
-    lines = [f"# plan_many: {args.base} against {label}", "",
-             "| scene | queries | ms a query (median of runs) base / this | speed-up | SR % base / this | identical paths | "
+    what = "one query at a time" if args.single else "plan_many"
+    lines = [f"# {what}: {args.base} against {label}", "",
+             f"| scene | queries | {'median query' if args.single else 'ms a query'} (ms, median of runs) base / this | "
+             "speed-up | SR % base / this | identical paths | "
              "identical / solved at both | routed pairs | route ms base / this | "
              "changed solved paths' length this / base (median, mean, min, max) |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -112,12 +129,13 @@ def main() -> int:
                   if ratio else "-")
         lines.append(f"| {scene} | {args.queries} | {mb:.2f} / {mh:.2f} | x{mb / mh:.2f} | {100 * sb:.1f} / {100 * sh:.1f} | "
                      f"{same} | {same_solved} | {nr} | {rb:.1f} / {rh:.1f} | {change} |")
-    lines += ["", f"Held-out pairs (seed 54321), the default planner on {args.workers} worker thread(s), the two commits "
+    how = "one query at a time (`plan`), each run's median query" if args.single else f"on {args.workers} worker thread(s)"
+    lines += ["", f"Held-out pairs (seed 54321), the default planner {how}, the two commits "
               f"taking turns {args.rounds} times per scene (each run its own process, the descent compiled before the "
               "clock starts). "
               f"`python benchmarks/probes/plan_many_commits.py --base {args.base} {' '.join(args.scenes)} "
               f"--queries {args.queries} --rounds {args.rounds}" + (f" --workers {args.workers}" if args.workers != 1 else "")
-              + "`."]
+              + (" --single" if args.single else "") + "`."]
     path = ROOT / "benchmarks" / "results" / f"{args.out}.md"
     path.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
