@@ -273,7 +273,6 @@ class TimeFieldPlanner:
                 first = _FirstPass.merge([self._first_pass(qs[a:a + chunk], qg[a:a + chunk], a) for a in starts])
                 batches = [(batch, self._replan_on_worker(batch)) for batch in self._replan_batches(first.jobs)]
             else:
-                self.scene.prover  # noqa: B018 - built here, not by two threads at once
                 # the chunks' compiled descents side by side, one thread on the replanning (Python) while
                 # chunks are left, every thread on it after (``pipeline``)
                 parts, batches = run_pipeline(
