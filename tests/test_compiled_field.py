@@ -30,6 +30,23 @@ def test_values_and_gradients_match_the_numpy_field(activation, smooth, fourier,
             np.testing.assert_allclose(ours, theirs, rtol=1e-10, atol=1e-12)
 
 
+def test_expm1_without_a_library_call_is_as_accurate_as_numpy():
+    """The ELU's expm1 (``_expm1_neg``, written out so that its loop vectorizes) against NumPy's, from
+    -1e-300 to -700, and the activation in float32 within one unit in the last place of NumPy's."""
+    from pc_drake.planning.compiled_field import _act, _expm1_neg
+
+    v = -np.logspace(-300, np.log10(700.0), 20001)
+    ours = np.array([_expm1_neg(x) for x in v])
+    theirs = np.expm1(np.maximum(v, -104.0))
+    assert np.max(np.abs(ours - theirs) / np.abs(theirs)) < 2e-15
+    assert _expm1_neg(0.0) == 0.0
+    x = np.random.default_rng(0).normal(0.0, 3.0, (64, 48)).astype(np.float32)
+    y, d = _act(x, 0)
+    ref = np.where(x > 0, x, np.expm1(np.minimum(x, 0.0)))
+    assert y.dtype == np.float32 and np.all(np.abs(y - ref) <= np.spacing(np.abs(ref)))
+    np.testing.assert_array_equal(d, np.where(x > 0, np.float32(1.0), y + np.float32(1.0)))
+
+
 @pytest.mark.parametrize("dof,table_size,fourier,hashed", [(3, 2 ** 17, 8, "none"), (3, 64, 0, "all"),
                                                            (6, 2 ** 17, 8, "some")])
 def test_feature_grids_match_the_numpy_field(dof, table_size, fourier, hashed):

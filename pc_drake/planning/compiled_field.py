@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover
     _HAVE_NUMBA = False
 
 _EPS = 1e-12
-_KERNEL = "grids-nogil"
+_KERNEL = "grids-nogil-elu"
 """The kernel's version in the compile marker: a changed signature compiles again, and says so."""
 
 
@@ -67,26 +67,49 @@ def _njit(fn):
     return numba.njit(cache=True, fastmath=False, nogil=True)(fn) if _HAVE_NUMBA else fn
 
 
+_EXPM1_HALVINGS = 8
+"""``_expm1_neg`` takes expm1 at ``v / 2**8`` and doubles back (|v / 256| <= 0.41 for v >= -104)."""
+
+
+@_njit
+def _expm1_neg(v):
+    """expm1(v) for v <= 0 in float64 arithmetic without a library call, so that the loops around it
+    vectorize (numba has no vector expm1 here): the Taylor series to the 13th power at w = v / 256
+    (truncation below 1e-16 relative), then expm1(2w) = expm1(w) (expm1(w) + 2) eight times, which
+    keeps the relative error small near 0, where exp(v) - 1 would cancel. Relative error below 2e-15
+    (``tests/test_compiled_field.py``); below -104, where exp(v) underflows float32 far below its
+    resolution at 1, the value is that at -104."""
+    w = max(v, -104.0) * (1.0 / (1 << _EXPM1_HALVINGS))
+    e = w * (1.0 + w * (1.0 / 2 + w * (1.0 / 6 + w * (1.0 / 24 + w * (1.0 / 120 + w * (1.0 / 720 + w * (
+        1.0 / 5040 + w * (1.0 / 40320 + w * (1.0 / 362880 + w * (1.0 / 3628800 + w * (1.0 / 39916800 + w * (
+            1.0 / 479001600 + w * (1.0 / 6227020800)))))))))))))
+    for _ in range(_EXPM1_HALVINGS):
+        e = e * (e + 2.0)
+    return e
+
+
 @_njit
 def _act(x, kind):
     y = np.empty_like(x)
     d = np.empty_like(x)
-    for i in range(x.shape[0]):
+    if kind == 0:  # elu, branch-free in the inner loop (it vectorizes)
+        for i in range(x.shape[0]):
+            for j in range(x.shape[1]):
+                v = np.float64(x[i, j])
+                e = x.dtype.type(_expm1_neg(min(v, 0.0)))  # rounded to the network's precision first
+                pos = v > 0.0
+                y[i, j] = v if pos else e
+                d[i, j] = 1.0 if pos else np.float64(e) + 1.0
+        return y, d
+    for i in range(x.shape[0]):  # softplus, beta 10, linear above 20 (torch's threshold)
         for j in range(x.shape[1]):
             v = x[i, j]
-            if kind == 0:  # elu
-                if v > 0.0:
-                    y[i, j], d[i, j] = v, 1.0
-                else:
-                    e = np.expm1(v)
-                    y[i, j], d[i, j] = e, e + 1.0
-            else:  # softplus, beta 10, linear above 20 (torch's threshold)
-                b = 10.0 * v
-                if b > 20.0:
-                    y[i, j], d[i, j] = v, 1.0
-                else:
-                    y[i, j] = np.log1p(np.exp(b)) / 10.0
-                    d[i, j] = 1.0 / (1.0 + np.exp(-b))
+            b = 10.0 * v
+            if b > 20.0:
+                y[i, j], d[i, j] = v, 1.0
+            else:
+                y[i, j] = np.log1p(np.exp(b)) / 10.0
+                d[i, j] = 1.0 / (1.0 + np.exp(-b))
     return y, d
 
 
