@@ -333,6 +333,16 @@ def test_the_records_hash_leaves_out_the_settings_that_change_only_the_cost(arm4
     assert methods.neural_model_sha256(arm4, "pc") != before
 
 
+def test_the_records_hash_holds_the_compiled_descents_version(arm4, monkeypatch):
+    """A change of the compiled descent's arithmetic (its ``KERNEL_VERSION``) makes the records stale."""
+    from pc_drake.benchmark import methods
+    from pc_drake.planning import compiled_field
+
+    before = methods.neural_model_sha256(arm4, "pc_noadapt")
+    monkeypatch.setattr(compiled_field, "KERNEL_VERSION", compiled_field.KERNEL_VERSION + "-changed")
+    assert methods.neural_model_sha256(arm4, "pc_noadapt") != before
+
+
 def test_reuse_refuses_records_of_another_model(tmp_path, arm4):
     """--reuse carries a neural method's records only when they are of the model it would plan with now."""
     table = run_benchmark(arm4, ["pc_noadapt", "rrt_connect"], pairs=2, seed=14, time_limit=0.3,

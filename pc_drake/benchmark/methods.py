@@ -52,15 +52,20 @@ _COST_ONLY = ("replan_batch",)
 
 
 def neural_model_sha256(scene: Scene, name: str) -> str | None:
-    """SHA-256 (16 hex digits) of what decides neural method ``name``'s answers: its model file, its
-    planner settings and, for the planner with the roadmap tier, the roadmap beside the model and the
-    route's settings; None for other methods or no file."""
+    """SHA-256 (16 hex digits) of what decides neural method ``name``'s answers: its model file, the
+    compiled descent's version (``compiled_field.KERNEL_VERSION``), its planner settings and, for the
+    planner with the roadmap tier, the roadmap beside the model and the route's settings; None for other
+    methods or no file."""
     from dataclasses import asdict
 
 
     if name not in _MODEL_OF or not default_model_path(scene, _MODEL_OF[name]).is_file():
         return None
+    from pc_drake.planning.compiled_field import KERNEL_VERSION
+
     digest = hashlib.sha256(default_model_path(scene, _MODEL_OF[name]).read_bytes())
+    # the compiled descent's arithmetic: a change of its round-off changes the paths of descents that wander
+    digest.update(KERNEL_VERSION.encode())
     config = _planner_config(name)
     digest.update(repr(sorted((k, v) for k, v in asdict(config).items() if k not in _COST_ONLY)).encode())
     roadmap = default_roadmap_path(scene)

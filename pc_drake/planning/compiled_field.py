@@ -17,7 +17,7 @@ import numpy as np
 
 from pc_drake.planning.descent import DescentResult
 
-__all__ = ["available", "compiled_before", "mark_compiled", "CompiledTimeField"]
+__all__ = ["KERNEL_VERSION", "available", "compiled_before", "mark_compiled", "CompiledTimeField"]
 
 try:  # pragma: no cover - exercised where numba is installed (the default install)
     import numba
@@ -27,8 +27,10 @@ except ImportError:  # pragma: no cover
     _HAVE_NUMBA = False
 
 _EPS = 1e-12
-_KERNEL = "grids-nogil-elu"
-"""The kernel's version in the compile marker: a changed signature compiles again, and says so."""
+KERNEL_VERSION = "grids-nogil-elu"
+"""The kernel's version: in the compile marker (a changed kernel compiles again, and says so) and in the
+benchmark records' model hash (``benchmark.methods.neural_model_sha256``: a change of its arithmetic, which
+moves the paths of descents that wander by round-off, reruns the records)."""
 
 
 def available() -> bool:
@@ -39,7 +41,7 @@ def available() -> bool:
 def _marker(precision: str) -> str:
     """A file beside numba's cache index that says the descent was compiled for ``precision``
     (numba caches each precision's machine code separately, in one index)."""
-    return f"{_descend._cache._cache_file._index_path}.pc_drake-{_KERNEL}-{np.dtype(precision).name}"
+    return f"{_descend._cache._cache_file._index_path}.pc_drake-{KERNEL_VERSION}-{np.dtype(precision).name}"
 
 
 def compiled_before(precision: str = "float64") -> bool:
