@@ -33,6 +33,15 @@ thread: 14.5 minutes) its plain descent solved 2 of the 12 task queries; all 10 
 on the manipulators (``benchmarks/results/task_failures.md``):
 
     python benchmarks/probes/descent_failures.py --tasks runs/cells/cell_0.yaml --out task_failures
+
+The last column is the field's own speed, 1 / |dT/ds| towards the query's goal, at the colliding paths'
+samples in contact, against the speed it was trained to there: where it matches, the field is right and
+the speed model prices the crossing cheaply; where it is higher, the field has not learned the obstacle.
+On cell 0 it is 0.10 (trained to 0.1) on 300 random pairs and 0.45 on the task queries, whose paths cross
+the shelves' boards; twice the Fourier scale (0.55), feature grids (0.77), fine-tunes at
+``contact_speed=0.02`` (0.31, 0.35 with the roadmap's directions) and mined samples (0.40,
+``mined_finetune.py``) do not teach the field the boards (``ft_task_failures.md``, ``thin_walls_tasks.md``,
+``mined_tasks.md``, ``mined_random.md``).
 """
 
 from __future__ import annotations
@@ -55,15 +64,29 @@ OUT = Path(__file__).resolve().parents[1] / "results" / "descent_failures.md"
 OUTCOMES = ("solved", "collides", "stalled", "other")
 
 
-def contact_along(scene: Scene, path: np.ndarray) -> tuple[float, float, float]:
+def contact_along(scene: Scene, path: np.ndarray, field=None, goal: np.ndarray | None = None) -> tuple[float, ...]:
     """Of a path densified at the scene's resolution: the share of its samples in contact, the
-    share of those that are self-contact, and the deepest penetration of an obstacle (m, >= 0)."""
+    share of those that are self-contact, the deepest penetration of an obstacle (m, >= 0), and with
+    ``field`` (a backend's ``NumpyTimeField``) the field's own speed 1 / |dT/ds| towards ``goal`` at the
+    samples in contact, their median (NaN without)."""
     samples, _ = scene.densify(path)
     bad = samples[~np.asarray(scene.is_free(samples, exact=True))]
     if not len(bad):
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, float("nan")
     clear = scene.clearance(bad, influence=scene.d_max)
-    return len(bad) / len(samples), float(np.mean(clear.self < 0)), float(max(0.0, -clear.environment.min()))
+    learned = float("nan")
+    if field is not None:
+        xs = scene.to_normalized(bad)
+        _, grad, _ = field.value_and_grad(xs, np.repeat(scene.to_normalized(goal)[None], len(xs), 0))
+        learned = float(np.median(1.0 / np.maximum(np.linalg.norm(grad, axis=1), 1e-12)))
+    return (len(bad) / len(samples), float(np.mean(clear.self < 0)), float(max(0.0, -clear.environment.min())),
+            learned)
+
+
+def contact_target(scene: Scene, manifest: dict) -> float:
+    """The speed the field was trained to in contact: its ``contact_speed`` or the floor d_min / d_max."""
+    speed = (manifest.get("settings") or {}).get("contact_speed")
+    return float(speed) if speed is not None else scene.d_min / scene.d_max
 
 
 def queries(scene: Scene, pairs: int, tasks: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -76,10 +99,12 @@ def queries(scene: Scene, pairs: int, tasks: bool) -> tuple[np.ndarray, np.ndarr
 
 
 def outcomes(scene: Scene, pairs: int, model: str | None = None, tasks: bool = False
-             ) -> tuple[collections.Counter, np.ndarray]:
+             ) -> tuple[collections.Counter, np.ndarray, float]:
     """Counts of ``OUTCOMES`` for the plain descent on the first ``pairs`` benchmark pairs (or the task
-    queries), and ``contact_along`` of each colliding path ``(K, 3)``."""
+    queries), ``contact_along`` of each colliding path ``(K, 4)`` and the speed the field was trained to in
+    contact."""
     planner = TimeFieldPlanner.load(scene, "pc", path=model, config=PlannerConfig(adaptive=False, straight_first=False))
+    field = planner.backends.pick(1).field
     q_start, q_goal = queries(scene, pairs, tasks)
     count: collections.Counter = collections.Counter()
     contact = []
@@ -89,12 +114,12 @@ def outcomes(scene: Scene, pairs: int, model: str | None = None, tasks: bool = F
             count["solved"] += 1
         elif r.failure is Failure.COLLIDES:
             count["collides"] += 1
-            contact.append(contact_along(scene, r.path))
+            contact.append(contact_along(scene, r.path, field, q_goal[i]))
         elif r.failure is Failure.STALLED:
             count["stalled"] += 1
         else:
             count["other"] += 1
-    return count, np.array(contact).reshape(-1, 3)
+    return count, np.array(contact).reshape(-1, 4), contact_target(scene, planner.manifest)
 
 
 def main() -> int:
@@ -123,19 +148,21 @@ def main() -> int:
     for name in args.scenes:
         scene = Scene.load(name)
         for label, path in models:
-            count, contact = outcomes(scene, args.pairs, path, args.tasks)
-            rows.append((name, label, sum(count.values()), count, contact))
+            count, contact, target = outcomes(scene, args.pairs, path, args.tasks)
+            rows.append((name, label, sum(count.values()), count, contact, target))
     lines = [f"`python benchmarks/probes/descent_failures.py {'--tasks' if args.tasks else f'--pairs {args.pairs}'} "
              f"{' '.join(args.scenes)}" + "".join(f" --model {m}" for m in args.model)
              + f"` (commit {git_commit()}, one thread)", "",
              "| scene | model | pairs | " + " | ".join(OUTCOMES) + " | failures that collide % | colliding paths: "
-             "samples in contact, median % | of those self-contact % | deepest penetration, median (mm) |",
-             "|---|---|---|" + "---|" * (len(OUTCOMES) + 4)]
-    for name, label, n, c, contact in rows:
+             "samples in contact, median % | of those self-contact % | deepest penetration, median (mm) | "
+             "the field's speed there, median (trained to) |",
+             "|---|---|---|" + "---|" * (len(OUTCOMES) + 5)]
+    for name, label, n, c, contact, target in rows:
         failed = n - c["solved"]
         share = f"{100.0 * c['collides'] / failed:.0f}" if failed else "-"
         depth = (f"{100 * np.median(contact[:, 0]):.0f} | {100 * contact[:, 1].mean():.0f} | "
-                 f"{1000 * np.median(contact[:, 2]):.0f}" if len(contact) else "- | - | -")
+                 f"{1000 * np.median(contact[:, 2]):.0f} | {np.nanmedian(contact[:, 3]):.2f} ({target:g})"
+                 if len(contact) else f"- | - | - | - ({target:g})")
         lines.append(f"| {name} | {label} | {n} | " + " | ".join(str(c[o]) for o in OUTCOMES)
                      + f" | {share} | {depth} |")
     which = ("the cell's task queries (home to reach poses inside shelves and cages, and between them)" if args.tasks
@@ -145,7 +172,9 @@ def main() -> int:
               "Of each colliding path, "
               "densified at the scene's path resolution: the share of its samples in contact (self-contact or "
               "closer than d_min to an obstacle), the share of those in self-contact (averaged over the paths), "
-              "and how deep it went into an obstacle (0 where only its own links touched)."]
+              "and how deep it went into an obstacle (0 where only its own links touched); the field's own speed "
+              "1 / |dT/ds| towards the query's goal at the samples in contact (the median of each path's median), "
+              "against the speed it was trained to there (the contact speed, or the floor d_min / d_max)."]
     out = OUT.with_name(f"{args.out}.md")
     out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
