@@ -10,7 +10,7 @@ import pytest
 
 from pc_drake.errors import SceneError
 from pc_drake.scene import Scene
-from pc_drake.scene.cells import HOME, cell_sdf, generate_cell, load_tasks
+from pc_drake.scene.cells import HOME, CellConfig, cell_sdf, generate_cell, load_tasks
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +46,19 @@ def test_the_same_seed_gives_the_same_cell_and_other_seeds_differ(cell, tmp_path
     assert json.loads(again.tasks_file.read_text())["queries"] == json.loads(cell.tasks_file.read_text())["queries"]
     texts = {cell_sdf(seed)[0] for seed in range(6)}
     assert len(texts) == 6
+
+
+def test_more_poses_per_target_keep_the_first_and_add_distinct_free_ones(cell, tmp_path):
+    more = generate_cell(2, tmp_path, CellConfig(poses_per_target=2))
+    one, two = (json.loads(c.tasks_file.read_text())["targets"] for c in (cell, more))
+    assert two[: len(one)] == one  # the first poses are the single-pose cell's
+    extra = two[len(one):]
+    assert extra and all("#1" in t["name"] for t in extra)
+    scene = Scene.load(more.scene_file)
+    q = np.array([t["q"] for t in extra])
+    assert all(scene.is_free(q)) and len(np.unique(np.round(np.array([t["q"] for t in two]), 6), axis=0)) == len(two)
+    names, _, _ = load_tasks(more.tasks_file, scene)
+    assert len(names) >= 3 * len(two) - 1
 
 
 def test_tasks_of_another_scene_are_refused(cell, tmp_path):

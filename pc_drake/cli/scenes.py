@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from pc_drake.cli.common import (_NON_NEGATIVE_INT, _scene, command, parse_vector)
+from pc_drake.cli.common import (_COUNT, _NON_NEGATIVE_INT, _scene, command, parse_vector)
 
 
 def _scenes_arguments(p: argparse.ArgumentParser) -> None:
@@ -87,13 +87,15 @@ def _cmd_view(args) -> int:
 def _cell_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("seed", type=_NON_NEGATIVE_INT, help="the cell's seed (the same seed, the same cell)")
     p.add_argument("--out", default=".", help="folder for cell_<seed>.yaml, .sdf and _tasks.json (default: here)")
+    p.add_argument("--poses", type=_COUNT, default=1,
+                   help="reach poses per target, each from its own IK guesses (default 1; more: more task queries)")
 
 
 @command("cell", help="write a random UR5 work cell (scene file, obstacles, task queries) for testing", arguments=_cell_arguments)
 def _cmd_cell(args) -> int:
-    from pc_drake.scene.cells import generate_cell
+    from pc_drake.scene.cells import CellConfig, generate_cell
 
-    cell = generate_cell(args.seed, args.out)
+    cell = generate_cell(args.seed, args.out, CellConfig(poses_per_target=args.poses))
     kinds = ", ".join(p["kind"] for p in cell.parts)
     print(f"wrote {cell.scene_file} ({kinds}), its obstacles {cell.sdf_file.name} and {cell.tasks_file.name}: "
           f"{len(cell.targets)} reach poses, the home pose and the task queries between them "

@@ -59,11 +59,20 @@ class PairDataConfig:
     """'auto' walks where the band holds less than this share of the box."""
     walk_steps: int = 20
     """Recorded steps of each band walk (longer: cheaper per sample, more correlated)."""
+    reach_fraction: float = 0.0
+    """Share of starts that are reach starts (``pc_drake.data.reach``: free, the end effector within
+    ``reach_distance`` of an obstacle's surface), taken from the uniform share; needs
+    ``robot.end_effector``."""
+    reach_distance: float = 0.15
+    """A reach start's end effector lies at most this far (m) from the environment."""
 
     def key(self, scene_hash: str) -> str:
         settings = asdict(self)
         if self.band_sampler == "auto":  # both samplers draw the same distribution: caches stay valid
             for name in ("band_sampler", "walk_below", "walk_steps"):
+                settings.pop(name)
+        if not self.reach_fraction:  # keys of data without reach starts stay as they were
+            for name in ("reach_fraction", "reach_distance"):
                 settings.pop(name)
         text = json.dumps({"scene": scene_hash, **settings}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -73,6 +82,11 @@ class PairDataConfig:
                             "walk_steps": COUNT}, "data.")
         if not 0.0 < self.near_fraction <= 1.0:
             raise ConfigurationError(f"data.near_fraction must lie in (0, 1], got {self.near_fraction!r}")
+        if not 0.0 <= self.reach_fraction <= 1.0 - self.near_fraction:
+            raise ConfigurationError(f"data.reach_fraction must lie in [0, 1 - data.near_fraction], got "
+                                     f"{self.reach_fraction!r}")
+        if not self.reach_distance > 0.0:
+            raise ConfigurationError(f"data.reach_distance must be positive, got {self.reach_distance!r}")
         if self.band_sampler not in ("auto", "rejection", "walk"):
             raise ConfigurationError(f"data.band_sampler must be 'auto', 'rejection' or 'walk', "
                                      f"got {self.band_sampler!r}")
@@ -229,10 +243,12 @@ def generate_pairs(scene: Scene, config: PairDataConfig, *, speed_source=None, u
                          f"obstacles ({have} of {n_near} wanted); lower data.near_fraction")
     xs_near = np.concatenate(near_x)[:n_near] if near_x else np.zeros((0, dof))
     ss_near = np.concatenate(near_s)[:n_near] if near_s else np.zeros(0)
-    xs_uni = np.random.default_rng([config.seed, 2]).random((n - n_near, dof)) - 0.5
+    n_reach = int(round(config.reach_fraction * n))
+    xs_reach, ss_reach = _reach_starts(chunks, scene, config, n_reach, source, bar)
+    xs_uni = np.random.default_rng([config.seed, 2]).random((n - n_near - n_reach, dof)) - 0.5
     ss_uni = _chunked_speeds(chunks, "uniform", source, scene, xs_uni, bar)
-    xs = np.concatenate([xs_near, xs_uni])
-    ss = np.concatenate([ss_near, ss_uni])
+    xs = np.concatenate([xs_near, xs_reach, xs_uni])
+    ss = np.concatenate([ss_near, ss_reach, ss_uni])
     rng = np.random.default_rng([config.seed, 3])
     order = rng.permutation(n)
     xs, ss = xs[order], ss[order]
@@ -272,6 +288,34 @@ def data_estimate(band_fraction: float, first_chunk_s: float, num_pairs: int, n_
     near_queries = n_near * per_sample
     queries = near_queries + (num_pairs - n_near) + num_pairs
     return {"band_fraction": band_fraction, "queries": queries, "minutes": queries * per_query / 60.0}
+
+
+def _reach_starts(chunks: _Chunks, scene, config: PairDataConfig, n_reach: int, source, bar
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """``n_reach`` reach starts (``pc_drake.data.reach``) and their speeds, by rejection from
+    uniform configurations chunk by chunk (each chunk its own seed, saved as it finishes)."""
+    from pc_drake.data.reach import reach_candidates
+
+    xs, ss, have = [], [], 0
+    for k in range(max(1000, int(np.ceil(50 * n_reach / _CHUNK)))):
+        if have >= n_reach:
+            break
+
+        def compute(k=k) -> dict[str, np.ndarray]:
+            cand = np.random.default_rng([config.seed, 5, k]).random((_CHUNK, scene.dof)) - 0.5
+            x = cand[reach_candidates(scene, cand, config.reach_distance)]
+            return {"x": x, "s": _speeds(source, scene, x, bar)}
+
+        part = chunks.get(f"reach_{k:05d}", compute)
+        xs.append(part["x"])
+        ss.append(part["s"])
+        have += len(part["x"])
+    if have < n_reach:
+        raise SceneError(f"scene {scene.name!r}: too few reach starts ({have} of {n_reach} wanted); lower "
+                         "data.reach_fraction or raise data.reach_distance")
+    dof = scene.dof
+    return ((np.concatenate(xs)[:n_reach] if xs else np.zeros((0, dof))),
+            (np.concatenate(ss)[:n_reach] if ss else np.zeros(0)))
 
 
 def _chunked_speeds(chunks: _Chunks, name: str, source, scene, x: np.ndarray, bar) -> np.ndarray:

@@ -50,6 +50,8 @@ class CellConfig:
     ik_tries: int = 40
     """Random initial guesses per target."""
     max_targets: int = 8
+    poses_per_target: int = 1
+    """Reach poses per target (each from its own IK guesses): more task queries per cell."""
     d_min: float = 0.01
     d_max: float = 0.1
 
@@ -253,6 +255,9 @@ def generate_cell(seed: int, folder: str | Path, config: CellConfig | None = Non
     rng = np.random.default_rng([seed, 78])
     home = _home(scene, rng)
     reached = reach_poses(scene, targets[: config.max_targets], rng, tries=config.ik_tries)
+    for k in range(1, config.poses_per_target):  # further poses of the same targets, named #1, #2, ...
+        more = reach_poses(scene, targets[: config.max_targets], rng, tries=config.ik_tries)
+        reached += [{**t, "name": f"{t['name']}#{k}"} for t in more]
     queries = []
     for t in reached:
         queries.append({"name": f"home->{t['name']}", "start": home.tolist(), "goal": t["q"]})
