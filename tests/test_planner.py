@@ -171,6 +171,26 @@ def test_model_files(tmp_path, arm4, ur5_single):
         TimeFieldPlanner.load(ur5_single, path=path)
 
 
+def test_a_model_moved_without_its_roadmap_says_so(tmp_path, arm4):
+    import shutil
+    import warnings
+
+    from pathlib import Path
+
+    shipped = Path(__file__).resolve().parents[1] / "models" / "arm4_crafted"
+    for name in ("pc.pt", "pc.json"):
+        shutil.copy(shipped / name, tmp_path / name)
+    with pytest.warns(UserWarning, match="without the roadmap tier"):
+        planner = TimeFieldPlanner.load(arm4, path=tmp_path / "pc.pt")
+    assert planner.router is None
+    shutil.copy(shipped / "roadmap.npz", tmp_path / "roadmap.npz")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert TimeFieldPlanner.load(arm4, path=tmp_path / "pc.pt").router is not None
+        # asked for no roadmap: nothing to say
+        assert TimeFieldPlanner.load(arm4, path=tmp_path / "pc.pt", config=PlannerConfig(roadmap=False)).router is None
+
+
 def test_failures_are_an_enum_and_results_keyword_only(arm4):
     from pc_drake.planning import Failure, PlanResult
 

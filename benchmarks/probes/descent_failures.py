@@ -41,7 +41,10 @@ On cell 0 it is 0.10 (trained to 0.1) on 300 random pairs and 0.45 on the task q
 the shelves' boards; twice the Fourier scale (0.55), feature grids (0.77), fine-tunes at
 ``contact_speed=0.02`` (0.31, 0.35 with the roadmap's directions) and mined samples (0.40,
 ``mined_finetune.py``) do not teach the field the boards (``ft_task_failures.md``, ``thin_walls_tasks.md``,
-``mined_tasks.md``, ``mined_random.md``).
+``mined_tasks.md``, ``mined_random.md``). Nor do reach starts (``data.reach_fraction=0.15``, 4,000 steps
+with and without on cells 0 and 1, the 48 task queries of ``pc-drake cell N --poses 4``): 11 / 22 solved
+against 10 / 20, cell 0's boards at 0.47 against 0.50; cell 1's crossings are learned at the trained 0.11-0.12
+(``reach_tasks_cell0.md``, ``reach_tasks_cell1.md``).
 """
 
 from __future__ import annotations

@@ -237,7 +237,8 @@ def generate_pairs(scene: Scene, config: PairDataConfig, *, speed_source=None, u
             tqdm.write(f"{scene.name}: {100 * estimate['band_fraction']:.1f} % of uniform configurations lie in the "
                        f"d_min..d_max band ({'band walks' if walk else 'rejection sampling'}); about "
                        f"{estimate['queries'] / 1e6:.2f} M speed queries, ~{estimate['minutes']:.0f} min for the "
-                       "training data" + (" (lower data.near_fraction to cut it)" if estimate["minutes"] > 10 else ""))
+                       "training data" + (" (lower data.near_fraction to cut it)" if estimate["minutes"] > 10 else "")
+                       + (", and the reach starts' search on top" if config.reach_fraction else ""))
     if have < n_near:
         raise SceneError(f"scene {scene.name!r}: too few configurations lie between d_min and d_max from the "
                          f"obstacles ({have} of {n_near} wanted); lower data.near_fraction")

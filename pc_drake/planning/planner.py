@@ -16,6 +16,7 @@ import os
 import queue
 import threading
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -118,6 +119,11 @@ class TimeFieldPlanner:
             beside = Path(path).with_name("roadmap.npz") if path is not None else default_roadmap_path(scene)
             file = Path(roadmap) if roadmap is not None else beside
             roadmap = load_roadmap(file, scene) if (roadmap is not None or file.is_file()) else None
+            built = (manifest.get("roadmap") or {}).get("nodes") if isinstance(manifest.get("roadmap"), dict) else None
+            if roadmap is None and built:
+                warnings.warn(f"{scene.name}: the model was trained with a roadmap ({built} nodes) but no {file} "
+                              "lies beside it: planning without the roadmap tier (copy the training's roadmap.npz "
+                              "there, pass roadmap=..., or build one with pc-drake roadmap)", stacklevel=2)
         return cls(scene, model, config, oracle=oracle, manifest=manifest, device=device,
                    roadmap=roadmap if wanted else None)
 
