@@ -18,6 +18,8 @@ from pc_drake.training.config import _RULES
 
 REQUIRED = {"check": ["--q", "0", "0", "0", "0"], "plan": ["--start", "0", "0", "0", "0", "--goal", "0", "0", "0", "0"],
             "view": ["--html", "x.html"]}
+POSITIONAL = {"cell": "0"}
+"""The positional argument where it is not a scene (the cell's seed)."""
 
 
 def _numeric_options():
@@ -45,7 +47,7 @@ def test_bad_numbers_are_one_line_errors(command, option, integer, value, capsys
     if (value == "0" and zero_ok) or (value == "1.5" and not integer):
         pytest.skip("a valid value")
     with pytest.raises(SystemExit) as info:
-        main([command, "arm4_crafted", option, value, *REQUIRED.get(command, [])])
+        main([command, POSITIONAL.get(command, "arm4_crafted"), option, value, *REQUIRED.get(command, [])])
     err = capsys.readouterr().err.strip().splitlines()
     assert info.value.code == 2 and err[-1].startswith(f"pc-drake {command}: error: argument {option}")
 

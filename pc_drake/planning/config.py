@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from pc_drake.errors import ConfigurationError
-from pc_drake.settings import (COUNT, NON_NEGATIVE_INT, OPTIONAL_COUNT, OPTIONAL_NON_NEGATIVE, OPTIONAL_NON_NEGATIVE_INT,
-                               POSITIVE, check, check_fields)
+from pc_drake.settings import (COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_COUNT, OPTIONAL_NON_NEGATIVE,
+                               OPTIONAL_NON_NEGATIVE_INT, POSITIVE, check, check_fields)
 
 __all__ = ["PlannerConfig"]
 
@@ -171,6 +171,17 @@ class PlannerConfig:
     a descent whose path collides run either way; a stalled descent is routed before any round
     (``roadmap_first``), so it gets none after a failed route."""
 
+    pocket_escape_s: float = 0.0
+    """With a roadmap loaded: seconds (shared by the two ends) that a failed query may spend growing a
+    tree (``pocket_escape``) out of a pocket of the free space where its start or goal reaches no
+    roadmap component of ``verdict_min_component`` nodes, and planning again from the tree's end; the
+    whole path passes the exact check. On a generated cell's 48 task queries 2 s solved all 48 against
+    44; on random pairs the same SR, median and p95 on seven scenes, but an end in a truly closed pocket
+    spends the budget and fails (the mean time a query 6.2 -> 25.2 ms on ur5_dual), so 0 (the default):
+    off (``benchmarks/probes/pocket_escape.py``)."""
+    pocket_escape_step: float = 0.05
+    """Longest extension of the pocket escape's tree (normalized units)."""
+
     def __post_init__(self) -> None:
         self.validate()
 
@@ -180,7 +191,8 @@ class PlannerConfig:
                             "global_candidates": NON_NEGATIVE_INT, "global_descents": NON_NEGATIVE_INT,
                             "adaptive_time_limit": OPTIONAL_NON_NEGATIVE, "seed": NON_NEGATIVE_INT,
                             "numpy_max_batch": COUNT, "join_every": COUNT, "verdict_after": NON_NEGATIVE_INT,
-                            "verdict_min_component": NON_NEGATIVE_INT,
+                            "verdict_min_component": NON_NEGATIVE_INT, "pocket_escape_s": NON_NEGATIVE,
+                            "pocket_escape_step": POSITIVE,
                             "workers": OPTIONAL_COUNT, "worker_chunk": COUNT, "replan_batch": COUNT,
                             "route_after_rounds": OPTIONAL_NON_NEGATIVE_INT}, "PlannerConfig.")
         try:

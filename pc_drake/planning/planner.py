@@ -36,6 +36,7 @@ from pc_drake.planning.oracle import CollisionOracle, ExactOracle
 from pc_drake.planning.pipeline import run_pipeline
 from pc_drake.planning.replanning import DISCONNECTED, AdaptiveReplanner
 from pc_drake.planning.result import Failure, PlanResult, STAGES
+from pc_drake.planning.pocket_escape import escape_path
 from pc_drake.planning.roadmap_route import RoadmapRouter, RouteConfig
 from pc_drake.scene import Scene
 
@@ -88,6 +89,8 @@ class TimeFieldPlanner:
                   if roadmap is not None and self.config.roadmap else None)
         self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
         self._replanner_lock = threading.Lock()
+        self._escape_lock = threading.Lock()
+        """Held while a pocket escape grows its trees with ``router``."""
         """Held by the thread that replans with ``replanner`` (the others take copies)."""
         self._spare_replanners: queue.SimpleQueue = queue.SimpleQueue()
         """Copies of ``replanner`` that no thread holds now (made as ``plan_many``'s workers need them)."""
@@ -264,11 +267,56 @@ class TimeFieldPlanner:
         ``PlannerConfig.workers`` > 1, the chunks of ``worker_chunk`` queries and then the replanning, in
         batches of ``replan_batch`` queries, run on that many threads; each query's result is the same
         with any number of workers and any batch."""
-        t0 = time.perf_counter()
         qs = np.atleast_2d(self.scene.validate_q(q_starts, name="start"))
         qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
         if qs.shape != qg.shape:
             raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
+        results = self._plan_batch(qs, qg)
+        if self.config.pocket_escape_s > 0 and self.router is not None:
+            for i, r in enumerate(results):
+                if not r.success and r.failure in _ESCAPABLE:
+                    results[i] = self._escape(qs[i], qg[i], r)
+        return results
+
+    def _escape(self, qs: np.ndarray, qg: np.ndarray, failed: PlanResult) -> PlanResult:
+        """``failed``'s query planned again between the ends of trees grown out of the pockets that its
+        start or goal lie in (``pocket_escape``), or ``failed`` with the time spent added."""
+        t0 = time.perf_counter()
+        c = self.config
+        rng = np.random.default_rng([c.seed, 91])
+        xs, xg = self.scene.to_normalized(qs), self.scene.to_normalized(qg)
+
+        def give_up() -> PlanResult:
+            spent = time.perf_counter() - t0
+            failed.replan_time_s += spent
+            failed.time_s += spent
+            return failed
+
+        with self._checking(), self._escape_lock:  # the router's memory of attachments is not for two threads at once
+            legs = [escape_path(self.scene, self.router, x, min_component=max(1, c.verdict_min_component),
+                                seconds=c.pocket_escape_s / 2, step=c.pocket_escape_step, rng=rng) for x in (xs, xg)]
+        if any(leg is None for leg in legs) or all(len(leg) == 1 for leg in legs):
+            return give_up()  # no way out found, or no end in a pocket: nothing new to plan
+        out, back = legs
+        inner = self._plan_batch(self.scene.from_normalized(out[-1])[None],
+                                 self.scene.from_normalized(back[-1])[None])[0]
+        if not inner.success:
+            return give_up()
+        path = np.concatenate([out[:-1], self.scene.to_normalized(inner.path), back[::-1][1:]])
+        with self._checking():
+            if not self.scene.check_path(self.scene.from_normalized(path)).free:  # the exact check has the last word
+                return give_up()
+        result = self._result(path, True, Failure.NONE, "", "pocket", failed.iterations + inner.iterations,
+                              replanned=True)
+        spent = time.perf_counter() - t0
+        result.time_s = failed.time_s + spent
+        result.descent_time_s, result.check_time_s = failed.descent_time_s, failed.check_time_s
+        result.replan_time_s = failed.replan_time_s + spent
+        return result
+
+    def _plan_batch(self, qs: np.ndarray, qg: np.ndarray) -> list[PlanResult]:
+        """``plan_many`` of validated ``(B, dof)`` batches, without the pocket escape."""
+        t0 = time.perf_counter()
         n = len(qs)
         chunk = int(self.config.worker_chunk)
         starts = range(0, n, chunk)  # chunks whatever the workers: each query's result is the same either way
@@ -474,6 +522,9 @@ class TimeFieldPlanner:
                           length_normalized=self.scene.path_length(path), time_s=0.0, iterations=iterations,
                           replanned=replanned, reason=reason, stage=stage, failure=failure)
 
+
+_ESCAPABLE = (Failure.DISCONNECTED, Failure.COLLIDES, Failure.STALLED)
+"""Failures that the pocket escape tries again (not an end in collision)."""
 
 _BLAS: dict = {"controller": None, "users": 0, "limit": None}
 _BLAS_LOCK = threading.Lock()

@@ -11,7 +11,7 @@ import numpy as np
 
 __all__ = ["PlanResult", "Failure", "STAGES", "Stage"]
 
-Stage = Literal["straight", "descent", "adaptive", "global", "roadmap"]
+Stage = Literal["straight", "descent", "adaptive", "global", "roadmap", "pocket"]
 STAGES: tuple[str, ...] = get_args(Stage)
 """What produced a successful path: the straight segment (``straight_first``), the plain descent,
 the paper's adaptive rounds, the global round, or the roadmap route (``PlanResult.stage``)."""
