@@ -68,3 +68,14 @@ def test_plan_gives_a_disconnected_query_up_unless_told_not_to(capsys):
     assert result["failure"] != "start and goal reach different roadmap components" and result["replanned"]
     if result["success"]:
         assert result["stage"] != "straight"
+
+
+def test_plan_takes_the_pocket_escape(capsys, arm4):
+    rng = np.random.default_rng(9)
+    qs, qg = arm4.sample_pairs(1, rng)
+    code, out, _ = _run(capsys, "plan", "arm4_crafted", "--start", _fmt(qs[0]), "--goal", _fmt(qg[0]),
+                        "--pocket-escape", "0.5", "--json")
+    result = json.loads(out)
+    assert code == (0 if result["success"] else 1)
+    if result["success"]:
+        assert arm4.check_path(np.asarray(result["path"])).free
