@@ -51,8 +51,11 @@ def test_killed_data_generation_resumes_its_chunks(arm4, env, tmp_path, monkeypa
             "generate_pairs(Scene.load('arm4_crafted'), PairDataConfig(num_pairs=60000, seed=11), progress=False)")
     proc = _start(code, env)
     pairs_dir = tmp_path / "cache" / "pairs"
-    _kill_when(proc, lambda: len(list(pairs_dir.glob("*.partial/*.npz"))) >= 2)
-    saved = {p.name for p in pairs_dir.glob("*.partial/*.npz")}
+    def chunks() -> set[str]:  # whole chunks, not the temporary file of one the kill interrupted (".name...tmp.npz")
+        return {p.name for p in pairs_dir.glob("*.partial/*.npz") if not p.name.startswith(".")}
+
+    _kill_when(proc, lambda: len(chunks()) >= 2)
+    saved = chunks()
     monkeypatch.setenv("PC_DRAKE_CACHE", env["PC_DRAKE_CACHE"])
     exact = exact_speed_source(arm4)
     counts = {"resumed": 0, "fresh": 0}
