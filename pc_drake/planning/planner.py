@@ -89,9 +89,9 @@ class TimeFieldPlanner:
                   if roadmap is not None and self.config.roadmap else None)
         self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
         self._replanner_lock = threading.Lock()
+        """Held by the thread that replans with ``replanner`` (the others take copies)."""
         self._escape_lock = threading.Lock()
         """Held while a pocket escape grows its trees with ``router``."""
-        """Held by the thread that replans with ``replanner`` (the others take copies)."""
         self._spare_replanners: queue.SimpleQueue = queue.SimpleQueue()
         """Copies of ``replanner`` that no thread holds now (made as ``plan_many``'s workers need them)."""
         self._spare_key: tuple = ()
@@ -122,7 +122,8 @@ class TimeFieldPlanner:
             beside = Path(path).with_name("roadmap.npz") if path is not None else default_roadmap_path(scene)
             file = Path(roadmap) if roadmap is not None else beside
             roadmap = load_roadmap(file, scene) if (roadmap is not None or file.is_file()) else None
-            built = (manifest.get("roadmap") or {}).get("nodes") if isinstance(manifest.get("roadmap"), dict) else None
+            recorded = manifest.get("roadmap")
+            built = recorded.get("nodes") if isinstance(recorded, dict) else None
             if roadmap is None and built:
                 warnings.warn(f"{scene.name}: the model was trained with a roadmap ({built} nodes) but no {file} "
                               "lies beside it: planning without the roadmap tier (copy the training's roadmap.npz "
