@@ -11,7 +11,8 @@ the machine:
 
     python benchmarks/cells.py runs/cells/cell_0.yaml runs/cells/cell_1.yaml [--pairs 100]
 
-Writes ``benchmarks/results/cells.{md,json}`` (merged: a cell's row replaces its older one).
+Writes ``benchmarks/results/cells.{md,json}`` (merged: a cell's row replaces its older one; with ``--fresh``,
+every older row of that cell).
 """
 
 from __future__ import annotations
@@ -45,6 +46,9 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=100)
     parser.add_argument("--time-limit", type=float, default=5.0)
     parser.add_argument("--out", default="cells", help="results file stem under benchmarks/results/ (default cells)")
+    parser.add_argument("--fresh", action="store_true",
+                        help="this run's cells replace every earlier row of the same cell, whatever folder it was "
+                             "trained in (by default only the row of the same cell and folder)")
     args = parser.parse_args()
     rows = []
     for path in args.cells:
@@ -81,24 +85,41 @@ def main() -> None:
                                                      else float("nan"))
             row[f"{kind}_failed"] = [names[r["pair"]] if kind == "tasks" else r["pair"]
                                      for r in records["pc"][kind] if not r["success"]]
+            row[f"{kind}_pc_pocket"] = sum(r["success"] and r["info"].get("stage") == "pocket"
+                                           for r in records["pc"][kind])
+        hard = pairs.challenging.astype(bool)  # the pairs whose straight segment collides
+        solvable = np.array([r["success"] for r in records["rrt_connect"]["random"]], dtype=bool)
+        row["challenging_rrt_solvable"] = int((hard & solvable).sum())
+        for method in METHODS:
+            row[f"challenging_{method}_sr"] = _sr(records[method]["random"], hard)
+            row[f"challenging_{method}_sr_solvable"] = _sr(records[method]["random"], hard & solvable)
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if not k.endswith("failed")}))
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / f"{args.out}.json"
     previous = json.loads(out.read_text()) if out.is_file() else []
     fresh = {(r["scene"], r.get("label")) for r in rows}  # rows of this run replace the same cell's older rows
+    if args.fresh:
+        fresh |= {(r["scene"], r.get("label")) for r in previous if r["scene"] in {n for n, _ in fresh}}
     rows = [r for r in previous if (r["scene"], r.get("label")) not in fresh] + rows
     write_json_atomic(out, rows, indent=2)
     lines = ["# Random UR5 cells: scene file to trained planner", "",
              "| cell | training min (roadmap / data / total) | steps | final speed loss / trivial field's | "
              "random pairs: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable | "
+             "challenging pairs: SR % RRT-Connect / plain descent / pc | plain descent on RRT-solvable challenging | "
              "task queries: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable tasks | pc median ms (random / tasks) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     def pct(v):
         return "-" if v != v else f"{100 * v:.0f}"  # NaN: no queries of that kind
 
     def ms(v):
         return "-" if v != v else f"{v:.0f}"
+
+    def escaped(r):
+        n = r.get("tasks_pc_pocket", 0) + r.get("random_pc_pocket", 0)
+        return f", {n} by the pocket escape" if n else ""
+
+    nan = float("nan")
 
     for r in rows:
         lines.append(
@@ -107,11 +128,15 @@ def main() -> None:
             f"{r['final_speed_loss']:.3f} / {r['trivial_speed_loss']:.3f} | "
             f"{100 * r['random_rrt_connect_sr']:.0f} / {100 * r['random_pc_noadapt_sr']:.0f} / {100 * r['random_pc_sr']:.0f} "
             f"({r['pairs']}) | {pct(r['random_pc_sr_solvable'])} ({r['random_rrt_solvable']}) | "
+            f"{pct(r.get('challenging_rrt_connect_sr', nan))} / {pct(r.get('challenging_pc_noadapt_sr', nan))} / "
+            f"{pct(r.get('challenging_pc_sr', nan))} ({r['challenging']}) | "
+            f"{pct(r.get('challenging_pc_noadapt_sr_solvable', nan))} ({r.get('challenging_rrt_solvable', '-')}) | "
             f"{pct(r['tasks_rrt_connect_sr'])} / {pct(r['tasks_pc_noadapt_sr'])} / {pct(r['tasks_pc_sr'])} "
-            f"({r['tasks']}) | {pct(r['tasks_pc_sr_solvable'])} ({r['tasks_rrt_solvable']}) | "
+            f"({r['tasks']}) | {pct(r['tasks_pc_sr_solvable'])} ({r['tasks_rrt_solvable']}){escaped(r)} | "
             f"{r['random_pc_median_ms']:.0f} / {ms(r['tasks_pc_median_ms'])} |")
     lines += ["", f"RRT-Connect (OMPL) {args.time_limit:g} s per query; random pairs: seed 12345, never seen in training; "
-              "every success verified by the exact Drake path check. Training: `pc-drake train CELL.yaml` with the "
+              "every success verified by the exact Drake path check; challenging pairs: the random pairs whose straight "
+              "segment collides. Training: `pc-drake train CELL.yaml` with the "
               "settings in each manifest (the total: the roadmap's build, the data generation and the fitting, from the "
               "manifest). `python benchmarks/cells.py CELL.yaml ...`."]
     write_text_atomic(out.with_suffix(".md"), "\n".join(lines) + "\n")

@@ -43,7 +43,7 @@ def test_the_cli_has_numeric_options():
 @pytest.mark.parametrize("command,option,integer", OPTIONS, ids=[f"{c} {o}" for c, o, _ in OPTIONS])
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "-inf", "1.5", "x"])
 def test_bad_numbers_are_one_line_errors(command, option, integer, value, capsys):
-    zero_ok = option in ("--seed", "--nodes")
+    zero_ok = option in ("--seed", "--nodes", "--pocket-escape")
     if (value == "0" and zero_ok) or (value == "1.5" and not integer):
         pytest.skip("a valid value")
     with pytest.raises(SystemExit) as info:

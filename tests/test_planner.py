@@ -214,7 +214,8 @@ def test_straight_segment_first_and_the_field_alone(arm4):
     qs, qg = arm4.sample_pairs(30, rng)
     straight_free = arm4.paths_free([np.stack([a, b]) for a, b in zip(qs, qg)])
     assert straight_free.any() and not straight_free.all()
-    default = TimeFieldPlanner.load(arm4)
+    # (without the pocket escape, which a call of one query gets and a batch does not: test_pocket_escape.py)
+    default = TimeFieldPlanner.load(arm4, config=PlannerConfig(pocket_escape_s=0.0))
     results = default.plan_many(qs, qg)
     for r, free, a, b in zip(results, straight_free, qs, qg):
         if free:

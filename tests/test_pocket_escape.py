@@ -65,7 +65,7 @@ def test_escapes_are_free_and_end_where_the_roadmap_is_reached(arm4, pockets):
 
 def test_the_planner_plans_on_from_the_escape_and_checks_the_whole_path(arm4, pockets):
     roadmap, ends = pockets
-    off = TimeFieldPlanner.load(arm4, roadmap=roadmap)
+    off = TimeFieldPlanner.load(arm4, roadmap=roadmap, config=PlannerConfig(pocket_escape_s=0.0))
     on = TimeFieldPlanner.load(arm4, roadmap=roadmap, config=PlannerConfig(pocket_escape_s=4.0))
     for planner in (off, on):
         planner.router.config = NEAREST
@@ -84,6 +84,16 @@ def test_the_planner_plans_on_from_the_escape_and_checks_the_whole_path(arm4, po
             assert after.stage == "pocket" and after.replanned
             assert np.allclose(after.path[0], qs) and np.allclose(after.path[-1], qg)
             assert arm4.check_path(after.path, arm4.path_resolution / 2, exact=True).free
+            if rescued == 1:  # a batch of two escapes only when told to: it is planned for throughput
+                pair = (np.stack([qs, qg]), np.stack([qg, qs]))
+                assert not on.plan_many(*pair)[0].success
+                on.config.pocket_escape_batches = True
+                try:
+                    batch = on.plan_many(*pair)
+                finally:
+                    on.config.pocket_escape_batches = False
+                assert batch[0].success and batch[0].stage == "pocket"
+                assert arm4.check_path(batch[0].path, arm4.path_resolution / 2, exact=True).free
         else:
             assert after.failure is before.failure
         if rescued >= 2:

@@ -2,17 +2,19 @@
 
     python benchmarks/probes/pocket_escape.py SCENE_OR_CELL.yaml ... [--pairs 100] [--seconds 2]
 
-Per scene, one query at a time on one thread: the default planner without the pocket escape ('default')
+Per scene, one query at a time on one thread: the default planner without the pocket escape ('no escape')
 and with it for ``--seconds``, taking turns on each query, on the first ``--pairs`` held-out pairs of the benchmark set (seed
 12345) and, for a generated cell (``CELL_tasks.json`` beside its scene file), on its task queries. A success
 counts only when the exact check passes at half the scene's path resolution with every sample asked of
 Drake, and the path joins the query's ends. Reports SR, the median, 95th percentile, mean and maximum of
 the time a query, and the queries the escape rescued (stage ``pocket``), in ``benchmarks/results/OUT.md``.
 
-Decided: off by default. ``--pairs 200 runs/cells_base/cell_0.yaml runs/cells_base/cell_1.yaml arm6_crafted
+Decided: on for calls of one query (1 s), off for batches (``PlannerConfig.pocket_escape_batches``).
+``--pairs 200 runs/cells_base/cell_0.yaml runs/cells_base/cell_1.yaml arm6_crafted
 --out pocket_escape_cells`` and ``--pairs 200 ur5_single_cabinet ur5_dual_cabinet se2_house_piano
 se3_house_drone --out pocket_escape_shipped``: on cell 0's 48 task queries 48 solved against 44; on the
-random pairs the same SR, median and p95, the mean up to 4x where ends in closed pockets spend the budget.
+random pairs the same SR, median and p95, the mean up to 4x where ends in closed pockets spend the budget
+(which would multiply in a batch of random pairs).
 """
 
 from __future__ import annotations
@@ -70,7 +72,7 @@ def main() -> int:
     for name in args.scenes:
         scene = Scene.load(name)
         escaping = PlannerConfig(pocket_escape_s=args.seconds)
-        planners = {"default": TimeFieldPlanner.load(scene, config=PlannerConfig(pocket_escape_s=0.0)),
+        planners = {"no escape": TimeFieldPlanner.load(scene, config=PlannerConfig(pocket_escape_s=0.0)),
                     f"escape {args.seconds:g} s": TimeFieldPlanner.load(scene, config=escaping)}
         sets = []
         pairs = make_test_pairs(scene, args.pairs)

@@ -10,11 +10,12 @@ from typing import Callable
 import numpy as np
 
 from pc_drake.errors import ConfigurationError
-from pc_drake.settings import COUNT, NON_NEGATIVE_INT, POSITIVE, cli_type
+from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, POSITIVE, cli_type
 
 __all__ = ["Command", "COMMANDS", "command", "parse_vector", "parse_setting", "merge_settings"]
 
 _COUNT, _NON_NEGATIVE_INT, _POSITIVE = cli_type(COUNT), cli_type(NON_NEGATIVE_INT), cli_type(POSITIVE)
+_NON_NEGATIVE = cli_type(NON_NEGATIVE)
 
 
 @dataclass(frozen=True)

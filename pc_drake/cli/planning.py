@@ -6,7 +6,7 @@ import argparse
 import json
 
 
-from pc_drake.cli.common import (_POSITIVE, _scene, command, parse_vector)
+from pc_drake.cli.common import _NON_NEGATIVE, _scene, command, parse_vector
 from pc_drake.errors import ConfigurationError
 
 
@@ -24,10 +24,10 @@ def _plan_arguments(p: argparse.ArgumentParser) -> None:
                    help="replan even when start and goal reach only different components of the roadmap "
                         "(by default such a query is given up at once: on the benchmarks' pairs no planner joined "
                         "nearly all of them)")
-    p.add_argument("--pocket-escape", type=_POSITIVE, metavar="SECONDS",
+    p.add_argument("--pocket-escape", type=_NON_NEGATIVE, metavar="SECONDS",
                    help="when the query fails with an end in a pocket that the roadmap does not reach (a reach pose "
-                        "deep in a shelf), grow a tree out of it for up to SECONDS and plan on (off by default: "
-                        "PlannerConfig.pocket_escape_s)")
+                        "deep in a shelf), grow a tree out of it for up to SECONDS and plan on (default: "
+                        "PlannerConfig.pocket_escape_s, 1 s; 0: off)")
     p.add_argument("--plot", help="PNG of the time field on a slice through the start, with the path")
     p.add_argument("--html", help="meshcat HTML page with the end-effector path")
     p.add_argument("--json", action="store_true")
@@ -43,7 +43,8 @@ def _cmd_plan(args) -> int:
     config = PlannerConfig.paper() if args.planner == "paper" else PlannerConfig()
     config.adaptive = not args.no_adaptive
     config.fast_fail = not args.no_fast_fail
-    config.pocket_escape_s = float(args.pocket_escape or 0.0)
+    if args.pocket_escape is not None:
+        config.pocket_escape_s = float(args.pocket_escape)
     planner = TimeFieldPlanner.load(scene, args.method, path=args.model, config=config)
     result = planner.plan(q_start, q_goal)
     if result.failure in (Failure.START_IN_COLLISION, Failure.GOAL_IN_COLLISION):

@@ -171,14 +171,19 @@ class PlannerConfig:
     a descent whose path collides run either way; a stalled descent is routed before any round
     (``roadmap_first``), so it gets none after a failed route."""
 
-    pocket_escape_s: float = 0.0
+    pocket_escape_s: float = 1.0
     """With a roadmap loaded: seconds (shared by the two ends) that a failed query may spend growing a
     tree (``pocket_escape``) out of a pocket of the free space where its start or goal reaches no
     roadmap component of ``verdict_min_component`` nodes, and planning again from the tree's end; the
-    whole path passes the exact check. On a generated cell's 48 task queries 2 s solved all 48 against
-    44; on random pairs the same SR, median and p95 on seven scenes, but an end in a truly closed pocket
-    spends the budget and fails (the mean time a query 6.2 -> 25.2 ms on ur5_dual), so 0 (the default):
-    off (``benchmarks/probes/pocket_escape.py``)."""
+    whole path passes the exact check; 0: off. A call of one query (``plan``) escapes; ``plan_many`` of
+    more than one only with ``pocket_escape_batches``. On a generated cell's 48 task queries the escape
+    solved all 48 against 44 (each way out found within 34 extension checks); on random pairs it
+    left SR, median and p95 the same on seven scenes, but 2-3 % of ur5_dual's random pairs have an end in
+    a pocket that is truly closed, which spends the budget and fails (``benchmarks/probes/pocket_escape.py``)."""
+    pocket_escape_batches: bool = False
+    """Escape in ``plan_many`` calls of more than one query too. Off: a batch of random pairs is where a
+    closed pocket's budget costs most (2-3 % of ur5_dual's pairs, each up to ``pocket_escape_s / 2``,
+    against about 2 ms a query for the rest), and a batch is planned for its throughput."""
     pocket_escape_step: float = 0.05
     """Longest extension of the pocket escape's tree (normalized units)."""
 
@@ -213,14 +218,15 @@ class PlannerConfig:
         """The paper's planner: descent, then its three adaptive rounds (5/10/15 candidates at
         radius 0.05/0.075/0.1), nothing else."""
         return cls(**{"rounds": [[5, 0.05], [10, 0.075], [15, 0.1]], "global_candidates": 0, "roadmap": False,
-                      "straight_first": False, **overrides})
+                      "straight_first": False, "pocket_escape_s": 0.0, **overrides})
 
     @classmethod
     def before_fast_path(cls, **overrides) -> "PlannerConfig":
         """The default planner without the straight segment first, with the NumPy descent, without
-        certificates, without the fast fail, with the global backstop and with the route after every
-        round, replanning one query at a time (the planner as it was before them: the latency benchmark
-        measures it beside the default)."""
+        certificates, without the fast fail and the pocket escape, with the global backstop and with the
+        route after every round, replanning one query at a time (the planner as it was before them: the
+        latency benchmark measures it beside the default)."""
         return cls(**{"straight_first": False, "backend": "numpy", "certificates": False, "fast_fail": False,
+                      "pocket_escape_s": 0.0,
                       "global_backstop": True, "route_after_rounds": None, "rounds_after_route": True, "replan_batch": 1,
                       **overrides})

@@ -267,13 +267,16 @@ class TimeFieldPlanner:
         exact checks, then each failed query's replanning; times are amortized. With
         ``PlannerConfig.workers`` > 1, the chunks of ``worker_chunk`` queries and then the replanning, in
         batches of ``replan_batch`` queries, run on that many threads; each query's result is the same
-        with any number of workers and any batch."""
+        with any number of workers and any batch of two or more queries. A failed query's pocket escape
+        (``PlannerConfig.pocket_escape_s``) runs for a call of one query, and for larger batches only with
+        ``pocket_escape_batches``."""
         qs = np.atleast_2d(self.scene.validate_q(q_starts, name="start"))
         qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
         if qs.shape != qg.shape:
             raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
         results = self._plan_batch(qs, qg)
-        if self.config.pocket_escape_s > 0 and self.router is not None:
+        c = self.config
+        if c.pocket_escape_s > 0 and self.router is not None and (len(qs) == 1 or c.pocket_escape_batches):
             for i, r in enumerate(results):
                 if not r.success and r.failure in _ESCAPABLE:
                     results[i] = self._escape(qs[i], qg[i], r)
