@@ -18,6 +18,7 @@ every older row of that cell).
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 from pathlib import Path
 
@@ -96,6 +97,13 @@ def main() -> None:
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if not k.endswith("failed")}))
     RESULTS.mkdir(exist_ok=True)
+    with open(RESULTS / f".{args.out}.lock", "w") as lock:  # two runs side by side merge their rows in turn
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _merge_and_write(rows, args)
+
+
+def _merge_and_write(rows: list[dict], args) -> None:
+    """This run's rows merged into ``benchmarks/results/OUT.json`` and its table written."""
     out = RESULTS / f"{args.out}.json"
     previous = json.loads(out.read_text()) if out.is_file() else []
     fresh = {(r["scene"], r.get("label")) for r in rows}  # rows of this run replace the same cell's older rows
