@@ -115,17 +115,14 @@ def _merge_and_write(rows: list[dict], args) -> None:
              "| cell | training min (roadmap / data / total) | steps | final speed loss / trivial field's | "
              "random pairs: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable | "
              "challenging pairs: SR % RRT-Connect / plain descent / pc | plain descent on RRT-solvable challenging | "
-             "task queries: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable tasks | pc median ms (random / tasks) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "task queries: SR % RRT-Connect / plain descent / pc | pc on RRT-solvable tasks | "
+             "pc successes by the pocket escape (random / tasks) | pc median ms (random / tasks) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     def pct(v):
         return "-" if v != v else f"{100 * v:.0f}"  # NaN: no queries of that kind
 
     def ms(v):
         return "-" if v != v else f"{v:.0f}"
-
-    def escaped(r):
-        n = r.get("tasks_pc_pocket", 0) + r.get("random_pc_pocket", 0)
-        return f", {n} by the pocket escape" if n else ""
 
     nan = float("nan")
 
@@ -140,7 +137,8 @@ def _merge_and_write(rows: list[dict], args) -> None:
             f"{pct(r.get('challenging_pc_sr', nan))} ({r['challenging']}) | "
             f"{pct(r.get('challenging_pc_noadapt_sr_solvable', nan))} ({r.get('challenging_rrt_solvable', '-')}) | "
             f"{pct(r['tasks_rrt_connect_sr'])} / {pct(r['tasks_pc_noadapt_sr'])} / {pct(r['tasks_pc_sr'])} "
-            f"({r['tasks']}) | {pct(r['tasks_pc_sr_solvable'])} ({r['tasks_rrt_solvable']}){escaped(r)} | "
+            f"({r['tasks']}) | {pct(r['tasks_pc_sr_solvable'])} ({r['tasks_rrt_solvable']}) | "
+            f"{r.get('random_pc_pocket', '-')} / {r.get('tasks_pc_pocket', '-')} | "
             f"{r['random_pc_median_ms']:.0f} / {ms(r['tasks_pc_median_ms'])} |")
     lines += ["", f"RRT-Connect (OMPL) {args.time_limit:g} s per query; random pairs: seed 12345, never seen in training; "
               "every success verified by the exact Drake path check; challenging pairs: the random pairs whose straight "

@@ -81,14 +81,14 @@ def main() -> None:
                                else "-"),
         })
     lines = ["| scene | dof | pc SR / CSR % | pc SR / CSR % on solvable | target | plain descent SR % | "
-             "solved by straight / descent / adaptive / roadmap / global | pc SR % before | RRT-Connect SR % | "
+             "solved by straight / descent / adaptive / roadmap / global / pocket | pc SR % before | RRT-Connect SR % | "
              "pc median ms (before) | RRT-Connect median ms | pc length / best (median) | paper SR / CSR |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         st = r["stages"] or {}
         met = "met" if r["pc_sr_solvable"] is not None and r["pc_sr_solvable"] >= r["target"] else "**missed**"
         ratio = (r["pc_time_median_ms"] / r["before_time_median_ms"]) if r["before_time_median_ms"] else None
-        by_stage = " / ".join(str(st.get(k, 0)) for k in ("straight", "descent", "adaptive", "roadmap", "global"))
+        by_stage = " / ".join(str(st.get(k, 0)) for k in ("straight", "descent", "adaptive", "roadmap", "global", "pocket"))
         lines.append(
             f"| {r['scene']} | {r['dof']} | {_pct(r['pc_sr'])} / {_pct(r['pc_csr'])} | "
             f"{_pct(r['pc_sr_solvable'])} / {_pct(r['pc_csr_solvable'])} ({r['solvable']}) | "

@@ -1,11 +1,13 @@
 """Single-query planning latency and where it goes, side by side in one run, one query at a time:
 
 - ``default``: the planner users call (``PlannerConfig()``: the straight segment first, the
-  numba-compiled descent, adaptive replanning and the roadmap tier);
+  numba-compiled descent, adaptive replanning, the roadmap tier and, for these single queries, the
+  pocket escape);
 - ``uncertified``: the default planner with every exact check asked of Drake
   (``PlannerConfig(certificates=False)``: the default before clearance certificates);
 - ``before``: the planner without the straight segment first, with the NumPy descent and without
-  certificates (``PlannerConfig.before_fast_path()``), i.e. the planner before all three;
+  certificates, fast fail and pocket escape (``PlannerConfig.before_fast_path()``), i.e. the planner
+  before them;
 - ``descent``: the plain descent (compiled; no straight segment, no replanning): the field alone;
 - ``float64``: the default planner with the compiled network in float64 (``compiled_precision``;
   the default is float32);

@@ -3,6 +3,7 @@ re-verification of every reported success, resume/merge, LazyPRM* and FMM on the
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 
@@ -308,7 +309,6 @@ def test_records_of_a_retrained_model_are_not_reused(tmp_path, arm4):
 def test_the_records_hash_covers_the_route_settings(arm4, monkeypatch):
     """pc's records are keyed by the roadmap route's settings too (the planner takes them at their
     defaults), so a changed route default does not carry old records over; pc_noadapt has no route."""
-    import dataclasses
 
     from pc_drake.benchmark import methods
 
@@ -331,6 +331,24 @@ def test_the_records_hash_leaves_out_the_settings_that_change_only_the_cost(arm4
     assert methods.neural_model_sha256(arm4, "pc") == before
     monkeypatch.setattr(methods, "_planner_config", lambda name: configs["answers"])
     assert methods.neural_model_sha256(arm4, "pc") != before
+
+
+def test_the_records_hash_holds_the_pocket_escape_only_where_it_runs(arm4, monkeypatch):
+    """The harness plans one query at a time: ``pocket_escape_batches`` changes none of its answers; the
+    escape's budget changes the answers of the planner with the roadmap tier and of no field alone."""
+    from pc_drake.benchmark import methods
+
+    planner_config = methods._planner_config
+    before = {name: methods.neural_model_sha256(arm4, name) for name in ("pc", "pc_noadapt")}
+
+    def with_escape(**escape):
+        monkeypatch.setattr(methods, "_planner_config",
+                            lambda name: dataclasses.replace(planner_config(name), **escape))
+        return {name: methods.neural_model_sha256(arm4, name) for name in ("pc", "pc_noadapt")}
+
+    assert with_escape(pocket_escape_batches=True) == before
+    changed = with_escape(pocket_escape_s=2.5)
+    assert changed["pc"] != before["pc"] and changed["pc_noadapt"] == before["pc_noadapt"]
 
 
 def test_the_records_hash_holds_the_compiled_descents_version(arm4, monkeypatch):

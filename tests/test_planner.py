@@ -454,7 +454,7 @@ def test_global_backstop_runs_only_when_asked(arm4):
     asked = {}
     for on in (False, True):
         oracle = RecordingOracle(arm4)
-        config = PlannerConfig(rounds=[[4, 0.02]], global_backstop=on)
+        config = PlannerConfig(rounds=[[4, 0.02]], global_backstop=on, pocket_escape_s=0.0)
         planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
         planner.replanner.router = RoadmapRouter(arm4, roadmap, narrow)
         results = [planner.plan(pairs.q_start[i], pairs.q_goal[i]) for i in idx]
@@ -473,8 +473,8 @@ def test_route_after_rounds_routes_before_the_remaining_rounds(arm4):
     batches, stages = {}, {}
     for after in (None, 0, 1, "default"):
         oracle = RecordingOracle(arm4)
-        config = (PlannerConfig(rounds=rounds, global_candidates=0) if after == "default" else
-                  PlannerConfig(rounds=rounds, route_after_rounds=after, global_candidates=0))
+        config = (PlannerConfig(rounds=rounds, global_candidates=0, pocket_escape_s=0.0) if after == "default" else
+                  PlannerConfig(rounds=rounds, route_after_rounds=after, global_candidates=0, pocket_escape_s=0.0))
         planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
         batches[after], stages[after] = [], []
         for i in idx:
@@ -500,7 +500,7 @@ def test_a_failed_route_ends_the_replanning_unless_the_rounds_are_asked_for(arm4
     batches = {}
     for on in (False, True):
         oracle = RecordingOracle(arm4)
-        config = PlannerConfig(rounds=[[4, 0.02], [4, 0.05]], rounds_after_route=on)
+        config = PlannerConfig(rounds=[[4, 0.02], [4, 0.05]], rounds_after_route=on, pocket_escape_s=0.0)
         planner = TimeFieldPlanner(arm4, StraightField(), config, oracle=oracle, roadmap=roadmap)
         planner.replanner.router = RoadmapRouter(arm4, roadmap, narrow)
         results = [planner.plan(pairs.q_start[i], pairs.q_goal[i]) for i in idx]

@@ -67,7 +67,11 @@ def neural_model_sha256(scene: Scene, name: str) -> str | None:
     # the compiled descent's arithmetic: a change of its round-off changes the paths of descents that wander
     digest.update(KERNEL_VERSION.encode())
     config = _planner_config(name)
-    digest.update(repr(sorted((k, v) for k, v in asdict(config).items() if k not in _COST_ONLY)).encode())
+    settings = {k: v for k, v in asdict(config).items() if k not in _COST_ONLY}
+    settings.pop("pocket_escape_batches")  # the harness plans one query at a time
+    if not (config.adaptive and config.roadmap):
+        settings["pocket_escape_s"] = 0.0  # no escape without the roadmap tier (the value its records were made with)
+    digest.update(repr(sorted(settings.items())).encode())
     roadmap = default_roadmap_path(scene)
     if config.adaptive and config.roadmap and roadmap.is_file():
         digest.update(roadmap.read_bytes())

@@ -72,7 +72,8 @@ class PlannerConfig:
     of ``worker_chunk`` queries, then the failed queries' replanning in batches of ``replan_batch``, side by side; the
     compiled kernels and Drake's checks release the GIL (Drake's one at a time). Every query gets the
     same result with any number of workers (tested), except where a wall-clock limit decides
-    (``adaptive_time_limit``) or a lazily checked roadmap exhausts ``RouteConfig.lazy_rounds`` (each
+    (``adaptive_time_limit``, the pocket escape's ``pocket_escape_s``) or a lazily checked roadmap
+    exhausts ``RouteConfig.lazy_rounds`` (each
     worker's router learns colliding edges on its own; the shipped roadmaps are fully checked). A
     custom torch field, a GPU or ``backend='torch'`` defaults to one worker (torch's own threads carry
     the batch there). Single queries (``plan``) run on the calling thread."""
@@ -182,7 +183,7 @@ class PlannerConfig:
     a pocket that is truly closed, which spends the budget and fails (``benchmarks/probes/pocket_escape.py``)."""
     pocket_escape_batches: bool = False
     """Escape in ``plan_many`` calls of more than one query too. Off: a batch of random pairs is where a
-    closed pocket's budget costs most (2-3 % of ur5_dual's pairs, each up to ``pocket_escape_s / 2``,
+    closed pocket's budget costs most (2-3 % of ur5_dual's pairs, each up to ``pocket_escape_s / 2`` an end,
     against about 2 ms a query for the rest), and a batch is planned for its throughput."""
     pocket_escape_step: float = 0.05
     """Longest extension of the pocket escape's tree (normalized units)."""

@@ -55,7 +55,8 @@ def summarize(results, challenging: np.ndarray) -> dict:
 
 
 def evaluate_planner(planner, pairs: TestPairs, *, batch: int | None = None) -> tuple[dict, list]:
-    """Plan every pair (in batches of ``batch``, default all at once) and summarize."""
+    """Plan every pair (in batches of ``batch``, default all at once) and summarize. A batch of one
+    query is planned as ``plan`` plans it, with the pocket escape (``PlannerConfig.pocket_escape_s``)."""
     results = []
     n = len(pairs.q_start)
     step = batch or n

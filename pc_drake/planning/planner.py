@@ -90,8 +90,6 @@ class TimeFieldPlanner:
         self.replanner = AdaptiveReplanner(scene, self.config, self.oracle, router, self._descend_legs, self.travel_time)
         self._replanner_lock = threading.Lock()
         """Held by the thread that replans with ``replanner`` (the others take copies)."""
-        self._escape_lock = threading.Lock()
-        """Held while a pocket escape grows its trees with ``router``."""
         self._spare_replanners: queue.SimpleQueue = queue.SimpleQueue()
         """Copies of ``replanner`` that no thread holds now (made as ``plan_many``'s workers need them)."""
         self._spare_key: tuple = ()
@@ -276,7 +274,8 @@ class TimeFieldPlanner:
             raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
         results = self._plan_batch(qs, qg)
         c = self.config
-        if c.pocket_escape_s > 0 and self.router is not None and (len(qs) == 1 or c.pocket_escape_batches):
+        if (c.adaptive and c.pocket_escape_s > 0 and self.router is not None
+                and (len(qs) == 1 or c.pocket_escape_batches)):
             for i, r in enumerate(results):
                 if not r.success and r.failure in _ESCAPABLE:
                     results[i] = self._escape(qs[i], qg[i], r)
@@ -296,9 +295,13 @@ class TimeFieldPlanner:
             failed.time_s += spent
             return failed
 
-        with self._checking(), self._escape_lock:  # the router's memory of attachments is not for two threads at once
-            legs = [escape_path(self.scene, self.router, x, min_component=max(1, c.verdict_min_component),
-                                seconds=c.pocket_escape_s / 2, step=c.pocket_escape_step, rng=rng) for x in (xs, xg)]
+        seconds = c.pocket_escape_s / 2
+        if c.adaptive_time_limit is not None:  # the replanning's limit bounds the escape too
+            seconds = min(seconds, max(0.0, c.adaptive_time_limit - failed.replan_time_s) / 2)
+        # a router no other thread uses meanwhile: its memory of attachments is not for two threads at once
+        with self._checking(), self._borrowed_replanner() as replanner:
+            legs = [escape_path(self.scene, replanner.router, x, min_component=max(1, c.verdict_min_component),
+                                seconds=seconds, step=c.pocket_escape_step, rng=rng) for x in (xs, xg)]
         if any(leg is None for leg in legs) or all(len(leg) == 1 for leg in legs):
             return give_up()  # no way out found, or no end in a pocket: nothing new to plan
         out, back = legs
