@@ -25,11 +25,11 @@ def _train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene")
     p.add_argument("--method", default="pc", choices=TRAIN_METHODS)
     p.add_argument("--minutes", type=_POSITIVE, help="wall-clock budget of the roadmap and the fitting (data "
-                   "generation comes on top; default 15, 4 with --init, unless --steps is given or the run resumes); "
+                   "generation comes on top; default 15, 3.5 with --init, unless --steps is given or the run resumes); "
                    "with --resume the total, the time already trained included")
     p.add_argument("--steps", type=_COUNT, help="optimizer steps (upper bound with --minutes)")
     p.add_argument("--init", metavar="MODEL.pt", help="warm start: begin from this model of the same robot and "
-                   "network (for a scene whose obstacles changed); unless set, a 4-minute budget and 30%% of the "
+                   "network (for a scene whose obstacles changed); unless set, a 3.5-minute budget and 30%% of the "
                    "training pairs")
     p.add_argument("--resume", action="store_true", help="continue from the run's last checkpoint (a checkpoint "
                    "is written every 2 minutes, and at least ten times within a --minutes budget)")

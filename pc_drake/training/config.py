@@ -180,8 +180,10 @@ class WarmStartRecipe:
     share of the training pairs (their generation is most of a warm start's time otherwise:
     ``benchmarks/results/cells_warm.md``)."""
 
-    minutes: float = 4.0
-    """Budget of the roadmap and the fitting (from scratch: ``cli.training.DEFAULT_TRAIN_MINUTES``)."""
+    minutes: float = 3.5
+    """Budget of the roadmap and the fitting (from scratch: ``cli.training.DEFAULT_TRAIN_MINUTES``); with
+    the data generation and the anchors on top, a generated cell's warm start took 5.1 minutes in all
+    with 4 (``benchmarks/results/cells_warm.md``)."""
     pairs_share: float = 0.3
     """This share of ``data.num_pairs``."""
 
