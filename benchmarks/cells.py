@@ -108,7 +108,8 @@ def _merge_and_write(rows: list[dict], args) -> None:
     previous = json.loads(out.read_text()) if out.is_file() else []
     fresh = {(r["scene"], r.get("label")) for r in rows}  # rows of this run replace the same cell's older rows
     if args.fresh:
-        fresh |= {(r["scene"], r.get("label")) for r in previous if r["scene"] in {n for n, _ in fresh}}
+        scenes = {name for name, _ in fresh}
+        fresh |= {(r["scene"], r.get("label")) for r in previous if r["scene"] in scenes}
     rows = [r for r in previous if (r["scene"], r.get("label")) not in fresh] + rows
     write_json_atomic(out, rows, indent=2)
     lines = ["# Random UR5 cells: scene file to trained planner", "",
