@@ -89,6 +89,11 @@ def test_path_checks_with_proofs_give_the_dense_verdict(scene_by_name, name):
         prover.proves_collision = lambda q: (lambda out: (hits.append(int(out.sum())), out)[1])(original(q))
         fast = scene.paths_free(paths)
         middle = scene.paths_free(paths, middle_first=True)
+        scene.middle_probes = 0  # the middle alone first
+        middle_alone = scene.paths_free(paths, middle_first=True)
+        scene.middle_probes = 16  # more probes than a short segment has samples
+        many = scene.paths_free(paths, middle_first=True)
+        del scene.middle_probes
         # a path whose one segment is proved already has no middle left to try
         assert scene.paths_free(paths[:1], proven_segments=[0], middle_first=True).tolist() == [True]
         one = np.array([scene.check_path(p).free for p in paths])
@@ -99,6 +104,8 @@ def test_path_checks_with_proofs_give_the_dense_verdict(scene_by_name, name):
     dense = np.array([bool(np.all(scene.is_free(scene.densify(p)[0], exact=True))) for p in paths])
     np.testing.assert_array_equal(fast, dense)
     np.testing.assert_array_equal(middle, dense)
+    np.testing.assert_array_equal(middle_alone, dense)
+    np.testing.assert_array_equal(many, dense)
     np.testing.assert_array_equal(one, dense)
     assert 0 < dense.sum() < len(paths) and sum(hits) > 0  # the checks used the proofs
 
@@ -120,3 +127,16 @@ def test_robot_robot_proofs_prove_contacts_between_the_arms(scene_by_name):
     drake = np.asarray(scene.is_free(q, exact=True))
     assert not np.any(both & drake)
     assert (both & ~env_only).sum() >= 20
+
+
+def test_probe_indices_take_the_middle_and_the_middles_of_equal_stretches():
+    """``probe_indices``: the middle first, then ``k`` more evenly spread, all within the path."""
+    from pc_drake.scene.path_check import probe_indices
+
+    assert probe_indices(0, 4).tolist() == []
+    assert probe_indices(1, 4).tolist() == [0] * 5
+    assert probe_indices(9, 0).tolist() == [4]
+    assert probe_indices(80, 4).tolist() == [40, 10, 30, 50, 70]
+    for n in range(1, 40):
+        idx = probe_indices(n, 4)
+        assert idx[0] == n // 2 and len(idx) == 5 and idx.min() >= 0 and idx.max() < n

@@ -5,9 +5,10 @@ paths, side by side.
 
 Per scene, on the benchmark's held-out pairs (seed 12345):
 
-- ``middle_first``: the straight segment between a pair's ends checked by ``Scene.paths_free`` with a
-  collision proof at its middle first (what the planner does) or without; the median cost over the
-  colliding segments, the free ones and all, and the mean.
+- ``middle_first``: the straight segment between a pair's ends checked by ``Scene.paths_free`` without
+  collision proofs ahead of the walk, with one at its middle first, or at its middle and at the middles of
+  ``MIDDLE_PROBES`` equal stretches in one call (what the planner does); the median cost over the colliding
+  segments, the free ones and all, the mean, and how many colliding segments those first proofs settle.
 - ``ahead``: the certificates' walk (``Certifier.walk``) along the free straight segments and along
   the default planner's descent paths, with each certificate tried ahead of the first sample the last
   one left (``Certifier(ahead=True)``, the default) or at that sample; ms per path.
@@ -30,6 +31,7 @@ from pc_drake.planning import PlannerConfig, TimeFieldPlanner, make_test_pairs  
 from pc_drake.provenance import git_commit  # noqa: E402
 from pc_drake.scene import Scene  # noqa: E402
 from pc_drake.scene.certify import Certifier  # noqa: E402
+from pc_drake.scene.path_check import MIDDLE_PROBES, probe_indices  # noqa: E402
 
 DEFAULT = ["arm4_crafted", "arm6_crafted", "ur5_dual_cabinet", "panda_cabinet"]
 
@@ -38,21 +40,38 @@ def _us(values) -> str:
     return f"{1e6 * float(np.median(values)):.0f}" if len(values) else "-"
 
 
+SIDES = {"off": (False, 0), "middle": (True, 0), f"middle + {MIDDLE_PROBES}": (True, MIDDLE_PROBES)}
+"""The first proofs compared: label -> (``middle_first``, ``Scene.middle_probes``)."""
+
+
 def _middle_first(scene, segments, rounds: int) -> tuple[dict, np.ndarray]:
-    """Per side (False, True): the seconds of each segment's check, every round; and the verdicts."""
-    times = {False: [], True: []}
+    """Per side of ``SIDES``: the seconds of each segment's check, every round; and the verdicts."""
+    times = {side: [] for side in SIDES}
     verdict = {}
     for r in range(rounds):
         for i, seg in enumerate(segments):
-            for side in ((False, True) if (i + r) % 2 else (True, False)):
+            order = list(SIDES)[(i + r) % len(SIDES):] + list(SIDES)[:(i + r) % len(SIDES)]
+            for side in order:
+                first, probes = SIDES[side]
+                scene.middle_probes = probes
                 t0 = time.perf_counter()
-                v = bool(scene.paths_free([seg], middle_first=side)[0])
+                v = bool(scene.paths_free([seg], middle_first=first)[0])
                 times[side].append(time.perf_counter() - t0)
                 if verdict.setdefault((i, side), v) != v:
                     raise AssertionError("a verdict changed between rounds")
-    if any(verdict[(i, False)] != verdict[(i, True)] for i in range(len(segments))):
+    del scene.middle_probes  # the class default again
+    if any(verdict[(i, side)] != verdict[(i, "off")] for i in range(len(segments)) for side in SIDES):
         raise AssertionError("middle_first changed a verdict")
-    return times, np.array([verdict[(i, False)] for i in range(len(segments))])
+    return times, np.array([verdict[(i, "off")] for i in range(len(segments))])
+
+
+def _settled(scene, segments, free: np.ndarray) -> dict:
+    """Per side of ``SIDES``: how many colliding segments the first proofs settle."""
+    out = {}
+    xs = [scene.densify(seg)[0] for seg, f in zip(segments, free) if not f]
+    for side, (first, probes) in SIDES.items():
+        out[side] = sum(bool(scene.prover.proves_collision(x[probe_indices(len(x), probes)]).any()) for x in xs) if first else 0
+    return out
 
 
 def _walks(certifiers: dict, paths, rounds: int) -> dict:
@@ -91,10 +110,11 @@ def main() -> int:
         scene.paths_free(segments[:4], middle_first=True)  # warm-up: the kernels load
         times, free = _middle_first(scene, segments, args.rounds)
         mask = np.tile(free, args.rounds)
-        for side in (False, True):
+        settled = _settled(scene, segments, free)
+        for side in SIDES:
             t = np.array(times[side])
-            rows_mid.append(f"| {name} | {'on' if side else 'off'} | {_us(t[~mask])} | {_us(t[mask])} | {_us(t)} | "
-                            f"{1e6 * t.mean():.0f} | {int((~free).sum())} / {len(free)} |")
+            rows_mid.append(f"| {name} | {side} | {_us(t[~mask])} | {_us(t[mask])} | {_us(t)} | "
+                            f"{1e6 * t.mean():.0f} | {int((~free).sum())} / {len(free)} | {settled[side]} |")
         planner = TimeFieldPlanner.load(scene, config=PlannerConfig())
         descents = []
         for a, b in zip(pairs.q_start, pairs.q_goal):
@@ -112,10 +132,10 @@ def main() -> int:
                              f"{1e3 * med['at the sample']:.3f} | {1e3 * med['ahead']:.3f} | "
                              f"x{med['at the sample'] / med['ahead']:.2f} | {whole['at the sample']} / {whole['ahead']} |")
         print(f"{name} done", flush=True)
-    print("\nA collision proof at the straight segment's middle first (`Scene.paths_free(middle_first=...)`), "
-          "us per segment:\n")
-    print("| scene | middle first | colliding (median) | free (median) | all (median) | all (mean) | colliding |\n"
-          "|---|---|---|---|---|---|---|")
+    print("\nCollision proofs at the straight segment's middle, and at the middles of equal stretches, first "
+          "(`Scene.paths_free(middle_first=...)`, `Scene.middle_probes`), us per segment:\n")
+    print("| scene | first proofs | colliding (median) | free (median) | all (median) | all (mean) | colliding | "
+          "settled by them |\n|---|---|---|---|---|---|---|---|")
     print("\n".join(rows_mid))
     print("\nThe certificates' walk, each certificate at the first sample the last one left or tried ahead of it "
           "(`Certifier(ahead=...)`), ms per path (median):\n")

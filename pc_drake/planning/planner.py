@@ -258,7 +258,7 @@ class TimeFieldPlanner:
         qg = self.scene.validate_q(q_goal, name="goal")
         if qs.ndim != 1 or qg.ndim != 1:
             raise ConfigurationError("plan() takes one start and one goal; use plan_many for batches")
-        return self.plan_many(qs[None], qg[None])[0]
+        return self._plan_validated(qs[None], qg[None])[0]
 
     def plan_many(self, q_starts, q_goals) -> list[PlanResult]:
         """Plan a batch of queries ``(B, dof)``: their straight segments, one batched descent and the
@@ -272,6 +272,10 @@ class TimeFieldPlanner:
         qg = np.atleast_2d(self.scene.validate_q(q_goals, name="goal"))
         if qs.shape != qg.shape:
             raise ConfigurationError(f"start and goal batches differ in shape: {qs.shape} vs {qg.shape}")
+        return self._plan_validated(qs, qg)
+
+    def _plan_validated(self, qs: np.ndarray, qg: np.ndarray) -> list[PlanResult]:
+        """``plan_many`` of validated ``(B, dof)`` batches (radians, inside the box)."""
         results = self._plan_batch(qs, qg)
         c = self.config
         if (c.adaptive and c.pocket_escape_s > 0 and self.router is not None
@@ -327,7 +331,7 @@ class TimeFieldPlanner:
         n = len(qs)
         chunk = int(self.config.worker_chunk)
         starts = range(0, n, chunk)  # chunks whatever the workers: each query's result is the same either way
-        workers = min(self.workers, len(starts))  # a batch of one chunk replans on the calling thread
+        workers = min(self.workers, len(starts)) if len(starts) > 1 else 1  # one chunk: on the calling thread
         # this planner's checks on every thread it plans on, whatever other planners of the scene use
         with self._checking(), _one_blas_thread():  # the same products, rounded the same, with any number of workers
             if workers <= 1:
@@ -533,7 +537,7 @@ class TimeFieldPlanner:
 _ESCAPABLE = (Failure.DISCONNECTED, Failure.COLLIDES, Failure.STALLED)
 """Failures that the pocket escape tries again (not an end in collision)."""
 
-_BLAS: dict = {"controller": None, "users": 0, "limit": None}
+_BLAS: dict = {"libraries": None, "users": 0, "saved": None}
 _BLAS_LOCK = threading.Lock()
 
 
@@ -542,16 +546,19 @@ def _one_blas_thread():
     """A context in which BLAS (the descent's larger products) runs on one thread: several threads
     per worker would oversubscribe the cores, and a product split across threads may round
     differently. Counted, so that overlapping calls (several threads planning at once) keep the
-    limit until the last one leaves and then restore the process's own setting. The controller is
-    built once (a limit then costs about 10 us)."""
+    limit until the last one leaves and then restore each library's own setting. The libraries are
+    found once (threadpoolctl's census); a limit then is a few direct calls (about 10 us)."""
     with _BLAS_LOCK:
-        if _BLAS["controller"] is None:
+        if _BLAS["libraries"] is None:
             import scipy.linalg.cython_blas  # noqa: F401 - numba's products call this BLAS: loaded before the census
             from threadpoolctl import ThreadpoolController
 
-            _BLAS["controller"] = ThreadpoolController()
+            _BLAS["libraries"] = list(ThreadpoolController().select(user_api="blas").lib_controllers)
         if _BLAS["users"] == 0:
-            _BLAS["limit"] = _BLAS["controller"].limit(limits=1, user_api="blas")
+            _BLAS["saved"] = [lib.get_num_threads() for lib in _BLAS["libraries"]]
+            for lib, threads in zip(_BLAS["libraries"], _BLAS["saved"]):
+                if threads != 1:
+                    lib.set_num_threads(1)
         _BLAS["users"] += 1
     try:
         yield
@@ -559,8 +566,10 @@ def _one_blas_thread():
         with _BLAS_LOCK:
             _BLAS["users"] -= 1
             if _BLAS["users"] == 0:
-                _BLAS["limit"].restore_original_limits()
-                _BLAS["limit"] = None
+                for lib, threads in zip(_BLAS["libraries"], _BLAS["saved"]):
+                    if threads != 1:
+                        lib.set_num_threads(threads)
+                _BLAS["saved"] = None
 
 
 @dataclass

@@ -7,6 +7,7 @@ Its numba kernels release the GIL (``pc_drake.scene.jit``: the planner's workers
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,14 @@ import numpy as np
 from pc_drake.errors import ConfigurationError
 from pc_drake.scene.jit import njit
 
-__all__ = ["PathCheck", "PathChecks", "coarse_to_fine_free", "drake_early_stop_free"]
+__all__ = ["MIDDLE_PROBES", "PathCheck", "PathChecks", "coarse_to_fine_free", "drake_early_stop_free", "probe_indices"]
+
+MIDDLE_PROBES = 4
+"""``PathChecks.middle_probes``'s default. A colliding straight segment's middle sample collides about half
+the time (held-out pairs and the roadmap route's shortcut attempts on arm4, arm6 and ur5_dual: proofs settle
+269 / 618 / 365 of 600 / 1,438 / 670 colliding segments there); with the middles of four equal stretches
+besides, 506 / 1,250 / 575. A proof at a free sample costs about 20 us on arm6
+(``benchmarks/probes/check_order.py``)."""
 
 
 @dataclass(kw_only=True)
@@ -32,6 +40,10 @@ class PathCheck:
 class PathChecks:
     """``Scene``'s path methods (they use its ``is_free``, ``validate_q``, ``path_resolution`` and
     normalization)."""
+
+    middle_probes: int = MIDDLE_PROBES
+    """Samples besides the middle that ``paths_free(middle_first=True)`` tries a collision proof at
+    (``MIDDLE_PROBES``; 0: the middle alone)."""
 
     def densify(self, path, resolution: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Linearly densify waypoints so consecutive samples are at most ``resolution`` apart (L2, rad).
@@ -79,8 +91,9 @@ class PathChecks:
         ``proven_segments``: per path, the index of a segment whose samples at this resolution the
         caller has already proved free (the planner's certified straight joins), or -1; its samples
         (those ``densify`` gives it, bit for bit) are not checked again. ``middle_first``: with
-        collision proofs, each path's middle sample is tried first (a straight segment between free
-        ends that collides, as a rule collides there).
+        collision proofs, each path's middle sample and ``middle_probes`` more spread along it are
+        tried first, in one call (a straight segment between free ends that collides, as a rule
+        collides over a long stretch: its middle, or one of the points a few equal parts apart).
         """
         if proven_segments is not None and len(proven_segments) != len(paths):
             raise ConfigurationError(f"proven_segments has {len(proven_segments)} entries for {len(paths)} paths")
@@ -104,9 +117,12 @@ class PathChecks:
             prover = getattr(self, "prover", None)
             todo = np.arange(len(samples))
             if middle_first and prover is not None:
-                some = np.array([i for i, x in enumerate(samples) if len(x)], dtype=int)
-                if len(some):
-                    ok[some[prover.proves_collision(np.stack([samples[i][len(samples[i]) // 2] for i in some]))]] = False
+                some = [i for i, x in enumerate(samples) if len(x)]
+                if some:
+                    picks = [probe_indices(len(samples[i]), self.middle_probes) for i in some]
+                    owner = np.repeat(np.array(some, dtype=int), [len(k) for k in picks])
+                    proved = prover.proves_collision(np.concatenate([samples[i][k] for i, k in zip(some, picks)]))
+                    ok[owner[proved]] = False
                 todo = np.nonzero(ok)[0]
             reach = np.full(len(samples), -1)
             reach[todo] = certifier.walk([samples[i] for i in todo], [lines[i] for i in todo])
@@ -265,3 +281,15 @@ def drake_early_stop_free(samples: list[np.ndarray], certified, drake_free, firs
             start += len(k)
             pos[i] += len(k)
         chunk *= 2
+
+
+def probe_indices(n: int, k: int) -> np.ndarray:
+    """The sample indices of a path of ``n`` samples that ``middle_first`` tries, in this order: its
+    middle, then the middles of ``k`` equal stretches (of a path shorter than ``k + 1`` samples, some
+    twice)."""
+    return (_probe_fractions(int(k)) * n).astype(np.int64) if n > 0 else np.zeros(0, dtype=np.int64)
+
+
+@functools.lru_cache(maxsize=8)
+def _probe_fractions(k: int) -> np.ndarray:
+    return np.r_[0.5, (np.arange(max(k, 0)) + 0.5) / max(k, 1)]
