@@ -547,7 +547,8 @@ def _one_blas_thread():
     per worker would oversubscribe the cores, and a product split across threads may round
     differently. Counted, so that overlapping calls (several threads planning at once) keep the
     limit until the last one leaves and then restore each library's own setting. The libraries are
-    found once (threadpoolctl's census); a limit then is a few direct calls (about 10 us)."""
+    found once (threadpoolctl's census); a limit then is a few direct calls (about 18 us a
+    plan here, against 53 us through ``threadpoolctl.limit``)."""
     with _BLAS_LOCK:
         if _BLAS["libraries"] is None:
             import scipy.linalg.cython_blas  # noqa: F401 - numba's products call this BLAS: loaded before the census

@@ -19,10 +19,10 @@ __all__ = ["MIDDLE_PROBES", "PathCheck", "PathChecks", "coarse_to_fine_free", "d
 
 MIDDLE_PROBES = 4
 """``PathChecks.middle_probes``'s default. A colliding straight segment's middle sample collides about half
-the time (held-out pairs and the roadmap route's shortcut attempts on arm4, arm6 and ur5_dual: proofs settle
-269 / 618 / 365 of 600 / 1,438 / 670 colliding segments there); with the middles of four equal stretches
-besides, 506 / 1,250 / 575. A proof at a free sample costs about 20 us on arm6
-(``benchmarks/probes/check_order.py``)."""
+the time: on 200 held-out segments per scene the middle's proof settles 44 / 50 / 81 / 67 of the
+102 / 110 / 132 / 107 colliding ones (arm4 / arm6 / ur5_dual / panda), with the middles of four equal
+stretches besides 90 / 97 / 119 / 101, and the mean check costs 14-21 % less; a free segment's 19-80 us
+more (``benchmarks/probes/check_order.py``, ``benchmarks/results/check_order.md``)."""
 
 
 @dataclass(kw_only=True)
