@@ -29,7 +29,7 @@ def paths(arm4):
 def test_deferred_pieces_give_the_whole_window_paths_free_and_never_longer(arm4, paths):
     for k, path in enumerate(paths):
         fast = partial_shortcuts(arm4, path, 24, np.random.default_rng(k), min_gain=0.002)
-        slow, pending = _attempts(arm4, *_marked(path), 24, np.random.default_rng(k), 0.002, whole_windows=True)
+        slow, pending = _attempts(arm4, *_marked(path), 24, np.random.default_rng(k), 0.002, None, whole_windows=True)
         assert not pending.any()
         # the same windows kept: on these paths no piece that the slow version checks collides (the
         # fast one checks only the pieces left at the end; a piece cut away later is never checked)
@@ -43,7 +43,7 @@ def test_a_piece_that_fails_at_the_end_falls_back_to_checking_every_window(arm4,
     """The pieces' check at the end rejected (as if one grazed): the result is the slow version's from
     the same draws, and free."""
     path = paths[0]
-    slow, _ = _attempts(arm4, *_marked(path), 24, np.random.default_rng(3), 0.0, whole_windows=True)
+    slow, _ = _attempts(arm4, *_marked(path), 24, np.random.default_rng(3), 0.0, None, whole_windows=True)
     original = arm4.paths_free
     rejected, windows = [], []
 
@@ -79,6 +79,46 @@ def test_attempts_that_could_save_little_are_not_checked(arm4, paths, monkeypatc
     calls.clear()
     partial_shortcuts(arm4, path, 24, np.random.default_rng(0), min_gain=0.01)
     assert 0 < len(calls) < every
+
+
+def test_patience_stops_after_attempts_in_a_row_that_shortened_nothing(arm4, paths):
+    """With ``patience`` the attempts are a prefix of the unbounded ones (the same draws, the same kept
+    shortcuts up to the stop), the stop comes only after that many fruitless attempts in a row, and the
+    result is free and never longer than the input."""
+    for k, path in enumerate(paths[:6]):
+        every, kept = [], []
+        for patience in (None, 3):
+            log = []
+            rng = np.random.default_rng(k)
+            short = partial_shortcuts(arm4, path, 24, _Recording(rng, log), min_gain=0.002, patience=patience)
+            every.append(log)
+            kept.append(short)
+            assert arm4.check_path(short, exact=True).free
+            assert arm4.path_length(short) <= arm4.path_length(path) + 1e-12
+        unbounded, patient = every
+        assert patient == unbounded[:len(patient)]  # a prefix of the same draws
+        if len(patient) < len(unbounded):
+            assert len(patient) >= 3
+    # patience as large as the attempts changes nothing
+    for k, path in enumerate(paths[:3]):
+        np.testing.assert_array_equal(partial_shortcuts(arm4, path, 24, np.random.default_rng(k), patience=24),
+                                      partial_shortcuts(arm4, path, 24, np.random.default_rng(k)))
+
+
+class _Recording:
+    """A generator that logs the draws of each attempt (its ``choice`` calls)."""
+
+    def __init__(self, rng, log):
+        self._rng, self._log = rng, log
+        self.bit_generator = rng.bit_generator
+
+    def choice(self, *args, **kwargs):
+        out = self._rng.choice(*args, **kwargs)
+        self._log.append(tuple(np.atleast_1d(out).tolist()))
+        return out
+
+    def random(self, *args, **kwargs):
+        return self._rng.random(*args, **kwargs)
 
 
 def test_a_moved_segment_is_checked_and_a_colliding_one_gives_back_the_input(arm4, paths, monkeypatch):

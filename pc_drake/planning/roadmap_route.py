@@ -22,7 +22,7 @@ from pc_drake.planning.graph_search import cheapest_route, edge_cost_scale
 from pc_drake.planning.lockstep import Check, Steps, run
 from pc_drake.planning.seeding import query_rng
 from pc_drake.planning.shortcut import partial_shortcut_steps
-from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, check_fields
+from pc_drake.settings import COUNT, NON_NEGATIVE, NON_NEGATIVE_INT, OPTIONAL_COUNT, check_fields
 
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
@@ -45,11 +45,14 @@ class RouteConfig:
     shortcut: bool = True
     """Shorten the route greedily with free straight segments."""
     partial_shortcuts: int = 24
-    """Then this many random partial shortcuts (a point on one segment to a point on a later one,
+    """Then at most this many random partial shortcuts (a point on one segment to a point on a later one,
     kept when free and shorter), as OMPL's path simplifier does."""
     partial_min_gain: float = 0.002
     """A partial shortcut that could save less than this fraction of the route's length is not
     checked (``benchmarks/probes/partial_shortcuts.py``)."""
+    partial_patience: int | None = 6
+    """The partial shortcuts stop after this many attempts in a row that shortened nothing (OMPL's
+    ``maxEmptySteps``; None: all ``partial_shortcuts`` attempts; ``benchmarks/probes/partial_shortcuts.py``)."""
     seed: int = 0
     """Seed of the partial shortcuts."""
     lazy_rounds: int = 32
@@ -58,7 +61,8 @@ class RouteConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, {"attach": COUNT, "attach_wide": COUNT, "attach_far": COUNT, "partial_shortcuts": NON_NEGATIVE_INT,
-                            "partial_min_gain": NON_NEGATIVE, "seed": NON_NEGATIVE_INT, "lazy_rounds": COUNT}, "RouteConfig.")
+                            "partial_min_gain": NON_NEGATIVE, "partial_patience": OPTIONAL_COUNT, "seed": NON_NEGATIVE_INT,
+                            "lazy_rounds": COUNT}, "RouteConfig.")
 
 
 _TIERS = (0, 1, 2)
@@ -497,5 +501,6 @@ class RoadmapRouter:
         """``partial_shortcuts`` as a routine (``lockstep``)."""
         scene = self.scene
         short = yield from partial_shortcut_steps(scene.from_normalized(path), attempts, rng,
-                                                  min_gain=self.config.partial_min_gain)
+                                                  min_gain=self.config.partial_min_gain,
+                                                  patience=self.config.partial_patience)
         return scene.to_normalized(short)

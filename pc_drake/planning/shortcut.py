@@ -6,8 +6,10 @@ exact check, as OMPL's path simplifier does. The result is never longer than the
 ``path_resolution``. Used by the roadmap route (``roadmap_route.py``) and by the execution's timing
 (``execution/timing.py``).
 
-Two things keep the checks few. An attempt whose most possible saving (the stretch's length less
-``|a - b|``) is below ``min_gain`` of the path's length is not checked. And the pieces ``path[i] -> a``
+Three things keep the checks few. An attempt whose most possible saving (the stretch's length less
+``|a - b|``) is below ``min_gain`` of the path's length is not checked. The attempts stop after
+``patience`` in a row that shortened nothing (OMPL's ``maxEmptySteps``): most of the saving comes from the
+first few that pass. And the pieces ``path[i] -> a``
 and ``b -> path[j + 1]``, cut from segments that passed, are checked once at the end (their samples
 differ from their old segment's, so they need a check of their own; they almost always pass):
 where one of them fails there, the attempts are made again with every window checked as a whole
@@ -32,14 +34,15 @@ _EPS = 1e-9
 
 
 def partial_shortcuts(scene: Scene, path: np.ndarray, attempts: int, rng: np.random.Generator, *,
-                      min_gain: float = 0.0) -> np.ndarray:
-    """``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units; an attempt that
-    could save less than ``min_gain`` of the path's length is not checked."""
-    return run(scene, partial_shortcut_steps(path, attempts, rng, min_gain=min_gain))
+                      min_gain: float = 0.0, patience: int | None = None) -> np.ndarray:
+    """At most ``attempts`` random partial shortcuts of a free ``(N, dof)`` path in joint units; an attempt
+    that could save less than ``min_gain`` of the path's length is not checked; ``patience``: stop after
+    that many attempts in a row that shortened nothing (None: never)."""
+    return run(scene, partial_shortcut_steps(path, attempts, rng, min_gain=min_gain, patience=patience))
 
 
 def partial_shortcut_steps(path: np.ndarray, attempts: int, rng: np.random.Generator, *,
-                           min_gain: float = 0.0) -> Steps:
+                           min_gain: float = 0.0, patience: int | None = None) -> Steps:
     """``partial_shortcuts`` as a routine whose exact checks are requests (``lockstep``)."""
     given = np.asarray(path, dtype=float)
     if len(given) < 2:
@@ -47,31 +50,33 @@ def partial_shortcut_steps(path: np.ndarray, attempts: int, rng: np.random.Gener
     # (a segment that dropping a repeated waypoint moved, by at most _EPS, is new: checked at the end)
     path, merged = _drop_duplicates_marked(given, np.zeros(len(given) - 1, dtype=bool))
     state = rng.bit_generator.state
-    short, open_ = yield from _attempt_steps(path, merged, attempts, rng, min_gain, whole_windows=False)
+    short, open_ = yield from _attempt_steps(path, merged, attempts, rng, min_gain, patience, whole_windows=False)
     if not open_.any() or (yield Check(_segments(short, open_))).all():
         return short
     # a piece cut from a segment that passed collides at its own samples (a graze): the same draws again,
     # each window checked whole before it is kept (what is left open is moved segments alone)
     rng.bit_generator.state = state
-    short, open_ = yield from _attempt_steps(path, merged, attempts, rng, min_gain, whole_windows=True)
+    short, open_ = yield from _attempt_steps(path, merged, attempts, rng, min_gain, patience, whole_windows=True)
     if not open_.any() or (yield Check(_segments(short, open_))).all():
         return short
     return given
 
 
 def _attempts(scene: Scene, path: np.ndarray, open_: np.ndarray, attempts: int, rng: np.random.Generator,
-              min_gain: float, whole_windows: bool) -> tuple[np.ndarray, np.ndarray]:
+              min_gain: float, patience: int | None, whole_windows: bool) -> tuple[np.ndarray, np.ndarray]:
     """The shortcut path and, per segment, whether it is still to be checked (``open_``: the input's;
     with ``whole_windows`` only segments that dropping a repeated waypoint moved)."""
-    return run(scene, _attempt_steps(path, open_, attempts, rng, min_gain, whole_windows))
+    return run(scene, _attempt_steps(path, open_, attempts, rng, min_gain, patience, whole_windows))
 
 
 def _attempt_steps(path: np.ndarray, open_: np.ndarray, attempts: int, rng: np.random.Generator, min_gain: float,
-                   whole_windows: bool) -> Steps:
+                   patience: int | None, whole_windows: bool) -> Steps:
     """``_attempts`` as a routine (``lockstep``)."""
+    idle = 0  # attempts in a row that shortened nothing
     for _ in range(int(attempts)):
-        if len(path) < 3:
+        if len(path) < 3 or (patience is not None and idle >= patience):
             break
+        idle += 1
         i, j = np.sort(rng.choice(len(path) - 1, size=2, replace=False))
         ta, tb = rng.random(2)
         a = path[i] + ta * (path[i + 1] - path[i])
@@ -85,6 +90,7 @@ def _attempt_steps(path: np.ndarray, open_: np.ndarray, attempts: int, rng: np.r
             continue
         if whole_windows and not (yield Check([np.stack([path[i], a]), np.stack([b, path[j + 1]])])).all():
             continue
+        idle = 0
         points = np.concatenate([path[:i + 1], a[None], b[None], path[j + 1:]])
         pending = np.concatenate([open_[:i], [not whole_windows, False, not whole_windows], open_[j + 1:]])
         path, open_ = _drop_duplicates_marked(points, pending)
