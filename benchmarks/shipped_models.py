@@ -42,10 +42,14 @@ def roadmap_minutes(scene: str, manifest: dict) -> float | None:
 def row(scene: str, method: str, manifest: dict) -> dict:
     t, e = manifest.get("training") or {}, manifest.get("evaluation") or {}
     plain, planner = e.get("no_adaptive") or {}, e.get("adaptive") or {}
-    fit, data = (t.get("wall_time_s") or 0.0) / 60.0, (t.get("data_seconds") or 0.0) / 60.0
+    # a refined model: the model it was warm-started from is part of its training (its steps, fitting and data)
+    before = {k: v for k, v in (manifest.get("warm_start") or {}).items() if k in ("steps", "wall_time_s", "data_seconds")}
+    fit = ((t.get("wall_time_s") or 0.0) + before.get("wall_time_s", 0.0)) / 60.0
+    data = ((t.get("data_seconds") or 0.0) + before.get("data_seconds", 0.0)) / 60.0
+    steps = None if t.get("steps") is None else t["steps"] + before.get("steps", 0)
     road = roadmap_minutes(scene, manifest) if method == "pc" else None
     return {"scene": scene, "method": method, "dof": (manifest.get("model_config") or {}).get("dof"),
-            "steps": t.get("steps"), "wall_min": fit, "data_min": data, "roadmap_min": road,
+            "steps": steps, "stages": 2 if before else 1, "wall_min": fit, "data_min": data, "roadmap_min": road,
             "total_min": fit + data + (road or 0.0),
             "final_loss": t.get("final_speed_loss", t.get("final_loss")), "trivial_loss": t.get("trivial_speed_loss"),
             "eval_pairs": e.get("pairs"), "descent_sr": plain.get("sr"), "descent_csr": plain.get("csr"),
@@ -72,7 +76,7 @@ def main() -> None:
     for r in rows:
         loss = "-" if r["final_loss"] is None else f"{r['final_loss']:.3f}" + (
             f" ({r['trivial_loss']:.3f})" if r["trivial_loss"] is not None else "")
-        steps = "-" if r["steps"] is None else f"{r['steps']:,}"
+        steps = "-" if r["steps"] is None else f"{r['steps']:,}" + (" (2 stages)" if r["stages"] == 2 else "")
         road = "-" if r["roadmap_min"] is None else f"{r['roadmap_min']:.1f}"
         lines.append(f"| {r['scene']} | {r['method']} | {r['dof']} | {steps} | {r['wall_min']:.1f} | {r['data_min']:.1f} | "
                      f"{road} | {r['total_min']:.1f} | {loss} | "
@@ -84,7 +88,9 @@ def main() -> None:
               "`training.wall_time_s`, the data's its `training.data_seconds`; the roadmap's is what the training "
               "spent on it (build and anchors) or, for a model trained without one, the build time recorded in the "
               "shipped `roadmap.npz` (`pc-drake roadmap`); the total is the three together, the time from a scene "
-              "to its planner (each on this machine's 2 cores, at the time it was made). The trivial field's loss "
+              "to its planner (each on this machine's 2 cores, at the time it was made). A model of two stages (a "
+              "recipe with `refine` in `benchmarks/trainings.yaml`: warm-started from a first model) counts both "
+              "stages' steps, fitting and data (the first's from its `warm_start` record). The trivial field's loss "
               "(speed 1 everywhere, on the same data) is recorded by the trainings made since it was added to the manifest. "
               "`python benchmarks/shipped_models.py`."]
     write_report(RESULTS / "shipped_models", lines, rows)

@@ -10,6 +10,8 @@
 #   threads           torch threads (two trainings side by side on two cores: 1 each)
 #   set               training settings, as the scene file's training: section (pc-drake train --set);
 #                     anchor_weight 0 marks a model trained with the paper's losses, before the anchors' default
+#   refine            a second stage warm-started from the first's model (pc-drake train --init): its minutes
+#                     and/or steps, and pairs, threads and set where they differ from the first's
 #
 # The baselines were given the step count of the pc model of their scene, with the budget as a bound.
 
@@ -20,7 +22,7 @@ manipulators_pc:
   threads: 2
   scenes:
     arm4_crafted: {minutes: 12, threads: 1, set: {anchor_weight: 0.5}}
-    arm6_crafted: {minutes: 20, set: {anchor_weight: 0}}
+    arm6_crafted: {minutes: 20, set: {anchor_weight: 0}, refine: {minutes: 7, threads: 1, set: {anchor_weight: 0.5}}}
     ur5_single_cabinet: {minutes: 22, set: {anchor_weight: 0}}
     ur5_dual_cabinet: {minutes: 22, set: {anchor_weight: 0}}
     panda_cabinet: {minutes: 20, pairs: 200000, set: {anchor_weight: 0}}

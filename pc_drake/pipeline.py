@@ -6,6 +6,7 @@ It crosses stages (training, then planning to score the new field), so it sits a
 from __future__ import annotations
 
 import copy
+import hashlib
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -213,7 +214,21 @@ def _warm_start(trainer, init) -> dict:
         raise CheckpointError(f"--init {init}: its network ({model.config.to_dict()}) is not the one this training "
                               f"builds ({trainer.model.config.to_dict()}); pass the same model settings")
     trainer.model.load_state_dict(model.state_dict())
-    return {"file": str(init), "scene": manifest.get("scene"), "scene_hash": manifest.get("scene_hash")}
+    return {"file": str(init), "sha256": hashlib.sha256(Path(init).read_bytes()).hexdigest()[:16],
+            "scene": manifest.get("scene"), "scene_hash": manifest.get("scene_hash"), **_training_before(manifest)}
+
+
+_COSTS = ("steps", "wall_time_s", "data_seconds")
+"""What a training's manifest records of its cost (``training``), summed over its warm starts."""
+
+
+def _training_before(manifest: dict) -> dict:
+    """What the model a training warm-starts from cost (its fitting's steps and wall time and its data's
+    seconds, those of the models it was warm-started from included) and its settings: a model refined from
+    another records the whole recipe and its time (``benchmarks/shipped_models.py`` adds them up)."""
+    t, before = manifest.get("training") or {}, manifest.get("warm_start") or {}
+    costs = {k: (t.get(k) or 0) + (before.get(k) or 0) for k in _COSTS}
+    return {**costs, "settings": manifest.get("settings") or {}}
 
 
 def _roadmap_for(scene: Scene, config, path: Path, progress: bool, also: Path | None = None):

@@ -6,7 +6,10 @@ budget (or step count), the training pairs, the torch threads and any training s
 ``pipeline.train``, each with a run folder of its own (``runs/train_suites/<suite>/<scene>``): a
 killed run resumes from its checkpoint, and a scene whose model was already made by the same
 recipe for the same scene version is skipped (its record, ``done.json`` in the run folder, holds
-the recipe, the scene hash and the model file's digest). ``pc-drake train-suite NAME`` runs one;
+the recipe, the scene hash and the model file's digest). A recipe with ``refine`` trains in two
+stages: the first as declared, to ``stage1/<method>.pt`` in the run folder, then a second
+warm-started from it (``pc-drake train --init``) with the refinement's budget and settings, whose
+model is the one shipped (its manifest records the first stage's settings and cost). ``pc-drake train-suite NAME`` runs one;
 the benchmark tables of the new models come from ``pc-drake bench-suite`` (a table's records of
 an older model are never reused: the harness keys them by the model file).
 """
@@ -30,7 +33,8 @@ __all__ = ["TrainingRecipe", "TrainingSuite", "TRAININGS_FILE", "load_training_s
 
 TRAININGS_FILE = REPO_ROOT / "benchmarks" / "trainings.yaml"
 
-_RECIPE_KEYS = {"method", "minutes", "steps", "pairs", "threads", "set"}
+_RECIPE_KEYS = {"method", "minutes", "steps", "pairs", "threads", "set", "refine"}
+_REFINE_KEYS = {"minutes", "steps", "pairs", "threads", "set"}
 
 
 @dataclass(kw_only=True)
@@ -45,6 +49,9 @@ class TrainingRecipe:
     threads: int = 2
     set: dict = field(default_factory=dict)
     """Training settings, nested as the scene file's ``training:`` section (``{model: {width: 128}}``)."""
+    refine: dict | None = None
+    """A second stage warm-started from the first's model: its ``minutes`` and/or ``steps``, and its
+    ``pairs``, ``threads`` and ``set`` where they differ from the first's (``refined``)."""
 
     def validate(self, where: str) -> None:
         check_fields(self, {"minutes": OPTIONAL_POSITIVE, "steps": OPTIONAL_COUNT, "pairs": OPTIONAL_COUNT,
@@ -55,6 +62,22 @@ class TrainingRecipe:
             raise ConfigurationError(f"{where} give minutes or steps")
         if not isinstance(self.set, dict):
             raise ConfigurationError(f"{where} set must be a mapping of training settings")
+        if self.refine is not None:
+            if not isinstance(self.refine, dict) or set(self.refine) - _REFINE_KEYS:
+                raise ConfigurationError(f"{where} refine: expected a mapping of {', '.join(sorted(_REFINE_KEYS))}")
+            self.refined().validate(f"{where} refine:")
+
+    def first_stage(self) -> "TrainingRecipe":
+        """The recipe without its refinement (itself when it has none)."""
+        return TrainingRecipe(**{**self.to_dict(), "refine": None})
+
+    def refined(self) -> "TrainingRecipe":
+        """The refinement as a recipe of its own: the first stage's pairs, threads and settings under
+        the refinement's (its ``set`` over the first's), its own budget."""
+        r = self.refine or {}
+        return TrainingRecipe(method=self.method, minutes=r.get("minutes"), steps=r.get("steps"),
+                              pairs=r.get("pairs", self.pairs), threads=r.get("threads", self.threads),
+                              set={**self.set, **(r.get("set") or {})})
 
     def overrides(self) -> dict:
         """The settings ``pipeline.train`` takes as ``overrides``."""
@@ -65,8 +88,11 @@ class TrainingRecipe:
         return out
 
     def to_dict(self) -> dict:
-        return {"method": self.method, "minutes": self.minutes, "steps": self.steps, "pairs": self.pairs,
-                "threads": self.threads, "set": self.set}
+        out = {"method": self.method, "minutes": self.minutes, "steps": self.steps, "pairs": self.pairs,
+               "threads": self.threads, "set": self.set}
+        if self.refine is not None:
+            out["refine"] = self.refine
+        return out
 
 
 @dataclass
@@ -172,10 +198,29 @@ def run_training_suite(suite: TrainingSuite, *, scenes: list[str] | None = None,
                                      "start this one afresh")
         run_dir.mkdir(parents=True, exist_ok=True)
         write_json_atomic(started, recipe.to_dict())
-        path, _ = train(scene, recipe.method, minutes=recipe.minutes, steps=recipe.steps, resume=True, out=out,
-                        run_dir=run_dir, overrides=recipe.overrides(), progress=progress)
-        path = Path(path)
-        write_json_atomic(record, {"recipe": recipe.to_dict(), "scene_hash": scene.hash, "model": str(path),
-                                   "digest": _digest(path)}, indent=1)
+        if recipe.refine is None:
+            path = _train_stage(train, scene, recipe, run_dir, out, progress)
+        else:  # the first stage (skipped when made already), then the refinement from its model
+            first, first_record = recipe.first_stage(), root / name / "stage1.json"
+            init = _done(first_record, first, scene.hash)
+            if init is None:
+                init = _train_stage(train, scene, first, run_dir, root / name / "stage1" / f"{recipe.method}.pt", progress)
+                _record(first_record, first, scene.hash, init)
+            path = _train_stage(train, scene, recipe.refined(), root / name / f"{recipe.method}_refine", out, progress,
+                                init=init)
+        _record(record, recipe, scene.hash, path)
         results.append((name, path, True))
     return results
+
+
+def _train_stage(train, scene: Scene, recipe: TrainingRecipe, run_dir: Path, out: Path | None, progress: bool,
+                 init: Path | None = None) -> Path:
+    """One ``pipeline.train`` of a recipe (resumable from ``run_dir``); the model's path."""
+    path, _ = train(scene, recipe.method, minutes=recipe.minutes, steps=recipe.steps, resume=True, out=out,
+                    run_dir=run_dir, overrides=recipe.overrides(), progress=progress, init=init)
+    return Path(path)
+
+
+def _record(record: Path, recipe: TrainingRecipe, scene_hash: str, model: Path) -> None:
+    write_json_atomic(record, {"recipe": recipe.to_dict(), "scene_hash": scene_hash, "model": str(model),
+                               "digest": _digest(model)}, indent=1)
