@@ -20,6 +20,7 @@ from pathlib import Path
 from pc_drake.benchmark.report import write_report
 from pc_drake.data.roadmap import read_roadmap_info
 from pc_drake.paths import SHIPPED_MODELS_DIR
+from pc_drake.pipeline import TRAINING_COSTS
 from pc_drake.scene import list_scenes
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -43,7 +44,7 @@ def row(scene: str, method: str, manifest: dict) -> dict:
     t, e = manifest.get("training") or {}, manifest.get("evaluation") or {}
     plain, planner = e.get("no_adaptive") or {}, e.get("adaptive") or {}
     # a refined model: the model it was warm-started from is part of its training (its steps, fitting and data)
-    before = {k: v for k, v in (manifest.get("warm_start") or {}).items() if k in ("steps", "wall_time_s", "data_seconds")}
+    before = {k: v for k, v in (manifest.get("warm_start") or {}).items() if k in TRAINING_COSTS}
     fit = ((t.get("wall_time_s") or 0.0) + before.get("wall_time_s", 0.0)) / 60.0
     data = ((t.get("data_seconds") or 0.0) + before.get("data_seconds", 0.0)) / 60.0
     steps = None if t.get("steps") is None else t["steps"] + before.get("steps", 0)

@@ -32,7 +32,7 @@ from pc_drake.training.trainer import Trainer
 if TYPE_CHECKING:
     from pc_drake.scene.scene import Scene
 
-__all__ = ["train", "SPEED_SOURCES", "ANCHOR_SOURCES", "anchor_source_for"]
+__all__ = ["train", "SPEED_SOURCES", "ANCHOR_SOURCES", "TRAINING_COSTS", "anchor_source_for"]
 
 ANCHOR_SOURCES = {
     "roadmap": lambda scene, roadmap, config, progress: (roadmap_anchors(roadmap, config.anchors, progress=progress),
@@ -218,7 +218,7 @@ def _warm_start(trainer, init) -> dict:
             "scene": manifest.get("scene"), "scene_hash": manifest.get("scene_hash"), **_training_before(manifest)}
 
 
-_COSTS = ("steps", "wall_time_s", "data_seconds")
+TRAINING_COSTS = ("steps", "wall_time_s", "data_seconds")
 """What a training's manifest records of its cost (``training``), summed over its warm starts."""
 
 
@@ -227,7 +227,7 @@ def _training_before(manifest: dict) -> dict:
     seconds, those of the models it was warm-started from included) and its settings: a model refined from
     another records the whole recipe and its time (``benchmarks/shipped_models.py`` adds them up)."""
     t, before = manifest.get("training") or {}, manifest.get("warm_start") or {}
-    costs = {k: (t.get(k) or 0) + (before.get(k) or 0) for k in _COSTS}
+    costs = {k: (t.get(k) or 0) + (before.get(k) or 0) for k in TRAINING_COSTS}
     return {**costs, "settings": manifest.get("settings") or {}}
 
 

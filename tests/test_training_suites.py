@@ -44,19 +44,18 @@ def test_each_recipe_is_the_one_its_shipped_model_records(name):
 
 
 def _check_stage(scene: str, recipe: TrainingRecipe, s: dict, roadmap: dict) -> None:
-    if True:
-        assert s["method"] == recipe.method and s["threads"] == recipe.threads, scene
-        assert s["data"]["num_pairs"] == recipe.pairs, scene
-        # the manifest keeps the fitting's share when a roadmap was built inside the budget
-        budget = roadmap.get("budget_minutes", s["minutes"])
-        assert budget == recipe.minutes, scene
-        if recipe.steps is not None:
-            assert s["steps"] == recipe.steps, scene
-        for section, values in recipe.set.items():
-            for key, value in (values.items() if isinstance(values, dict) else [(None, values)]):
-                # a manifest from before a setting existed trained with its value of then
-                got = s.get(section, _BEFORE.get(section)) if key is None else s[section][key]
-                assert got == value, (scene, section, key)
+    assert s["method"] == recipe.method and s["threads"] == recipe.threads, scene
+    assert s["data"]["num_pairs"] == recipe.pairs, scene
+    # the manifest keeps the fitting's share when a roadmap was built inside the budget
+    budget = roadmap.get("budget_minutes", s["minutes"])
+    assert budget == recipe.minutes, scene
+    if recipe.steps is not None:
+        assert s["steps"] == recipe.steps, scene
+    for section, values in recipe.set.items():
+        for key, value in (values.items() if isinstance(values, dict) else [(None, values)]):
+            # a manifest from before a setting existed trained with its value of then
+            got = s.get(section, _BEFORE.get(section)) if key is None else s[section][key]
+            assert got == value, (scene, section, key)
 
 
 @pytest.mark.parametrize("name", sorted(n for n, suite in SUITES.items() if any(

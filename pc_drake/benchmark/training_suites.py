@@ -68,7 +68,7 @@ class TrainingRecipe:
             self.refined().validate(f"{where} refine:")
 
     def first_stage(self) -> "TrainingRecipe":
-        """The recipe without its refinement (itself when it has none)."""
+        """A copy of the recipe without its refinement."""
         return TrainingRecipe(**{**self.to_dict(), "refine": None})
 
     def refined(self) -> "TrainingRecipe":
