@@ -17,6 +17,9 @@
   configurations that a point of the robot's shapes proves colliding are asked of Drake too);
 - ``no early verdict``: the default planner whose descents run to their end before the fast fail's
   verdict (``PlannerConfig(verdict_after=0)``);
+- ``python joins``: the default planner whose stretches of descent and straight joins run as a Python
+  loop around the kernels instead of one compiled loop (``PlannerConfig(compiled_joins=False)``: the
+  same plans bit for bit, the default before ``planning.compiled_joins``);
 - ``rrt_connect``: OMPL's RRT-Connect (5 s limit), for reference;
 
 and ``plan_many`` of ``--batch`` queries (amortized per query): the default planner on ``--workers``
@@ -63,7 +66,8 @@ PLANNERS = {"default": PlannerConfig, "uncertified": lambda: PlannerConfig(certi
             "float64": lambda: PlannerConfig(compiled_precision="float64"),
             "no fast fail": lambda: PlannerConfig(fast_fail=False),
             "no proofs": lambda: PlannerConfig(collision_proofs=False),
-            "no early verdict": lambda: PlannerConfig(verdict_after=0)}
+            "no early verdict": lambda: PlannerConfig(verdict_after=0),
+            "python joins": lambda: PlannerConfig(compiled_joins=False)}
 TARGET_MS = {"ur5_dual_cabinet": 4.0}
 
 
@@ -180,6 +184,7 @@ def main() -> int:
             row["plan_many_no_fast_fail"] = _time_batch(scene, many, PlannerConfig(fast_fail=False, workers=w))
             row["plan_many_no_proofs"] = _time_batch(scene, many, PlannerConfig(collision_proofs=False, workers=w))
             row["plan_many_no_early_verdict"] = _time_batch(scene, many, PlannerConfig(verdict_after=0, workers=w))
+            row["plan_many_python_joins"] = _time_batch(scene, many, PlannerConfig(compiled_joins=False, workers=w))
         rows.append(row)
         print(json.dumps(row), flush=True)
     batch_flags = f" --workers {args.workers} --batch-runs {args.batch_runs}" if args.batch else ""
@@ -204,7 +209,8 @@ def main() -> int:
                 met = "met" if x["median_ms"] <= target else "missed"
                 verdict = (f"<= {target:g} ms: {met}, x{r['before']['median_ms'] / x['median_ms']:.1f} vs before, "
                            f"x{r['uncertified']['median_ms'] / x['median_ms']:.1f} vs uncertified"
-                           )
+                           + (f", x{r['python joins']['median_ms'] / x['median_ms']:.2f} vs python joins"
+                              if "python joins" in r else ""))
             stages = ", ".join(f"{k} {v}" for k, v in sorted(x.get("stages", {}).items()))
             lines.append(f"| {r['scene']} | {label} | {x['median_ms']:.2f} | {x['p95_ms']:.1f} | " + " | ".join(parts)
                          + f" | {100 * x['sr']:.1f} | {x.get('false_successes', '-')} | {stages} | {verdict} |")
@@ -217,6 +223,7 @@ def main() -> int:
                                 ("plan_many_uncertified", "uncertified"),
                                 ("plan_many_no_fast_fail", "no fast fail"), ("plan_many_no_proofs", "no proofs"),
                                 ("plan_many_no_early_verdict", "no early verdict"),
+                                ("plan_many_python_joins", "python joins"),
                                 ("plan_many_descent", "no replanning")):
                 b = r.get(label)
                 if b:
@@ -226,7 +233,7 @@ def main() -> int:
                                  f"{b.get('replan_ms', float('nan')):.2f} | {100 * b['sr']:.1f} | {b['false_successes']} | "
                                  f"<= 1 ms: {met} |")
     lines += ["", "Medians of the parts do not add up to the median of the whole. `descent`: the batched gradient "
-              "descent; `exact checks`: the straight segment and the descent's path, every sample at "
+              "descent (with its straight joins); `exact checks`: the straight segment and the descent's path, every sample at "
               "`path_resolution` (the certificates walk each path in order: the sphere cover or the shapes' "
               "bounds; a path's first sample they leave is proved colliding by a point of the robot's shapes or "
               "asked of Drake, `no proofs`: Drake alone; what is still open goes coarse to fine); "

@@ -400,22 +400,27 @@ def test_a_router_takes_what_another_learned_of_the_attachments(arm4, monkeypatc
 
 def test_join_probes_spare_walks_and_keep_the_paths(arm4, monkeypatch):
     """The straight joins' quarter-point probes spare walks that would fail: fewer walks, and on these
-    queries the same paths as walking every join (the walk alone accepts a join)."""
+    queries the same paths as walking every join (the walk alone accepts a join), with the Python loop
+    (whose walks are counted here) and with the compiled one."""
     import pc_drake.planning.planner as planner_module
 
     pairs = make_test_pairs(arm4, 30, seed=21)
-    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
+    planner = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False, compiled_joins=False))
+    compiled = TimeFieldPlanner.load(arm4, config=PlannerConfig(adaptive=False))
     certifier = arm4.certifier if arm4.enable_certificates() else None
     walks = []
     monkeypatch.setattr(certifier, "proves_free", lambda q, _f=certifier.proves_free, **k: (walks.append(1), _f(q, **k))[1])
     probed = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
+    probed_compiled = [compiled.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
     with_probes, walks[:] = len(walks), []
     monkeypatch.setattr(planner_module, "JOIN_PROBES", ())
     walked = [planner.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
+    walked_compiled = [compiled.plan(a, b) for a, b in zip(pairs.q_start, pairs.q_goal)]
     assert sum(r.stage == "descent" for r in probed) >= 5
     assert with_probes < len(walks)
-    for p, w in zip(probed, walked):
-        assert p.success == w.success and p.stage == w.stage and np.array_equal(p.path, w.path)
+    for runs in ((probed, walked), (probed_compiled, walked_compiled), (probed, probed_compiled)):
+        for p, w in zip(*runs):
+            assert p.success == w.success and p.stage == w.stage and np.array_equal(p.path, w.path)
 
 
 def test_the_joining_descent_of_a_batch_is_that_of_each_query_alone(arm4):

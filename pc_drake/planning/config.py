@@ -92,6 +92,10 @@ class PlannerConfig:
     done once the branches see each other). Off, as ``straight_first``, for the field's own scores."""
     join_every: int = 8
     """Descent steps between two tries of ``straight_joins``."""
+    compiled_joins: bool = True
+    """With ``straight_joins`` on the compiled backend: the stretches of descent and their joins as one
+    compiled loop (``compiled_joins``; the same result bit for bit, without the Python between the
+    kernels). Off: the loop in Python, as a reference."""
     certificates: bool = True
     """Let the exact checks skip Drake for configurations that clearance certificates prove free
     (``pc_drake.scene.certify``: the robot's sphere cover against the environment's exact shapes);

@@ -28,7 +28,7 @@ from pc_drake.data.roadmap import Roadmap, RoadmapError, default_roadmap_path, l
 from pc_drake.errors import ConfigurationError
 from pc_drake.model.io import default_model_path, load_time_field
 from pc_drake.model.time_field import TimeField
-from pc_drake.planning.backends import FieldBackends
+from pc_drake.planning.backends import CompiledBackend, FieldBackends
 from pc_drake.planning.config import PlannerConfig
 from pc_drake.planning.descent import DescentResult, track_best_gap
 from pc_drake.planning.lockstep import run_lockstep
@@ -157,7 +157,14 @@ class TimeFieldPlanner:
         c = self.config
         backend = self.backends.pick(len(xs))
         joined = stopped = np.zeros(len(xs), dtype=bool)
-        if self._joins():
+        if self._joins() and c.compiled_joins and isinstance(backend, CompiledBackend):
+            from pc_drake.planning import compiled_joins  # numba loads only when needed
+
+            res, joined, stopped = compiled_joins.descend_joining(
+                backend.compiled, self.scene.certifier, self.scene, xs, xg, alpha=c.alpha, tol=c.tol,
+                max_iters=c.max_iters, patience=c.patience, join_every=c.join_every, probes=JOIN_PROBES,
+                join_at_start=join_at_start, stop=stop, verdict_after=c.verdict_after)
+        elif self._joins():
             res, joined, stopped = self._descend_joining(backend, xs, xg, join_at_start, stop)
         else:
             res = backend.descend(xs, xg, alpha=c.alpha, tol=c.tol, max_iters=c.max_iters, patience=c.patience)

@@ -533,12 +533,22 @@ class Certifier:
     def num_spheres(self) -> int:
         return len(self.sph_radius)
 
+    def kernel_inputs(self) -> tuple[bool, tuple]:
+        """``ahead`` and the scene's arrays, as the certificate kernel ``_certify`` takes them after its
+        first four arguments (for a compiled caller: ``planning.compiled_joins``)."""
+        self._pack()
+        return self.ahead, self._kernel_args
+
     def _run(self, q: np.ndarray, stop: bool, bounds: np.ndarray | None = None,
              lines: np.ndarray | None = None) -> np.ndarray:
         if bounds is None:
             bounds = np.array([0, len(q)], dtype=np.int64)
         # (no straight pieces known: each configuration its own)
         lines = np.arange(len(q), dtype=np.int64) if lines is None else np.ascontiguousarray(lines, dtype=np.int64)
+        self._pack()
+        return _certify(q, bounds, lines, stop, self.ahead, *self._kernel_args)
+
+    def _pack(self) -> None:
         if self._kernel_args is None:  # the scene's arrays, once (a call cost ~10 us of Python before)
             e = self.env
             self._kernel_args = (*self.kinematics, self.sph_body, self.sph_center, self.sph_radius, self.body_center,
@@ -546,7 +556,6 @@ class Certifier:
                                  e.params, e.face_start, e.faces, self.env_pad, self.env_active, self.env_reach,
                                  self.pair_a, self.pair_b, self.pair_pad, self.pair_reach, self.pair_only,
                                  *self._hulls())
-        return _certify(q, bounds, lines, stop, self.ahead, *self._kernel_args)
 
     def _hulls(self) -> tuple:
         c = self.cores
