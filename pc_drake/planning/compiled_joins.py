@@ -130,8 +130,8 @@ def _stretches(s, g, starts, goals, it, pause_at, converged, active, iterations,
     return it
 
 
-_CHECKED: set = set()
-_CHECK_LOCK = threading.Lock()
+_STATE = {"checked": False, "announced": set()}
+_LOCK = threading.Lock()
 
 
 def _sources_digest() -> str:
@@ -141,33 +141,48 @@ def _sources_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def _fresh_cache() -> None:
-    """Compile again where a file in ``SOURCES`` changed since the cached machine code was made
-    (numba's cache itself looks at this file's time stamp only); a first use says it compiles."""
-    with _CHECK_LOCK:
-        if "done" in _CHECKED:
-            return
-        try:
-            index = Path(_stretches._cache._cache_file._index_path)
-        except AttributeError:  # no numba (the loop runs as Python) or another numba's internals
-            _CHECKED.add("done")
-            return
-        marker = index.with_name(index.name + f".pc_drake-{_sources_digest()}")
-        if not marker.exists():
-            for stale in index.parent.glob(index.name + ".pc_drake-*"):
-                stale.unlink(missing_ok=True)
-            for kernel in (_stretches, _try_joins):
-                try:
-                    kernel._cache.flush()
-                except OSError:  # a cache it may not write: numba compiles in memory anyway
-                    pass
-            print("pc_drake: compiling the planner's descent with joins with numba (once on this machine, about "
-                  "a minute; cached for later runs)", file=sys.stderr, flush=True)
-            try:
-                marker.touch()
-            except OSError:  # a read-only install: numba has no cache there either
-                pass
-        _CHECKED.add("done")
+def _index() -> Path | None:
+    try:
+        return Path(_stretches._cache._cache_file._index_path)
+    except AttributeError:  # no numba (the loop runs as Python) or another numba's internals
+        return None
+
+
+def _fresh_cache(precision: str) -> Path | None:
+    """Compile again where a file in ``SOURCES`` changed since the cached machine code was made (numba's
+    cache itself looks at this file's time stamp only), and say so where the loop for ``precision`` (the
+    network's) is not in the cache yet. Returns the marker to touch once it is compiled, or None."""
+    index = _index()
+    if index is None:
+        return None
+    digest = _sources_digest() if not _STATE["checked"] else None
+    with _LOCK:
+        if not _STATE["checked"]:
+            marker = index.with_name(index.name + f".pc_drake-{digest}")
+            if not marker.exists():
+                for stale in index.parent.glob(index.name + ".pc_drake-*"):
+                    stale.unlink(missing_ok=True)
+                for kernel in (_stretches, _try_joins):
+                    try:
+                        kernel._cache.flush()
+                    except OSError:  # a cache it may not write: numba compiles in memory anyway
+                        pass
+                _touch(marker)
+            _STATE["checked"], _STATE["digest"] = True, digest
+        compiled = index.with_name(index.name + f".pc_drake-{_STATE['digest']}-{precision}")
+        if compiled.exists() or precision in _STATE["announced"]:
+            return None
+        _STATE["announced"].add(precision)
+    print(f"pc_drake: compiling the planner's descent with joins ({precision}) with numba (once on this machine, "
+          "about a minute; cached for later runs)", file=sys.stderr, flush=True)
+    return compiled
+
+
+def _touch(path: Path) -> None:
+    try:
+        path.touch()
+    except OSError:  # a read-only install: numba has no cache there either
+        pass
 
 
 def descend_joining(compiled, certifier, scene, xs, xg, *, alpha: float, tol: float, max_iters: int, patience: int,
@@ -175,7 +190,7 @@ def descend_joining(compiled, certifier, scene, xs, xg, *, alpha: float, tol: fl
     """``TimeFieldPlanner._descend_joining`` on ``compiled`` (a ``compiled_field.CompiledTimeField``) with
     ``certifier``'s certificates (``certify.Certifier``) for ``scene``'s joins; the same returns: the
     descent, which rows stopped at a proved join and which ``stop`` stopped."""
-    _fresh_cache()
+    announced = _fresh_cache(compiled.dtype.name)
     n = len(xs)
     s, g = np.array(xs, dtype=float), np.array(xg, dtype=float)
     dof = s.shape[1]
@@ -208,6 +223,8 @@ def descend_joining(compiled, certifier, scene, xs, xg, *, alpha: float, tol: fl
         stopped[halt], active[halt] = True, False
         it = _stretches(s, g, starts, goals, it, never, converged, active, iterations, best_gap, best_it, joined,
                         *args)
+    if announced is not None:
+        _touch(announced)
     result = DescentResult(start_branch=starts[:it + 1], goal_branch=goals[:it + 1], iterations=iterations,
                            converged=converged)
     return result, joined, stopped
