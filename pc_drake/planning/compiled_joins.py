@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pc_drake.planning import compiled_field
+import pc_drake.planning.compiled_field as compiled_field
 from pc_drake.planning.descent import DescentResult, track_best_gap
 from pc_drake.scene import certify, path_check
 from pc_drake.scene.jit import njit

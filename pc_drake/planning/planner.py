@@ -158,7 +158,7 @@ class TimeFieldPlanner:
         backend = self.backends.pick(len(xs))
         joined = stopped = np.zeros(len(xs), dtype=bool)
         if self._joins() and c.compiled_joins and isinstance(backend, CompiledBackend):
-            from pc_drake.planning import compiled_joins  # numba loads only when needed
+            import pc_drake.planning.compiled_joins as compiled_joins  # numba loads only when needed
 
             res, joined, stopped = compiled_joins.descend_joining(
                 backend.compiled, self.scene.certifier, self.scene, xs, xg, alpha=c.alpha, tol=c.tol,
