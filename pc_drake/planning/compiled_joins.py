@@ -130,7 +130,10 @@ def _stretches(s, g, starts, goals, it, pause_at, converged, active, iterations,
     return it
 
 
-_STATE = {"checked": False, "announced": set()}
+_SETTLED: set = set()
+"""The network precisions whose loop this process has checked against the cache (once each)."""
+_DIGEST: list = []
+"""The sources' digest, once the cache was checked against it."""
 _LOCK = threading.Lock()
 
 
@@ -151,13 +154,19 @@ def _index() -> Path | None:
 def _fresh_cache(precision: str) -> Path | None:
     """Compile again where a file in ``SOURCES`` changed since the cached machine code was made (numba's
     cache itself looks at this file's time stamp only), and say so where the loop for ``precision`` (the
-    network's) is not in the cache yet. Returns the marker to touch once it is compiled, or None."""
-    index = _index()
-    if index is None:
+    network's) is not in the cache yet; once per precision and process (nothing on later calls). Returns
+    the marker to touch once it is compiled, or None."""
+    if precision in _SETTLED:
         return None
-    digest = _sources_digest() if not _STATE["checked"] else None
     with _LOCK:
-        if not _STATE["checked"]:
+        if precision in _SETTLED:
+            return None
+        _SETTLED.add(precision)
+        index = _index()
+        if index is None:
+            return None
+        if not _DIGEST:
+            digest = _sources_digest()
             marker = index.with_name(index.name + f".pc_drake-{digest}")
             if not marker.exists():
                 for stale in index.parent.glob(index.name + ".pc_drake-*"):
@@ -168,11 +177,10 @@ def _fresh_cache(precision: str) -> Path | None:
                     except OSError:  # a cache it may not write: numba compiles in memory anyway
                         pass
                 _touch(marker)
-            _STATE["checked"], _STATE["digest"] = True, digest
-        compiled = index.with_name(index.name + f".pc_drake-{_STATE['digest']}-{precision}")
-        if compiled.exists() or precision in _STATE["announced"]:
+            _DIGEST.append(digest)
+        compiled = index.with_name(index.name + f".pc_drake-{_DIGEST[0]}-{precision}")
+        if compiled.exists():
             return None
-        _STATE["announced"].add(precision)
     print(f"pc_drake: compiling the planner's descent with joins ({precision}) with numba (once on this machine, "
           "about a minute; cached for later runs)", file=sys.stderr, flush=True)
     return compiled
@@ -207,15 +215,14 @@ def descend_joining(compiled, certifier, scene, xs, xg, *, alpha: float, tol: fl
     q_center = np.ascontiguousarray(scene.q_center, dtype=float)
     q_span = np.ascontiguousarray(scene.q_span, dtype=float)
     probe_arr = np.asarray(probes, dtype=float)
-    resolution = float(scene.path_resolution)
+    resolution, max_samples = float(scene.path_resolution), float(path_check.MAX_SAMPLES)
     if join_at_start:
-        _try_joins(s, g, converged, active, joined, q_center, q_span, probe_arr, resolution,
-                   float(path_check.MAX_SAMPLES), ahead, cargs)
+        _try_joins(s, g, converged, active, joined, q_center, q_span, probe_arr, resolution, max_samples, ahead,
+                   cargs)
     never = max_iters + 1
     pause_at = never if stop is None else int(verdict_after)
     args = (compiled.params, compiled.kind, compiled.smooth, compiled.v_max, float(alpha), float(tol), int(max_iters),
-            int(patience), int(join_every), q_center, q_span, probe_arr, resolution, float(path_check.MAX_SAMPLES),
-            ahead, cargs)
+            int(patience), int(join_every), q_center, q_span, probe_arr, resolution, max_samples, ahead, cargs)
     it = _stretches(s, g, starts, goals, 0, pause_at, converged, active, iterations, best_gap, best_it, joined, *args)
     if stop is not None and it >= pause_at and active.any():
         rows = np.nonzero(active)[0]
