@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import re
 import time
 import zlib
 
@@ -374,6 +375,40 @@ def test_validate_q_rejects_bad_configurations(scene):
         with pytest.raises(ConfigurationError):
             scene.validate_q(value)
     scene.validate_q(np.r_[q[:-1], scene.q_max[-1] + 0.1], check_limits=False)
+
+
+@pytest.mark.parametrize("name", ["arm4_crafted", "ur5_dual_cabinet", "se2_line_cluttered"])
+def test_validate_q_fast_path_agrees_with_the_full_validation(scene_by_name, name):
+    """The compiled check of float arrays (``validate_q``'s fast path) accepts, returns and rejects
+    exactly what the full validation (``_validate_slow``) does, with its message, rows and batches
+    (a periodic yaw too: the SE(2) map)."""
+    scene = scene_by_name(name)
+    rng = rng_for(scene, "validate")
+    lo, span = scene.q_min, scene.q_span
+    cases = [lo + rng.random(scene.dof) * span, lo + rng.random((5, scene.dof)) * span, scene.q_min.copy(),
+             scene.q_max + 0.5e-9, np.zeros((0, scene.dof))]
+    for k in range(30):  # one bad entry (outside by a little or a lot, NaN, inf) in a random place
+        batch = lo + rng.random((3, scene.dof)) * span
+        i, j = rng.integers(3), rng.integers(scene.dof)
+        batch[i, j] = [scene.q_max[j] + 1e-6, scene.q_min[j] - 2.0, np.nan, -np.inf][k % 4]
+        cases += [batch, batch[i].copy()]
+    if scene.periodic:  # a yaw given a turn or two outside the box wraps into it
+        j = scene.periodic[0]
+        for turns in (-2, 1):
+            wrapped = lo + rng.random((2, scene.dof)) * span
+            wrapped[:, j] += turns * 2 * np.pi
+            cases.append(wrapped)
+    for value in cases:
+        for limits in (True, False):
+            try:
+                want = scene._validate_slow(value, "q", limits)
+            except ConfigurationError as e:
+                with pytest.raises(ConfigurationError, match=re.escape(str(e))):
+                    scene.validate_q(value, name="q", check_limits=limits)
+                continue
+            got = scene.validate_q(value, name="q", check_limits=limits)
+            assert got.shape == want.shape and np.array_equal(got, want)
+            assert got is not value  # a copy: the caller's array is never the one returned
 
 
 def test_hash_is_stable_and_distinct(scene_by_name):

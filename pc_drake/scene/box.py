@@ -7,10 +7,28 @@ from __future__ import annotations
 import numpy as np
 
 from pc_drake.errors import ConfigurationError, SceneError
+from pc_drake.scene.jit import njit
 from pc_drake.scene.rigid import wrap_into_box
 from pc_drake.settings import NON_NEGATIVE_INT, check
 
 __all__ = ["ConfigurationBox"]
+
+_BOX_TOL = 1e-9
+"""How far outside the planning box a configuration may lie (rounding) and still be accepted."""
+
+
+@njit
+def _box_verdict(arr, low, high, check_limits):
+    """0 where every entry of ``(B, dof)`` ``arr`` is finite and, with ``check_limits``, inside
+    [low, high] per joint; 1 otherwise (``validate_q`` then says what is wrong)."""
+    for i in range(arr.shape[0]):
+        for j in range(arr.shape[1]):
+            v = arr[i, j]
+            if not np.isfinite(v):
+                return 1
+            if check_limits and (v < low[j] or v > high[j]):
+                return 1
+    return 0
 
 
 class ConfigurationBox:
@@ -45,9 +63,24 @@ class ConfigurationBox:
             self.periodic.append(j)
         self.q_center = 0.5 * (q_min + q_max)
         self.q_span = q_max - q_min
+        self._q_low, self._q_high = q_min - _BOX_TOL, q_max + _BOX_TOL
 
     def validate_q(self, q, *, name: str = "configuration", check_limits: bool = True) -> np.ndarray:
-        """Return ``q`` as a float array ``(dof,)`` or ``(B, dof)`` or raise ``ConfigurationError``."""
+        """Return ``q`` as a float array ``(dof,)`` or ``(B, dof)`` (a copy) or raise ``ConfigurationError``."""
+        if type(q) is np.ndarray and q.dtype == np.float64 and 0 < q.ndim < 3 and q.shape[-1] == self.dof:
+            # the planner's own arrays: one compiled pass for finiteness and the box (~1 us, not ~15)
+            arr = q.copy()
+            if check_limits and self.periodic:  # finite first, then wrapped (as below)
+                if _box_verdict(arr.reshape(-1, self.dof), self._q_low, self._q_high, False):
+                    return self._validate_slow(q, name, check_limits)
+                arr = wrap_into_box(arr, self.periodic, self.q_min, self.q_max)
+            if _box_verdict(arr.reshape(-1, self.dof), self._q_low, self._q_high, check_limits) == 0:
+                return arr
+            return self._validate_slow(q, name, check_limits)
+        return self._validate_slow(q, name, check_limits)
+
+    def _validate_slow(self, q, name: str, check_limits: bool) -> np.ndarray:
+        """``validate_q`` for any input, with the message of what is wrong."""
         try:
             raw = np.asarray(q)
             if raw.dtype.kind not in "biuf":  # complex, strings, objects: no silent cast to float
@@ -63,8 +96,7 @@ class ConfigurationBox:
             if self.periodic:  # angles given outside the box are the same poses as inside it
 
                 arr = wrap_into_box(arr, self.periodic, self.q_min, self.q_max)
-            tol = 1e-9
-            bad = (arr < self.q_min - tol) | (arr > self.q_max + tol)
+            bad = (arr < self._q_low) | (arr > self._q_high)
             if np.any(bad):
                 row = np.argwhere(bad)[0]
                 j = int(row[-1])
